@@ -1,0 +1,122 @@
+"""Eq. (3)-(5): the quad-X mixer, PX4 motor numbering.
+
+PX4 quad X (FRD body, seen from above): motor 1 front right (CCW), 2 rear
+left (CCW), 3 front left (CW), 4 rear right (CW). Virtual controls
+``tau = [tau_T, tau_P, tau_R, tau_Y]`` (thrust, pitch, roll, yaw) become PWM
+through eq. (4), PWM becomes the normalised motor command ``v`` in [0, 1], and
+eq. (3) gives each motor's thrust ``T_i = T_max v_i`` and anti-torque
+``Q_i = Q_max v_i``.
+
+Eq. (4) is read as ``v = (1000 M tau - P_min) / (P_max - P_min)`` (the
+printed bracket puts the division on P_min only; see docs/paper-deviations.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..params import VehicleParams
+
+__all__ = [
+    "MIX",
+    "PWM_PER_TAU",
+    "TAU_MIN",
+    "TAU_MAX",
+    "clip_virtual",
+    "pwm_from_virtual",
+    "motors_from_virtual",
+    "virtual_from_motors",
+    "forces_from_motors",
+    "hover_tau_thrust",
+]
+
+#: Eq. (4): rows are motors 1-4, columns tau_T, tau_P, tau_R, tau_Y.
+MIX = np.array(
+    [
+        [1.0, -1.0, 1.0, 1.0],
+        [1.0, 1.0, -1.0, 1.0],
+        [1.0, -1.0, -1.0, -1.0],
+        [1.0, 1.0, 1.0, -1.0],
+    ]
+)
+#: Eq. (4)'s factor (1000): PWM (us) per unit of virtual control.
+PWM_PER_TAU = 1000.0
+#: Section 2.1 ranges of [tau_T, tau_P, tau_R, tau_Y].
+TAU_MIN = np.array([1.0, -0.05, -0.05, -0.1])
+TAU_MAX = np.array([2.0, 0.05, 0.05, 0.1])
+
+
+def clip_virtual(tau: np.ndarray) -> np.ndarray:
+    """Clip ``[tau_T, tau_P, tau_R, tau_Y]`` to the section 2.1 ranges."""
+    return np.minimum(np.maximum(tau, TAU_MIN), TAU_MAX)
+
+
+def pwm_from_virtual(tau: np.ndarray) -> np.ndarray:
+    """Eq. (4), first half: PWM (us) of motors 1-4 from the virtual controls."""
+    return PWM_PER_TAU * (MIX @ np.asarray(tau, dtype=float))
+
+
+def motors_from_virtual(tau: np.ndarray, params: VehicleParams, clip: bool = True) -> np.ndarray:
+    """Eq. (4): virtual controls -> normalised motor commands v_1..v_4.
+
+    Parameters
+    ----------
+    tau : array_like, shape (4,)
+        [tau_T, tau_P, tau_R, tau_Y] (-).
+    params : VehicleParams
+        For P_min and P_max (us).
+    clip : bool
+        Clip tau to its ranges and v to [0, 1] (the physical mixer does).
+
+    Returns
+    -------
+    numpy.ndarray, shape (4,)
+        v in [0, 1] when ``clip``.
+    """
+    tau = np.asarray(tau, dtype=float)
+    if clip:
+        tau = clip_virtual(tau)
+    v = (pwm_from_virtual(tau) - params.pwm_min) / (params.pwm_max - params.pwm_min)
+    return np.clip(v, 0.0, 1.0) if clip else v
+
+
+def virtual_from_motors(v: np.ndarray, params: VehicleParams) -> np.ndarray:
+    """Inverse of eq. (4): motor commands -> [tau_T, tau_P, tau_R, tau_Y].
+
+    Eq. (5) for P_min = 1000, P_max = 2000; in general with the scale
+    ``(P_max - P_min) / 1000``.
+    """
+    v = np.asarray(v, dtype=float)
+    pwm = v * (params.pwm_max - params.pwm_min) + params.pwm_min
+    return np.linalg.solve(MIX, pwm / PWM_PER_TAU)
+
+
+def forces_from_motors(v: np.ndarray, params: VehicleParams) -> tuple[float, float, float, float]:
+    """Eq. (1) and (3): motor commands -> total thrust and body torques.
+
+    Parameters
+    ----------
+    v : array_like, shape (4,)
+        Normalised motor commands (-).
+    params : VehicleParams
+
+    Returns
+    -------
+    tuple of float
+        (thrust (N) along -z_body, L, M, N body torques (N m), FRD).
+    """
+    T1, T2, T3, T4 = (params.T_max * float(x) for x in v)
+    Q1, Q2, Q3, Q4 = (params.Q_max * float(x) for x in v)
+    arm = math.sqrt(2.0) / 2.0 * params.arm_length
+    thrust = T1 + T2 + T3 + T4
+    L = arm * (T2 + T3 - T1 - T4)
+    M = arm * (T1 + T3 - T2 - T4)
+    N = Q1 + Q2 - Q3 - Q4
+    return thrust, L, M, N
+
+
+def hover_tau_thrust(params: VehicleParams, gravity: float) -> float:
+    """tau_T that holds a level vehicle: 1 + m g / (4 T_max) (eq. 5 with T = m g)."""
+    return 1.0 + params.mass * gravity / (4.0 * params.T_max)
