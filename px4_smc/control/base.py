@@ -1,0 +1,189 @@
+"""The controller interface shared by every law, loop and adapter.
+
+A controller is a pure step function: ``(internal state, estimate, setpoint,
+dt) -> (command, next internal state)``. It reads no clock and keeps no hidden
+state, so the in-process simulation, PSO, the fake vehicle, the offboard node
+and log replay all run the same code and a replay reproduces it exactly.
+
+Two layers, as in the paper's Figure 5 and in PX4:
+
+* a **position law** (outer loop) turns a :class:`Setpoint` into an
+  :class:`AttitudeTarget`: desired roll, pitch, yaw and the thrust control
+  ``tau_T``; this is what the offboard node streams as SET_ATTITUDE_TARGET;
+* an **attitude law** (inner loop) turns an AttitudeTarget into the torque
+  controls ``tau_R, tau_P, tau_Y``.
+
+:class:`CascadeController` composes the two into the full law used in-process.
+A new law is one new class with ``initial_state`` and ``step``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Generic, Mapping, Protocol, TypeVar
+
+import numpy as np
+
+from ..estimate import StateEstimate
+from ..model.mixer import TAU_MAX, TAU_MIN
+
+__all__ = [
+    "Setpoint",
+    "AttitudeTarget",
+    "Command",
+    "PositionLaw",
+    "AttitudeLaw",
+    "CascadeController",
+    "CascadeState",
+    "tau_thrust_to_normalized",
+    "normalized_to_tau_thrust",
+    "sat",
+]
+
+_Z3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """A position/yaw reference with its feed-forward derivatives.
+
+    Attributes
+    ----------
+    position : tuple of float
+        des_x, des_y, des_z, NED (m).
+    velocity : tuple of float
+        Their first derivatives, NED (m/s).
+    acceleration : tuple of float
+        Their second derivatives, NED (m/s^2).
+    yaw, yaw_rate, yaw_accel : float
+        des_psi (rad) and its derivatives (rad/s, rad/s^2).
+    """
+
+    position: tuple[float, float, float] = _Z3
+    velocity: tuple[float, float, float] = _Z3
+    acceleration: tuple[float, float, float] = _Z3
+    yaw: float = 0.0
+    yaw_rate: float = 0.0
+    yaw_accel: float = 0.0
+
+    def is_finite(self) -> bool:
+        """True when every component is finite."""
+        vals = (*self.position, *self.velocity, *self.acceleration, self.yaw, self.yaw_rate, self.yaw_accel)
+        return all(math.isfinite(v) for v in vals)
+
+
+@dataclass(frozen=True)
+class AttitudeTarget:
+    """What the outer loop asks of the inner loop.
+
+    Attributes
+    ----------
+    euler : tuple of float
+        des_phi, des_theta, des_psi (rad).
+    tau_thrust : float
+        tau_T in [1, 2] (eq. 5: total thrust = T_max (4 tau_T - 4)).
+    euler_rate : tuple of float
+        Feed-forward of the Euler-angle rates (rad/s).
+    euler_accel : tuple of float
+        Feed-forward of the Euler-angle accelerations (rad/s^2).
+    """
+
+    euler: tuple[float, float, float]
+    tau_thrust: float
+    euler_rate: tuple[float, float, float] = _Z3
+    euler_accel: tuple[float, float, float] = _Z3
+
+    @property
+    def thrust_normalized(self) -> float:
+        """The collective as PX4's normalised thrust in [0, 1] (mean motor command)."""
+        return tau_thrust_to_normalized(self.tau_thrust)
+
+
+@dataclass(frozen=True)
+class Command:
+    """One control step's output.
+
+    Attributes
+    ----------
+    tau : numpy.ndarray, shape (4,)
+        [tau_T, tau_P, tau_R, tau_Y], inside the section 2.1 ranges.
+    target : AttitudeTarget
+        The outer loop's output (what an offboard node would send).
+    outputs : mapping
+        Named internal signals for logging: sliding surfaces ``s_x``..,
+        observer estimates ``d_x``.. (m/s^2, rad/s^2), gains ``k1p_x``..
+    """
+
+    tau: np.ndarray
+    target: AttitudeTarget
+    outputs: Mapping[str, float] = field(default_factory=dict)
+
+
+S = TypeVar("S")
+
+
+class PositionLaw(Protocol[S]):
+    """Outer loop: Setpoint -> AttitudeTarget."""
+
+    name: str
+
+    def initial_state(self) -> S: ...
+
+    def step(self, state: S, est: StateEstimate, sp: Setpoint, dt: float,
+             ) -> tuple[AttitudeTarget, S, dict[str, float]]: ...
+
+
+class AttitudeLaw(Protocol[S]):
+    """Inner loop: AttitudeTarget -> [tau_P, tau_R, tau_Y] (clipped to their ranges)."""
+
+    name: str
+
+    def initial_state(self) -> S: ...
+
+    def step(self, state: S, est: StateEstimate, target: AttitudeTarget, dt: float,
+             ) -> tuple[tuple[float, float, float], S, dict[str, float]]: ...
+
+
+@dataclass(frozen=True)
+class CascadeState:
+    """Internal state of a :class:`CascadeController`."""
+
+    outer: Any
+    inner: Any
+
+
+@dataclass(frozen=True)
+class CascadeController(Generic[S]):
+    """Outer position law + inner attitude law = the full controller of Figure 5."""
+
+    outer: Any
+    inner: Any
+    name: str = ""
+
+    def initial_state(self) -> CascadeState:
+        return CascadeState(self.outer.initial_state(), self.inner.initial_state())
+
+    def step(self, state: CascadeState, est: StateEstimate, sp: Setpoint, dt: float,
+             ) -> tuple[Command, CascadeState]:
+        """One control step (dt in s) -> (Command, next state)."""
+        target, outer, out1 = self.outer.step(state.outer, est, sp, dt)
+        (tau_p, tau_r, tau_y), inner, out2 = self.inner.step(state.inner, est, target, dt)
+        tau = np.array([target.tau_thrust, tau_p, tau_r, tau_y])
+        tau = np.minimum(np.maximum(tau, TAU_MIN), TAU_MAX)
+        return Command(tau=tau, target=target, outputs={**out1, **out2}), CascadeState(outer, inner)
+
+
+def sat(x: float) -> float:
+    """Eq. (11) with the argument already divided by epsilon: clip to [-1, 1]."""
+    return -1.0 if x <= -1.0 else (1.0 if x >= 1.0 else x)
+
+
+def tau_thrust_to_normalized(tau_thrust: float) -> float:
+    """tau_T in [1, 2] -> mean motor command in [0, 1] (eq. 5: sum v = 4 tau_T - 4)."""
+    return min(1.0, max(0.0, tau_thrust - 1.0))
+
+
+def normalized_to_tau_thrust(thrust: float) -> float:
+    """Mean motor command in [0, 1] -> tau_T in [1, 2]."""
+    return 1.0 + min(1.0, max(0.0, thrust))

@@ -1,0 +1,393 @@
+"""Eq. (6)-(36) with the observers of eq. (37)-(43): the paper's sliding-mode controller.
+
+* :class:`SmcPositionLaw` — x/y (eq. 6-13) and altitude (eq. 14-18) with the
+  x, y, z force observers; outputs des_phi, des_theta (eq. 13) and tau_T.
+* :class:`SmcAttitudeLaw` — roll, pitch, yaw (eq. 19-36), the coupled solution
+  [tau_R, tau_P, tau_Y] = A^-1 B, with the roll, pitch, yaw torque observers.
+
+Errors are ``e = measured - desired`` as in the paper. All angles in rad,
+positions NED in m; ``tau_*`` are the virtual controls of eq. (4)-(5).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+from ..estimate import StateEstimate
+from ..frames import wrap_pi
+from ..model.mixer import TAU_MAX, TAU_MIN
+from ..params import VehicleParams, quantity
+from .base import AttitudeTarget, Setpoint, sat
+from .observer import dob_step
+
+__all__ = [
+    "SmcGains",
+    "StabilityViolation",
+    "stability_violations",
+    "check_stability",
+    "dependent_gains",
+    "SmcPositionState",
+    "SmcPositionLaw",
+    "SmcAttitudeState",
+    "SmcAttitudeLaw",
+    "smc_controller",
+]
+
+SQRT2 = math.sqrt(2.0)
+
+
+@dataclass(frozen=True)
+class SmcGains:
+    """Table 7 and the fixed parameters of section 2.4.2.
+
+    Units follow from the laws: ``a*`` (1/s), ``c_*`` (1/s), ``b1*`` (1/s^2),
+    ``b2*`` (1/s), ``b3`` (1/s^2), ``b4`` (1/s); ``k2`` (1/s), ``k4`` (s/m... the
+    tau_T per m/s), ``k5..k8`` are in virtual-control units per rad or rad/s.
+    """
+
+    a1: float = quantity("1/s", gt=0.0, doc="x/y sliding surface slope (eq. 7)")
+    a2: float = quantity("1/s", gt=0.0, doc="z sliding surface slope (eq. 15)")
+    k2: float = quantity("1/s", gt=0.0, doc="x/y damping gain (eq. 9); = a1")
+    b1x: float = quantity("1/s^2", ge=0.0, doc="x adaptive gain on |e| (eq. 10)")
+    b2x: float = quantity("1/s", ge=0.0, doc="x adaptive gain on |e_dot| (eq. 10)")
+    b1y: float = quantity("1/s^2", ge=0.0, doc="y adaptive gain on |e|")
+    b2y: float = quantity("1/s", ge=0.0, doc="y adaptive gain on |e_dot|")
+    c_x: float = quantity("1/s", gt=0.0, doc="x reaching gain on s (eq. 9)")
+    c_y: float = quantity("1/s", gt=0.0, doc="y reaching gain on s")
+    b3: float = quantity("1/s^2", ge=0.0, doc="z adaptive gain on |e| (eq. 17)")
+    b4: float = quantity("1/s", ge=0.0, doc="z adaptive gain on |e_dot| (eq. 17)")
+    a3: float = quantity("1/s", gt=0.0, doc="roll/pitch sliding surface slope (eq. 21, 26)")
+    k5: float = quantity("-", gt=0.0, doc="roll/pitch switching gain (eq. 22, 27)")
+    k6: float = quantity("s", gt=0.0, doc="roll/pitch damping gain; a3 = 2 sqrt2 Tmax l k6 / J")
+    a4: float = quantity("1/s", gt=0.0, doc="yaw sliding surface slope (eq. 31)")
+    k7: float = quantity("-", gt=0.0, doc="yaw switching gain (eq. 32)")
+    k8: float = quantity("s", gt=0.0, doc="yaw damping gain; a4 = 4 Qmax k8 / Jz")
+    k4: float = quantity("s/m", gt=0.0, doc="z damping gain (eq. 16); a2 = 4 Tmax k4 / m")
+    epsilon: float = quantity("-", gt=0.0, default=0.5, doc="boundary layer of sat (eq. 11)")
+    k1: float = quantity("m/s^2", gt=0.0, default=0.001, doc="x/y switching gain floor (eq. 10)")
+    k3: float = quantity("m/s^2", gt=0.0, default=0.1, doc="z switching gain floor (eq. 17)")
+    k_ob: float = quantity("1/s", gt=0.0, default=5.0, doc="observer gain (eq. 38)")
+    observers: bool = field(default=True, metadata={"unit": "-", "doc": "feed the six DOB estimates back"})
+    tilt_max_deg: float = quantity("deg", gt=0.0, le=80.0, default=50.0, doc="tilt limit (section 2.1)")
+
+
+@dataclass(frozen=True)
+class StabilityViolation:
+    """One section 2.2 condition that a gain set breaks."""
+
+    condition: str
+    lhs: float
+    rhs: float
+
+    def __str__(self) -> str:
+        return f"{self.condition} (is {self.lhs:.6g}, needs {self.rhs:.6g})"
+
+
+#: Relative tolerance of the equality conditions: Table 7 prints 4 significant
+#: digits (k6 = 0.0219 gives a3 = 8.176 against the printed 8.191, 0.18 %).
+STABILITY_RTOL = 5e-3
+
+
+def dependent_gains(a1: float, a2: float, a3: float, a4: float, vehicle: VehicleParams) -> dict[str, float]:
+    """The gains fixed by the equality conditions of section 2.2 (eq. 12, 18, 23, 28, 33).
+
+    Returns
+    -------
+    dict
+        ``k2 = a1``, ``k4 = a2 m / (4 Tmax)``, ``k6 = a3 Jx / (2 sqrt2 Tmax l)``,
+        ``k8 = a4 Jz / (4 Qmax)``.
+    """
+    v = vehicle
+    return {
+        "k2": a1,
+        "k4": a2 * v.mass / (4.0 * v.T_max),
+        "k6": a3 * v.Jx / (2.0 * SQRT2 * v.T_max * v.arm_length),
+        "k8": a4 * v.Jz / (4.0 * v.Q_max),
+    }
+
+
+def stability_violations(g: SmcGains, vehicle: VehicleParams, rtol: float = STABILITY_RTOL,
+                         ) -> list[StabilityViolation]:
+    """Check the Lyapunov conditions of section 2.2 for a gain set and a vehicle.
+
+    Returns
+    -------
+    list of StabilityViolation
+        Empty when every condition holds: a1 = k2 (eq. 12), a2 = 4 Tmax k4 / m
+        (eq. 18), a3 = 2 sqrt2 Tmax l k6 / Jx = 2 sqrt2 Tmax l k6 / Jy (eq. 23, 28),
+        a4 = 4 Qmax k8 / Jz (eq. 33), and positive switching gains k1', c, k3', k5, k7.
+    """
+    v = vehicle
+    out: list[StabilityViolation] = []
+
+    def eq(name: str, lhs: float, rhs: float) -> None:
+        if not abs(lhs - rhs) <= rtol * max(abs(lhs), abs(rhs)):
+            out.append(StabilityViolation(name, lhs, rhs))
+
+    eq("a1 = k2 (eq. 12)", g.a1, g.k2)
+    eq("a2 = 4 Tmax k4 / m (eq. 18)", g.a2, 4 * v.T_max * g.k4 / v.mass)
+    eq("a3 = 2 sqrt(2) Tmax l k6 / Jx (eq. 23)", g.a3, 2 * SQRT2 * v.T_max * v.arm_length * g.k6 / v.Jx)
+    eq("a3 = 2 sqrt(2) Tmax l k6 / Jy (eq. 28)", g.a3, 2 * SQRT2 * v.T_max * v.arm_length * g.k6 / v.Jy)
+    eq("a4 = 4 Qmax k8 / Jz (eq. 33)", g.a4, 4 * v.Q_max * g.k8 / v.Jz)
+    for name in ("k1", "c_x", "c_y", "k3", "k5", "k7", "k_ob", "epsilon"):
+        val = getattr(g, name)
+        if not val > 0.0:
+            out.append(StabilityViolation(f"{name} > 0", val, 0.0))
+    return out
+
+
+def check_stability(g: SmcGains, vehicle: VehicleParams, allow_unstable: bool = False) -> SmcGains:
+    """Refuse a gain set that breaks section 2.2 unless explicitly allowed.
+
+    Raises
+    ------
+    ValueError
+        ``"stability: <condition> (is .., needs ..)"`` naming every broken condition.
+    """
+    bad = stability_violations(g, vehicle)
+    if bad and not allow_unstable:
+        raise ValueError("stability: expected the section 2.2 conditions to hold; broken: "
+                         + "; ".join(map(str, bad)) + " (pass --allow-unstable-gains to fly anyway)")
+    return g
+
+
+def _adaptive_gain(floor: float, b_e: float, b_edot: float, e: float, edot: float) -> float:
+    """Eq. (10) and (17): k' = max(k, b_e |e| + b_edot |e_dot|)."""
+    k = b_e * abs(e) + b_edot * abs(edot)
+    return k if k >= floor else floor
+
+
+# --------------------------------------------------------------------------- outer loop
+
+
+@dataclass(frozen=True)
+class SmcPositionState:
+    """Internal state of the position law: the three force observers' z_in (m/s^2)."""
+
+    z_in: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    started: bool = False
+
+
+@dataclass(frozen=True)
+class SmcPositionLaw:
+    """x, y (eq. 6-13) and z (eq. 14-18) sliding-mode laws with force observers."""
+
+    gains: SmcGains
+    vehicle: VehicleParams
+    gravity: float
+    name: str = "smc"
+
+    def initial_state(self) -> SmcPositionState:
+        return SmcPositionState()
+
+    def step(self, state: SmcPositionState, est: StateEstimate, sp: Setpoint, dt: float,
+             ) -> tuple[AttitudeTarget, SmcPositionState, dict[str, float]]:
+        """One outer-loop step.
+
+        Parameters
+        ----------
+        state : SmcPositionState
+        est : StateEstimate
+            Measured position, velocity (NED) and attitude.
+        sp : Setpoint
+            des_x, des_y, des_z (NED, m), their rates and accelerations, des_psi.
+        dt : float
+            Time since the previous step (s).
+
+        Returns
+        -------
+        (AttitudeTarget, SmcPositionState, dict)
+            des_phi, des_theta, des_psi and tau_T; next state; logged signals.
+        """
+        g, v = self.gains, self.vehicle
+        m, K1, Tmax = v.mass, v.K1, v.T_max
+        x, y, z = est.position
+        vx, vy, vz = est.velocity
+        phi, theta, psi = est.euler
+        if not state.started:  # start each observer at d_ob = 0 for the current velocity
+            state = SmcPositionState((-g.k_ob * vx, -g.k_ob * vy, -g.k_ob * vz), True)
+        zx, zy, zz = state.z_in
+        d_x, d_y, d_z = (zx + g.k_ob * vx, zy + g.k_ob * vy, zz + g.k_ob * vz)  # eq. (38)
+        if not g.observers:
+            d_x = d_y = d_z = 0.0
+
+        cc = math.cos(phi) * math.cos(theta)
+        cc = max(cc, math.cos(math.radians(80.0)))  # guard the 1/(cos phi cos theta) of eq. (16)
+
+        # --- altitude, eq. (14)-(18)
+        e_z = z - sp.position[2]
+        ed_z = vz - sp.velocity[2]
+        s_z = g.a2 * e_z + ed_z  # eq. (15)
+        k3p = _adaptive_gain(g.k3, g.b3, g.b4, e_z, ed_z)  # eq. (17)
+        tau_t = (m / (4.0 * cc * Tmax) * k3p * sat(s_z / g.epsilon)  # eq. (16)
+                 + g.k4 * ed_z / cc
+                 + (-K1 * vz * abs(vz) + m * self.gravity - m * sp.acceleration[2]) / (4.0 * Tmax * cc)
+                 + 1.0)
+        tau_t += d_z * m / (4.0 * Tmax * cc)  # observer feedback, as eq. (40) for z
+        tau_t = min(TAU_MAX[0], max(TAU_MIN[0], tau_t))
+        thrust = Tmax * (4.0 * tau_t - 4.0)  # eq. (5)
+        thrust_ctrl = max(thrust, 0.05 * 4.0 * Tmax)  # the x/y laws divide by Thrust
+
+        # --- x and y, eq. (6)-(12), with observer feedback eq. (40)
+        e_x, ed_x = x - sp.position[0], vx - sp.velocity[0]
+        e_y, ed_y = y - sp.position[1], vy - sp.velocity[1]
+        s_x = g.a1 * e_x + ed_x  # eq. (7)
+        s_y = g.a1 * e_y + ed_y
+        k1p_x = _adaptive_gain(g.k1, g.b1x, g.b2x, e_x, ed_x)  # eq. (10)
+        k1p_y = _adaptive_gain(g.k1, g.b1y, g.b2y, e_y, ed_y)
+        mt = m / thrust_ctrl
+        u1 = (k1p_x * mt * sat(s_x / g.epsilon) + g.k2 * mt * ed_x + g.c_x * mt * s_x  # eq. (9)
+              - K1 * vx * abs(vx) / thrust_ctrl - mt * sp.acceleration[0]) + d_x * mt  # eq. (40)
+        u2 = (k1p_y * mt * sat(s_y / g.epsilon) + g.k2 * mt * ed_y + g.c_y * mt * s_y
+              - K1 * vy * abs(vy) / thrust_ctrl - mt * sp.acceleration[1]) + d_y * mt
+
+        # --- desired attitude, eq. (13), with the tilt limit of section 2.1
+        h = math.hypot(u1, u2)
+        h_max = math.sin(math.radians(g.tilt_max_deg))
+        if h > h_max:
+            u1, u2 = u1 * h_max / h, u2 * h_max / h
+        sps, cps = math.sin(psi), math.cos(psi)
+        des_phi = math.asin(max(-1.0, min(1.0, u1 * sps - u2 * cps)))
+        des_theta = math.asin(max(-1.0, min(1.0, (u1 * cps + u2 * sps) / math.cos(des_phi))))
+
+        # --- advance the observers with the model of eq. (37) and the controls applied
+        sf, cf = math.sin(phi), math.cos(phi)
+        st, ct = math.sin(theta), math.cos(theta)
+        f_x = -((sf * sps + cf * st * cps) * thrust + K1 * vx * abs(vx)) / m
+        f_y = -((-sf * cps + cf * st * sps) * thrust + K1 * vy * abs(vy)) / m
+        f_z = -((cf * ct) * thrust + K1 * vz * abs(vz)) / m + self.gravity
+        _, zx = dob_step(zx, vx, f_x, g.k_ob, dt)
+        _, zy = dob_step(zy, vy, f_y, g.k_ob, dt)
+        _, zz = dob_step(zz, vz, f_z, g.k_ob, dt)
+
+        target = AttitudeTarget(euler=(des_phi, des_theta, sp.yaw), tau_thrust=tau_t,
+                                euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
+        outputs = {"s_x": s_x, "s_y": s_y, "s_z": s_z, "d_x": d_x, "d_y": d_y, "d_z": d_z,
+                   "k1p_x": k1p_x, "k1p_y": k1p_y, "k3p_z": k3p, "u1": u1, "u2": u2}
+        return target, SmcPositionState((zx, zy, zz), True), outputs
+
+
+# --------------------------------------------------------------------------- inner loop
+
+
+@dataclass(frozen=True)
+class SmcAttitudeState:
+    """Internal state of the attitude law: roll, pitch, yaw observers' z_in (rad/s^2)."""
+
+    z_in: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    started: bool = False
+
+
+#: Roll and pitch are clamped to this for the trigonometric factors of eq. (19)-(36),
+#: which are singular at 90 deg; the tilt limit keeps real flight far below it.
+ANGLE_GUARD = math.radians(80.0)
+
+
+@dataclass(frozen=True)
+class SmcAttitudeLaw:
+    """Roll, pitch, yaw sliding-mode laws (eq. 19-36) with torque observers (eq. 41-43)."""
+
+    gains: SmcGains
+    vehicle: VehicleParams
+    name: str = "smc"
+
+    def initial_state(self) -> SmcAttitudeState:
+        return SmcAttitudeState()
+
+    def step(self, state: SmcAttitudeState, est: StateEstimate, target: AttitudeTarget, dt: float,
+             ) -> tuple[tuple[float, float, float], SmcAttitudeState, dict[str, float]]:
+        """One inner-loop step -> ((tau_P, tau_R, tau_Y), next state, logged signals)."""
+        g, v = self.gains, self.vehicle
+        Jx, Jy, Jz, K2 = v.Jx, v.Jy, v.Jz, v.K2
+        lT = v.arm_length * v.T_max
+        Qm = v.Q_max
+        p, q, r = est.rates
+        phi = max(-ANGLE_GUARD, min(ANGLE_GUARD, est.euler[0]))
+        theta = max(-ANGLE_GUARD, min(ANGLE_GUARD, est.euler[1]))
+        psi = est.euler[2]
+        if not state.started:
+            state = SmcAttitudeState((-g.k_ob * p, -g.k_ob * q, -g.k_ob * r), True)
+        zp, zq, zr = state.z_in
+        d_p, d_q, d_r = (zp + g.k_ob * p, zq + g.k_ob * q, zr + g.k_ob * r)  # eq. (42), first line
+        if not g.observers:
+            d_p = d_q = d_r = 0.0
+
+        sf, cf, tf = math.sin(phi), math.cos(phi), math.tan(phi)
+        st, ct, tt = math.sin(theta), math.cos(theta), math.tan(theta)
+        # Euler-angle rates from body rates, eq. (1)
+        phid = p + q * tt * sf + r * tt * cf
+        thetad = q * cf - r * sf
+        psid = (q * sf + r * cf) / ct
+
+        # eq. (20), (25), (30): the drift terms of phi-, theta-, psi-ddot
+        f_phi = (q * (thetad * sf / ct**2 + tt * cf * phid) + r * (thetad * cf / ct**2 - tt * sf * phid)
+                 - (Jz - Jy) / Jx * q * r - K2 / Jx * p * abs(p)
+                 - (Jx - Jz) / Jy * p * r * tt * sf - K2 / Jy * q * abs(q) * tt * sf
+                 - (Jy - Jx) / Jz * p * q * tt * cf - K2 / Jz * r * abs(r) * tt * cf)
+        f_theta = (-(q * sf * phid + r * cf * phid + (Jx - Jz) / Jy * p * r * cf + K2 / Jy * q * abs(q) * cf)
+                   + (Jy - Jx) / Jz * p * q * sf + K2 / Jz * r * abs(r) * sf)
+        f_psi = (q * (cf * ct * phid + sf * st * thetad) / ct**2
+                 + r * (-sf * ct * phid + cf * st * thetad) / ct**2
+                 - cf * (Jy - Jx) / (ct * Jz) * p * q - cf * K2 / (ct * Jz) * r * abs(r)
+                 - sf * (Jx - Jz) / (ct * Jy) * p * r - sf * K2 / (ct * Jy) * q * abs(q))
+
+        des_phi, des_theta, des_psi = target.euler
+        e_phi = phi - des_phi
+        e_theta = theta - des_theta
+        e_psi = wrap_pi(psi - des_psi)
+        ed_phi = phid - target.euler_rate[0]
+        ed_theta = thetad - target.euler_rate[1]
+        ed_psi = psid - target.euler_rate[2]
+        s_phi = g.a3 * e_phi + ed_phi  # eq. (21)
+        s_theta = g.a3 * e_theta + ed_theta  # eq. (26)
+        s_psi = g.a4 * e_psi + ed_psi  # eq. (31)
+        acc_phi, acc_theta, acc_psi = target.euler_accel  # des_phi-ddot of eq. (22) etc.
+
+        # eq. (36): B; eq. (22), (27), (32) with des-ddot where the paper prints des
+        b1 = g.k5 * sat(s_phi / g.epsilon) + g.k6 * ed_phi + Jx / (2 * SQRT2 * lT) * (f_phi - acc_phi)
+        b2 = (g.k5 * sat(s_theta / g.epsilon) + g.k6 * ed_theta) / cf \
+            + Jy / (cf * 2 * SQRT2 * lT) * (f_theta - acc_theta)
+        b3 = -(ct / cf) * (g.k7 * sat(s_psi / g.epsilon) + g.k8 * ed_psi) \
+            - Jz * ct / (4 * Qm * cf) * (f_psi - acc_psi)
+        # eq. (34)-(35): A [tau_R, tau_P, tau_Y] = B; A is block upper-triangular, its
+        # lower 2x2 block has determinant 1 + tan(phi)^2 > 0, so solve it directly.
+        a12 = Jx / Jy * tt * sf
+        a13 = -4 * Jx * Qm * tt * cf / (2 * SQRT2 * Jz * lT)
+        a23 = 4 * Jy * Qm * tf / (2 * SQRT2 * Jz * lT)
+        a32 = -2 * SQRT2 * Jz * lT * tf / (4 * Jy * Qm)
+        det = 1.0 - a23 * a32
+        tau_p = (b2 - a23 * b3) / det
+        tau_y = (b3 - a32 * b2) / det
+        tau_r = b1 - a12 * tau_p - a13 * tau_y
+
+        # observer feedback: eq. (43) for pitch, and by analogy roll and yaw, each
+        # with the sign of its own input gain (r-dot = +4 Qmax tau_Y / Jz)
+        tau_r += d_p * Jx / (2 * SQRT2 * lT)
+        tau_p += d_q * Jy / (2 * SQRT2 * lT)
+        tau_y -= d_r * Jz / (4 * Qm)
+        tau_p = min(TAU_MAX[1], max(TAU_MIN[1], tau_p))
+        tau_r = min(TAU_MAX[2], max(TAU_MIN[2], tau_r))
+        tau_y = min(TAU_MAX[3], max(TAU_MIN[3], tau_y))
+
+        # observers: model angular accelerations of eq. (1)/(41) with the applied controls
+        f_p = (-2 * SQRT2 * lT * tau_r - q * r * (Jz - Jy) - K2 * p * abs(p)) / Jx
+        f_q = (-2 * SQRT2 * lT * tau_p - p * r * (Jx - Jz) - K2 * q * abs(q)) / Jy
+        f_r = (4 * Qm * tau_y - p * q * (Jy - Jx) - K2 * r * abs(r)) / Jz
+        _, zp = dob_step(zp, p, f_p, g.k_ob, dt)
+        _, zq = dob_step(zq, q, f_q, g.k_ob, dt)
+        _, zr = dob_step(zr, r, f_r, g.k_ob, dt)
+
+        outputs = {"s_phi": s_phi, "s_theta": s_theta, "s_psi": s_psi,
+                   "d_p": d_p, "d_q": d_q, "d_r": d_r}
+        return (tau_p, tau_r, tau_y), SmcAttitudeState((zp, zq, zr), True), outputs
+
+
+def smc_controller(gains: SmcGains, vehicle: VehicleParams, gravity: float):
+    """The paper's full SMC: position law + attitude law (Figure 5)."""
+    from .base import CascadeController
+
+    return CascadeController(SmcPositionLaw(gains, vehicle, gravity), SmcAttitudeLaw(gains, vehicle), name="smc")
+
+
+SMC_GAIN_NAMES = tuple(f.name for f in fields(SmcGains))

@@ -1,0 +1,47 @@
+"""A flat ground at z = 0 (NED), so a vehicle can sit, take off and land.
+
+Eq. (1) has no ground; the paper's flights start at z = 0 with the controller
+already holding it there. The simulators (in-process and fake vehicle) apply
+this contact after each integration step so that a vehicle with less than
+hover thrust rests on the ground instead of falling through it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["apply_ground", "on_ground"]
+
+
+def on_ground(state: np.ndarray, ground_z: float = 0.0, tol: float = 1e-6) -> bool:
+    """True when the vehicle is at (or below) the ground height ``ground_z`` (m, NED)."""
+    return bool(state[2] >= ground_z - tol)
+
+
+def apply_ground(state: np.ndarray, ground_z: float = 0.0) -> np.ndarray:
+    """Resolve ground contact: a vehicle below ``ground_z`` rests on it.
+
+    Below ground and moving down, the vehicle is put back on the ground with no
+    velocity, level, with no body rates (an inelastic landing with friction).
+    Moving up (taking off), it is left alone.
+
+    Parameters
+    ----------
+    state : numpy.ndarray, shape (12,)
+        See :mod:`px4_smc.model.dynamics`.
+    ground_z : float
+        Ground height, NED (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``state`` itself when airborne, a corrected copy otherwise.
+    """
+    if state[2] < ground_z or state[5] < 0.0:
+        return state
+    s = state.copy()
+    s[2] = ground_z
+    s[3:6] = 0.0
+    s[6:8] = 0.0
+    s[9:12] = 0.0
+    return s

@@ -1,0 +1,207 @@
+"""The closed loop in-process: plant + (sensors + estimator) + controller, seeded.
+
+This is the one simulation loop of the project (the paper's Simulink stage
+with ``estimator: truth``, its PX4 stage with ``estimator: ekf``). The plant
+runs at ``simulation.physics_rate`` (RK4, 1 kHz), the controller at
+``simulation.control_rate`` with a zero-order hold on its motor commands.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from .estimate import StateEstimate, estimate_from_state
+from .model.dynamics import initial_state, rk4_step
+from .model.ground import apply_ground
+from .model.mixer import motors_from_virtual
+from .model.wind import WindModel, gust_step
+from .params import Config
+from .scenarios import Scenario, reference
+
+__all__ = ["SimResult", "simulate", "DIVERGENCE_LIMIT"]
+
+#: A flight is stopped as diverged when the vehicle is farther than this (m)
+#: from the origin, or its state stops being finite.
+DIVERGENCE_LIMIT = 1000.0
+
+
+@dataclass
+class SimResult:
+    """Time series of one flight, sampled at every control step.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (N,)
+        Time (s).
+    state : numpy.ndarray, shape (N, 12)
+        True state (see :mod:`px4_smc.model.dynamics`).
+    estimate : numpy.ndarray, shape (N, 12)
+        What the controller saw, same layout.
+    setpoint : numpy.ndarray, shape (N, 4)
+        des_x, des_y, des_z (m, NED), des_psi (rad).
+    tau : numpy.ndarray, shape (N, 4)
+        [tau_T, tau_P, tau_R, tau_Y] applied.
+    target : numpy.ndarray, shape (N, 3)
+        The outer loop's des_phi, des_theta, des_psi (rad).
+    outputs : dict of numpy.ndarray
+        The controller's logged signals (surfaces, observer estimates).
+    force_dist, torque_dist, wind : numpy.ndarray, shape (N, 3)
+        The true disturbances (m/s^2 NED, rad/s^2 body) and wind (m/s NED).
+    diverged : bool
+        True when the flight was stopped early (non-finite or far away).
+    """
+
+    scenario: str
+    controller: str
+    seed: int
+    estimator: str
+    t: np.ndarray
+    state: np.ndarray
+    estimate: np.ndarray
+    setpoint: np.ndarray
+    tau: np.ndarray
+    target: np.ndarray
+    outputs: dict[str, np.ndarray]
+    force_dist: np.ndarray
+    torque_dist: np.ndarray
+    wind: np.ndarray
+    diverged: bool = False
+    extras: dict[str, Any] = field(default_factory=dict)
+
+
+def _estimate_row(est: StateEstimate) -> np.ndarray:
+    return np.concatenate([est.position, est.velocity, est.euler, est.rates])
+
+
+def simulate(
+    scenario: Scenario,
+    controller: Any,
+    cfg: Config,
+    *,
+    estimator: str | None = None,
+    seed: int | None = None,
+    duration: float | None = None,
+    estimation_factory: Callable[..., Any] | None = None,
+) -> SimResult:
+    """Fly one scenario in-process.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        References, wind and disturbances.
+    controller : object
+        Anything with ``initial_state()`` and ``step(state, est, sp, dt) ->
+        (Command, state)`` (see :mod:`px4_smc.control.base`).
+    cfg : Config
+        Tables 1-5 and the simulation section.
+    estimator : {"truth", "ekf"}, optional
+        Overrides ``cfg.simulation.estimator``.
+    seed : int, optional
+        Overrides ``cfg.simulation.seed`` (sensor noise, gusts).
+    duration : float, optional
+        Overrides the scenario's duration (s).
+
+    Returns
+    -------
+    SimResult
+    """
+    sim = cfg.simulation
+    estimator = estimator or sim.estimator
+    seed = sim.seed if seed is None else seed
+    duration = scenario.duration if duration is None else duration
+    dt = 1.0 / sim.physics_rate
+    ratio = max(1, int(round(sim.physics_rate / sim.control_rate)))
+    dt_ctrl = ratio * dt
+    n_phys = int(round(duration / dt))
+    n_ctrl = (n_phys + ratio - 1) // ratio
+
+    rng = np.random.default_rng(seed)
+    wind_model = WindModel(cfg.wind, scenario.wind)
+    gust = np.zeros(3)
+    vehicle, g = cfg.vehicle, cfg.home.gravity
+    home = (cfg.home.init_north, cfg.home.init_east, cfg.home.init_down)
+    state = initial_state(tuple(a + b for a, b in zip(home, scenario.start)))
+
+    chain = None
+    if estimator == "ekf":
+        if estimation_factory is None:
+            from .estimation import make_estimation_chain as estimation_factory  # noqa: N813
+        chain = estimation_factory(cfg, seed=seed, initial_state=state)
+    elif estimator != "truth":
+        raise ValueError(f"estimator: expected truth or ekf, got {estimator!r}")
+
+    T = np.empty(n_ctrl)
+    S = np.empty((n_ctrl, 12))
+    E = np.empty((n_ctrl, 12))
+    SP = np.empty((n_ctrl, 4))
+    TAU = np.empty((n_ctrl, 4))
+    TGT = np.empty((n_ctrl, 3))
+    FD = np.empty((n_ctrl, 3))
+    TD = np.empty((n_ctrl, 3))
+    W = np.empty((n_ctrl, 3))
+    outputs: dict[str, np.ndarray] = {}
+
+    cstate = controller.initial_state()
+    motors = np.zeros(4)
+    fd = td = wind = np.zeros(3)
+    j = 0
+    diverged = False
+    for k in range(n_phys):
+        t = k * dt
+        disturbed = not scenario.disturbances.force.is_zero or not scenario.disturbances.torque.is_zero
+        if k % ratio == 0:
+            est = estimate_from_state(t, state) if chain is None else chain.estimate(t)
+            sp = reference(scenario, t)
+            cmd, cstate = controller.step(cstate, est, sp, dt_ctrl)
+            motors = motors_from_virtual(cmd.tau, vehicle)
+            wind = wind_model.at(t, gust if wind_model.has_gust else None)
+            if disturbed:
+                fd = scenario.disturbances.force.at(t)
+                td = scenario.disturbances.torque.at(t)
+            T[j] = t
+            S[j] = state
+            E[j] = _estimate_row(est)
+            SP[j] = (*sp.position, sp.yaw)
+            TAU[j] = cmd.tau
+            TGT[j] = cmd.target.euler
+            FD[j], TD[j], W[j] = fd, td, wind
+            for name, val in cmd.outputs.items():
+                arr = outputs.get(name)
+                if arr is None:
+                    arr = outputs[name] = np.full(n_ctrl, np.nan)
+                arr[j] = val
+            j += 1
+        else:
+            wind = wind_model.at(t, gust if wind_model.has_gust else None)
+            if disturbed:
+                fd = scenario.disturbances.force.at(t)
+                td = scenario.disturbances.torque.at(t)
+        state_prev = state
+        state = apply_ground(rk4_step(state, motors, dt, vehicle, g, wind, fd, td))
+        if wind_model.has_gust:
+            gust = gust_step(gust, dt, wind_model, rng)
+        if chain is not None:
+            chain.step(t + dt, state_prev, state, motors, (wind, fd, td))
+        if not (np.all(np.isfinite(state)) and abs(state[0]) + abs(state[1]) + abs(state[2]) < DIVERGENCE_LIMIT):
+            diverged = True
+            break
+
+    def cut(a: np.ndarray) -> np.ndarray:
+        return a[:j]
+
+    name = getattr(controller, "name", type(controller).__name__)
+    return SimResult(
+        scenario=scenario.name, controller=name, seed=seed, estimator=estimator,
+        t=cut(T), state=cut(S), estimate=cut(E), setpoint=cut(SP), tau=cut(TAU), target=cut(TGT),
+        outputs={k: cut(v) for k, v in outputs.items()},
+        force_dist=cut(FD), torque_dist=cut(TD), wind=cut(W), diverged=diverged,
+    )
+
+
+def finite_or(x: float, default: float) -> float:
+    """``x`` if finite else ``default``."""
+    return x if math.isfinite(x) else default
