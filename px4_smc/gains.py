@@ -25,15 +25,20 @@ __all__ = ["GAIN_DIR", "LoadedGains", "CONTROLLERS", "load_gains", "gain_path", 
 GAIN_DIR = CONFIG_DIR / "gains"
 
 
-def _registry() -> dict[str, tuple[type, Callable[..., Any]]]:
-    from .control.pid import PidPositionGains, PidRateGains, pid_position_controller, pid_rate_controller
-    from .control.smc import SmcGains, smc_controller
+#: controller name -> (module, gains class, factory(gains, vehicle, gravity))
+_REGISTRY = {
+    "smc": ("px4_smc.control.smc", "SmcGains", "smc_controller"),
+    "pid-position": ("px4_smc.control.pid", "PidPositionGains", "pid_position_controller"),
+    "pid-rate": ("px4_smc.control.pid", "PidRateGains", "pid_rate_controller"),
+}
 
-    return {
-        "smc": (SmcGains, smc_controller),
-        "pid-position": (PidPositionGains, pid_position_controller),
-        "pid-rate": (PidRateGains, pid_rate_controller),
-    }
+
+def _lookup(name: str) -> tuple[type, Callable[..., Any]]:
+    import importlib
+
+    mod, cls, factory = _REGISTRY[name]
+    m = importlib.import_module(mod)
+    return getattr(m, cls), getattr(m, factory)
 
 
 CONTROLLERS = ("smc", "pid-position", "pid-rate")
@@ -77,12 +82,11 @@ def load_gains(path: str | os.PathLike[str], controller: str | None = None) -> L
         if k not in ("controller", "source", "gains"):
             raise ConfigError(f, str(k), "a known key (one of: controller, source, gains)", "unknown key")
     name = data.get("controller")
-    reg = _registry()
-    if name not in reg:
-        raise ConfigError(f, "controller", "one of " + ", ".join(reg), name)
+    if name not in _REGISTRY:
+        raise ConfigError(f, "controller", "one of " + ", ".join(_REGISTRY), name)
     if controller is not None and name != controller:
         raise ConfigError(f, "controller", f"gains for {controller}", name)
-    cls, _ = reg[name]
+    cls, _ = _lookup(name)
     gains = build(cls, data.get("gains"), f, "gains")
     src = data.get("source", "")
     return LoadedGains(controller=name, gains=gains, source=str(src), path=f)
@@ -95,8 +99,7 @@ def make_controller(loaded: LoadedGains, cfg: Config, allow_unstable: bool = Fal
     a violating file is refused (ConfigError naming the condition) unless
     ``allow_unstable``.
     """
-    reg = _registry()
-    _, factory = reg[loaded.controller]
+    _, factory = _lookup(loaded.controller)
     if loaded.controller == "smc":
         from .control.smc import check_stability
 

@@ -5,4 +5,8 @@ A new command is a new module here plus one line in ``REGISTRARS``.
 
 from __future__ import annotations
 
-REGISTRARS: list = []
+from . import simulate
+
+REGISTRARS: list = [
+    simulate.register,
+]

@@ -1,0 +1,101 @@
+"""``px4-smc simulate``: fly a scenario in-process and print its metrics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..cli import UserError, add_config_args, config_from_args
+from ..gains import CONTROLLERS, gain_path, load_gains, make_controller
+from ..scenarios import list_scenarios, load_scenario
+from ..scoring import format_table, score_flight
+from ..simulate import SimResult, simulate
+
+__all__ = ["register", "resolve_gains", "run_one", "write_outputs"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "simulate", help="fly a scenario in-process and print its metrics",
+        description="Fly one of the paper's scenarios on the in-process model and print "
+        "Mp, Ts, Tr, IAE, ITAE, ISE, ITSE per axis. Scenarios: " + ", ".join(list_scenarios()),
+    )
+    p.add_argument("scenario", help="scenario name (configs/scenarios) or YAML path")
+    p.add_argument("--controller", default="smc", choices=[*CONTROLLERS, "all"])
+    p.add_argument("--gains", default="tuned",
+                   help="paper | tuned | FILE (default tuned; paper if no tuned file ships)")
+    p.add_argument("--estimator", choices=["truth", "ekf"], help="override simulation.estimator")
+    p.add_argument("--seed", type=int, help="noise seed (default simulation.seed)")
+    p.add_argument("--duration", type=float, help="override the scenario's duration (s)")
+    p.add_argument("--allow-unstable-gains", action="store_true",
+                   help="fly SMC gains that break the section 2.2 stability conditions")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--out", metavar="DIR", help="write time series (CSV) and plots (PNG) here")
+    add_config_args(p)
+    p.set_defaults(func=_cmd)
+
+
+def resolve_gains(controller: str, which: str):
+    """Load ``paper``/``tuned``/path gains; ``tuned`` falls back to ``paper`` if none ship."""
+    path = gain_path(controller, which)
+    if which == "tuned" and not path.exists():
+        print(f"px4-smc: note: no tuned gains ship for {controller}; using the paper's", file=sys.stderr)
+        path = gain_path(controller, "paper")
+    if not path.exists():
+        raise UserError(f"{path}: expected a gain file for {controller}")
+    return load_gains(path, controller)
+
+
+def run_one(args: argparse.Namespace, cfg, sc, controller: str) -> tuple[dict, SimResult]:
+    loaded = resolve_gains(controller, args.gains)
+    ctl = make_controller(loaded, cfg, allow_unstable=args.allow_unstable_gains)
+    res = simulate(sc, ctl, cfg, estimator=args.estimator, seed=args.seed, duration=args.duration)
+    scored = score_flight(sc, res.t, res.state[:, 0:3], res.state[:, 8], res.setpoint,
+                          controller=controller, seed=res.seed, observers=res.outputs,
+                          force_dist=res.force_dist, torque_dist=res.torque_dist, diverged=res.diverged)
+    scored["extras"]["estimator"] = res.estimator
+    scored["extras"]["gains"] = loaded.source or loaded.path
+    return scored, res
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    cfg = config_from_args(args)
+    sc = load_scenario(args.scenario)
+    names = list(CONTROLLERS) if args.controller == "all" else [args.controller]
+    results = []
+    for name in names:
+        scored, res = run_one(args, cfg, sc, name)
+        results.append(scored)
+        if args.out:
+            write_outputs(Path(args.out), res, scored)
+    if args.json:
+        print(json.dumps(results[0] if len(results) == 1 else results, indent=2, allow_nan=False))
+    else:
+        print(format_table(results))
+    return 0
+
+
+def write_outputs(out: Path, res: SimResult, scored: dict) -> None:
+    """Write ``<scenario>_<controller>.csv``, ``.json`` and ``.png`` into ``out`` (atomically)."""
+    from ..io_util import atomic_write_text
+    from ..plots import plot_flight
+
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"{res.scenario}_{res.controller}"
+    cols = ["t", "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
+            "est_x", "est_y", "est_z", "est_vx", "est_vy", "est_vz", "est_phi", "est_theta", "est_psi",
+            "est_p", "est_q", "est_r", "des_x", "des_y", "des_z", "des_psi",
+            "tau_T", "tau_P", "tau_R", "tau_Y", "des_phi", "des_theta", "des_psi_cmd",
+            "dist_fx", "dist_fy", "dist_fz", "dist_tp", "dist_tq", "dist_tr", "wind_n", "wind_e", "wind_d",
+            *sorted(res.outputs)]
+    import numpy as np
+
+    data = np.column_stack([res.t, res.state, res.estimate, res.setpoint, res.tau, res.target,
+                            res.force_dist, res.torque_dist, res.wind,
+                            *[res.outputs[k] for k in sorted(res.outputs)]])
+    lines = [",".join(cols)] + [",".join(f"{v:.9g}" for v in row) for row in data]
+    atomic_write_text(out / f"{stem}.csv", "\n".join(lines) + "\n")
+    atomic_write_text(out / f"{stem}.json", json.dumps(scored, indent=2, allow_nan=False) + "\n")
+    plot_flight(res, out / f"{stem}.png")

@@ -1,0 +1,158 @@
+"""Score a flight of a scenario: the same numbers for in-process, MAVLink and logged flights.
+
+:func:`score_flight` takes plain time series (so a :class:`~px4_smc.simulate.SimResult`,
+a flight of the offboard node and a replayed ULog are scored by the same code)
+and returns the JSON schema of ``px4-smc simulate --json``::
+
+    {"scenario": ..., "controller": ..., "seed": ...,
+     "axes": {"x": {"overshoot_pct": ..., "settling_time_s": ..., "rise_time_s": ...,
+                    "iae": ..., "itae": ..., "ise": ..., "itse": ...}, "y": ..., "z": ..., "yaw": ...},
+     "extras": {...}}
+
+Positions are NED in m; yaw is scored in degrees (the paper's unit for Table 10).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import metrics
+from .scenarios import Scenario
+
+__all__ = ["AXES", "score_flight", "format_table", "step_axes"]
+
+AXES = ("x", "y", "z", "yaw")
+_KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "iae", "itae", "ise", "itse")
+
+
+def step_axes(sc: Scenario) -> dict[str, float]:
+    """Axes of ``sc`` whose reference is one step, with the step time (s)."""
+    out = {}
+    for ax in AXES:
+        terms = getattr(sc, ax)
+        if len(terms) == 1 and terms[0].type == "step" and terms[0].value != 0.0:
+            if ax in ("x", "y") and sc.flower is not None:
+                continue
+            out[ax] = terms[0].t0
+    return out
+
+
+def _clean(d: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: metrics.json_value(v) if isinstance(v, (float, np.floating)) else v for k, v in d.items()}
+
+
+def score_flight(
+    sc: Scenario,
+    t: np.ndarray,
+    position: np.ndarray,
+    yaw: np.ndarray,
+    setpoint: np.ndarray,
+    *,
+    controller: str = "",
+    seed: int | None = None,
+    observers: Mapping[str, np.ndarray] | None = None,
+    force_dist: np.ndarray | None = None,
+    torque_dist: np.ndarray | None = None,
+    diverged: bool = False,
+) -> dict[str, Any]:
+    """Metrics of one flight in the ``--json`` schema.
+
+    Parameters
+    ----------
+    sc : Scenario
+    t : numpy.ndarray, shape (N,)
+        Time (s) from the scenario's start.
+    position : numpy.ndarray, shape (N, 3)
+        Flown position, NED (m).
+    yaw : numpy.ndarray, shape (N,)
+        Flown yaw (rad); unwrapped here.
+    setpoint : numpy.ndarray, shape (N, 4)
+        des_x, des_y, des_z (m), des_psi (rad).
+    observers : mapping, optional
+        DOB estimates ``d_x, d_y, d_z`` (m/s^2) and ``d_p, d_q, d_r`` (rad/s^2).
+    force_dist, torque_dist : numpy.ndarray, shape (N, 3), optional
+        True disturbances, for the DOB convergence time.
+
+    Returns
+    -------
+    dict
+    """
+    t = np.asarray(t, dtype=float)
+    yaw_deg = np.degrees(np.unwrap(np.asarray(yaw, dtype=float)))
+    ref_yaw_deg = np.degrees(np.asarray(setpoint[:, 3], dtype=float))
+    flown = {"x": position[:, 0], "y": position[:, 1], "z": position[:, 2], "yaw": yaw_deg}
+    refs = {"x": setpoint[:, 0], "y": setpoint[:, 1], "z": setpoint[:, 2], "yaw": ref_yaw_deg}
+    axes: dict[str, Any] = {}
+    extras: dict[str, Any] = {"diverged": bool(diverged), "duration_s": float(t[-1]) if len(t) else 0.0}
+    if sc.metrics == "step":
+        for ax, t_step in step_axes(sc).items():
+            m = metrics.axis_metrics(t, flown[ax], refs[ax], t_step)
+            axes[ax] = _clean(m)
+    start = sc.hold_from
+    sel = t >= start
+    if sc.metrics in ("tracking", "hold") and np.any(sel):
+        for ax in AXES:
+            e = flown[ax][sel] - refs[ax][sel]
+            st = metrics.tracking_stats(e)
+            ints = metrics.error_integrals(t[sel], e, start, float(t[sel][-1]))
+            axes[ax] = _clean({**{f"err_{k}": v for k, v in st.items() if k != "n"},
+                               "iae": ints.iae, "itae": ints.itae, "ise": ints.ise, "itse": ints.itse})
+        hx, hy = float(refs["x"][sel][0]), float(refs["y"][sel][0])
+        extras["hold_radius_m"] = metrics.json_value(
+            metrics.hold_radius(t, flown["x"], flown["y"], hx, hy, start, float(t[-1])))
+    if observers is not None and sc.metrics == "hold":
+        pairs = (("d_x", force_dist, 0), ("d_y", force_dist, 1), ("d_z", force_dist, 2),
+                 ("d_p", torque_dist, 0), ("d_q", torque_dist, 1), ("d_r", torque_dist, 2))
+        for name, truth, i in pairs:
+            if truth is None or name not in observers:
+                continue
+            tr = truth[:, i]
+            nz = np.flatnonzero(np.abs(tr) > 0)
+            if len(nz) == 0:
+                continue
+            t_on = float(t[nz[0]])
+            ct = metrics.convergence_time(t, observers[name], tr, t_on, tol=0.05)
+            extras[f"dob_{name}_convergence_s"] = metrics.json_value(ct)
+            extras[f"dob_{name}_final"] = metrics.json_value(float(observers[name][-1]))
+            extras[f"dob_{name}_truth"] = float(tr[-1])
+        if "hold_radius_m" in extras:
+            tail = t >= t[-1] - 5.0
+            err = np.hypot(flown["x"][tail] - refs["x"][tail], flown["y"][tail] - refs["y"][tail])
+            extras["steady_state_error_m"] = metrics.json_value(float(np.max(err)))
+            extras["steady_state_error_z_m"] = metrics.json_value(
+                float(np.max(np.abs(flown["z"][tail] - refs["z"][tail]))))
+    return {"scenario": sc.name, "controller": controller, "seed": seed, "axes": axes, "extras": extras}
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return str(v)
+    if isinstance(v, (int, float)):
+        if not math.isfinite(v):
+            return "-"
+        return f"{v:.4g}" if abs(v) < 1e4 else f"{v:.3e}"
+    return str(v)
+
+
+def format_table(results: list[dict[str, Any]]) -> str:
+    """A plain-text metrics table of one or more scored flights."""
+    lines = []
+    for r in results:
+        lines.append(f"scenario {r['scenario']}  controller {r['controller']}  seed {r['seed']}")
+        keys: list[str] = []
+        for ax in r["axes"].values():
+            for k in ax:
+                if k not in keys and not k.startswith("window"):
+                    keys.append(k)
+        if keys:
+            lines.append("  " + "axis".ljust(6) + "".join(k.ljust(16) for k in keys))
+            for name, ax in r["axes"].items():
+                lines.append("  " + name.ljust(6) + "".join(_fmt(ax.get(k)).ljust(16) for k in keys))
+        for k, v in r["extras"].items():
+            lines.append(f"  {k}: {_fmt(v)}")
+    return "\n".join(lines)
