@@ -16,7 +16,8 @@ from dataclasses import dataclass, field, fields
 
 from ..estimate import StateEstimate
 from ..frames import wrap_pi
-from ..model.mixer import TAU_MAX, TAU_MIN
+from ..model.dynamics import VP_G, VP_JX, VP_JY, VP_JZ, VP_K1, VP_K2, VP_L, VP_M, VP_QMAX, VP_TMAX, pack_vehicle
+from ..model.mixer import _TAU_P_HI, _TAU_P_LO, _TAU_R_HI, _TAU_R_LO, _TAU_T_HI, _TAU_T_LO, _TAU_Y_HI, _TAU_Y_LO
 from ..params import VehicleParams, quantity
 from .base import AttitudeTarget, Setpoint, sat
 from .observer import dob_step
@@ -32,6 +33,8 @@ __all__ = [
     "SmcAttitudeState",
     "SmcAttitudeLaw",
     "smc_controller",
+    "pack_smc_gains",
+    "SMC_GAIN_NAMES",
 ]
 
 SQRT2 = math.sqrt(2.0)
@@ -70,6 +73,15 @@ class SmcGains:
     k_ob: float = quantity("1/s", gt=0.0, default=5.0, doc="observer gain (eq. 38)")
     observers: bool = field(default=True, metadata={"unit": "-", "doc": "feed the six DOB estimates back"})
     tilt_max_deg: float = quantity("deg", gt=0.0, le=80.0, default=50.0, doc="tilt limit (section 2.1)")
+
+SMC_GAIN_NAMES = tuple(f.name for f in fields(SmcGains))
+(G_A1, G_A2, G_K2, G_B1X, G_B2X, G_B1Y, G_B2Y, G_CX, G_CY, G_B3, G_B4, G_A3, G_K5, G_K6, G_A4, G_K7, G_K8,
+ G_K4, G_EPS, G_K1, G_K3, G_KOB, G_OBS, G_TILT) = range(len(SMC_GAIN_NAMES))
+
+
+def pack_smc_gains(g: SmcGains) -> tuple[float, ...]:
+    """The gains as the plain tuple the scalar kernels take (order of the fields; observers as 1.0 / 0.0)."""
+    return tuple(float(getattr(g, n)) for n in SMC_GAIN_NAMES)
 
 
 @dataclass(frozen=True)
@@ -200,72 +212,96 @@ class SmcPositionLaw:
         (AttitudeTarget, SmcPositionState, dict)
             des_phi, des_theta, des_psi and tau_T; next state; logged signals.
         """
-        g, v = self.gains, self.vehicle
-        m, K1, Tmax = v.mass, v.K1, v.T_max
-        x, y, z = est.position
-        vx, vy, vz = est.velocity
-        phi, theta, psi = est.euler
-        if not state.started:  # start each observer at d_ob = 0 for the current velocity
-            state = SmcPositionState((-g.k_ob * vx, -g.k_ob * vy, -g.k_ob * vz), True)
+        x, y, z = (float(c) for c in est.position)
+        vx, vy, vz = (float(c) for c in est.velocity)
+        phi, theta, psi = (float(c) for c in est.euler)
         zx, zy, zz = state.z_in
-        d_x, d_y, d_z = (zx + g.k_ob * vx, zy + g.k_ob * vy, zz + g.k_ob * vz)  # eq. (38)
-        if not g.observers:
-            d_x = d_y = d_z = 0.0
-
-        cc = math.cos(phi) * math.cos(theta)
-        cc = max(cc, math.cos(math.radians(80.0)))  # guard the 1/(cos phi cos theta) of eq. (16)
-
-        # --- altitude, eq. (14)-(18)
-        e_z = z - sp.position[2]
-        ed_z = vz - sp.velocity[2]
-        s_z = g.a2 * e_z + ed_z  # eq. (15)
-        k3p = _adaptive_gain(g.k3, g.b3, g.b4, e_z, ed_z)  # eq. (17)
-        tau_t = (m / (4.0 * cc * Tmax) * k3p * sat(s_z / g.epsilon)  # eq. (16)
-                 + g.k4 * ed_z / cc
-                 + (-K1 * vz * abs(vz) + m * self.gravity - m * sp.acceleration[2]) / (4.0 * Tmax * cc)
-                 + 1.0)
-        tau_t += d_z * m / (4.0 * Tmax * cc)  # observer feedback, as eq. (40) for z
-        tau_t = min(TAU_MAX[0], max(TAU_MIN[0], tau_t))
-        thrust = Tmax * (4.0 * tau_t - 4.0)  # eq. (5)
-        thrust_ctrl = max(thrust, 0.05 * 4.0 * Tmax)  # the x/y laws divide by Thrust
-
-        # --- x and y, eq. (6)-(12), with observer feedback eq. (40)
-        e_x, ed_x = x - sp.position[0], vx - sp.velocity[0]
-        e_y, ed_y = y - sp.position[1], vy - sp.velocity[1]
-        s_x = g.a1 * e_x + ed_x  # eq. (7)
-        s_y = g.a1 * e_y + ed_y
-        k1p_x = _adaptive_gain(g.k1, g.b1x, g.b2x, e_x, ed_x)  # eq. (10)
-        k1p_y = _adaptive_gain(g.k1, g.b1y, g.b2y, e_y, ed_y)
-        mt = m / thrust_ctrl
-        u1 = (k1p_x * mt * sat(s_x / g.epsilon) + g.k2 * mt * ed_x + g.c_x * mt * s_x  # eq. (9)
-              - K1 * vx * abs(vx) / thrust_ctrl - mt * sp.acceleration[0]) + d_x * mt  # eq. (40)
-        u2 = (k1p_y * mt * sat(s_y / g.epsilon) + g.k2 * mt * ed_y + g.c_y * mt * s_y
-              - K1 * vy * abs(vy) / thrust_ctrl - mt * sp.acceleration[1]) + d_y * mt
-
-        # --- desired attitude, eq. (13), with the tilt limit of section 2.1
-        h = math.hypot(u1, u2)
-        h_max = math.sin(math.radians(g.tilt_max_deg))
-        if h > h_max:
-            u1, u2 = u1 * h_max / h, u2 * h_max / h
-        sps, cps = math.sin(psi), math.cos(psi)
-        des_phi = math.asin(max(-1.0, min(1.0, u1 * sps - u2 * cps)))
-        des_theta = math.asin(max(-1.0, min(1.0, (u1 * cps + u2 * sps) / math.cos(des_phi))))
-
-        # --- advance the observers with the model of eq. (37) and the controls applied
-        sf, cf = math.sin(phi), math.cos(phi)
-        st, ct = math.sin(theta), math.cos(theta)
-        f_x = -((sf * sps + cf * st * cps) * thrust + K1 * vx * abs(vx)) / m
-        f_y = -((-sf * cps + cf * st * sps) * thrust + K1 * vy * abs(vy)) / m
-        f_z = -((cf * ct) * thrust + K1 * vz * abs(vz)) / m + self.gravity
-        _, zx = dob_step(zx, vx, f_x, g.k_ob, dt)
-        _, zy = dob_step(zy, vy, f_y, g.k_ob, dt)
-        _, zz = dob_step(zz, vz, f_z, g.k_ob, dt)
-
+        (des_phi, des_theta, tau_t, zx, zy, zz, s_x, s_y, s_z, d_x, d_y, d_z, k1p_x, k1p_y, k3p, u1, u2,
+         ) = _smc_position_kernel(
+            pack_smc_gains(self.gains), pack_vehicle(self.vehicle, self.gravity),
+            zx, zy, zz, state.started, x, y, z, vx, vy, vz, phi, theta, psi,
+            float(sp.position[0]), float(sp.position[1]), float(sp.position[2]),
+            float(sp.velocity[0]), float(sp.velocity[1]), float(sp.velocity[2]),
+            float(sp.acceleration[0]), float(sp.acceleration[1]), float(sp.acceleration[2]), float(dt))
         target = AttitudeTarget(euler=(des_phi, des_theta, sp.yaw), tau_thrust=tau_t,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         outputs = {"s_x": s_x, "s_y": s_y, "s_z": s_z, "d_x": d_x, "d_y": d_y, "d_z": d_z,
                    "k1p_x": k1p_x, "k1p_y": k1p_y, "k3p_z": k3p, "u1": u1, "u2": u2}
         return target, SmcPositionState((zx, zy, zz), True), outputs
+
+
+def _smc_position_kernel(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, theta, psi,
+                         px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt):
+    """The outer loop in scalar form: x/y (eq. 6-13), z (eq. 14-18), x/y/z observers (eq. 37-40).
+
+    Plain floats in and out (``gk`` = :func:`pack_smc_gains`, ``vp`` =
+    :func:`px4_smc.model.dynamics.pack_vehicle`), so :class:`SmcPositionLaw`
+    and the compiled fast rollout run this same function.
+
+    Returns
+    -------
+    tuple of 17 floats
+        (des_phi, des_theta, tau_T, z_in x, y, z at t + dt, s_x, s_y, s_z, d_x, d_y, d_z,
+        k1p_x, k1p_y, k3p_z, u1, u2).
+    """
+    a1, a2, k2 = gk[G_A1], gk[G_A2], gk[G_K2]
+    k4, k_ob, eps = gk[G_K4], gk[G_KOB], gk[G_EPS]
+    m, K1, Tmax, gravity = vp[VP_M], vp[VP_K1], vp[VP_TMAX], vp[VP_G]
+    if not started:  # start each observer at d_ob = 0 for the current velocity
+        zx, zy, zz = -k_ob * vx, -k_ob * vy, -k_ob * vz
+    d_x, d_y, d_z = (zx + k_ob * vx, zy + k_ob * vy, zz + k_ob * vz)  # eq. (38)
+    if gk[G_OBS] == 0.0:
+        d_x = d_y = d_z = 0.0
+
+    cc = math.cos(phi) * math.cos(theta)
+    cc = max(cc, math.cos(math.radians(80.0)))  # guard the 1/(cos phi cos theta) of eq. (16)
+
+    # --- altitude, eq. (14)-(18)
+    e_z = z - pz
+    ed_z = vz - pvz
+    s_z = a2 * e_z + ed_z  # eq. (15)
+    k3p = _adaptive_gain(gk[G_K3], gk[G_B3], gk[G_B4], e_z, ed_z)  # eq. (17)
+    tau_t = (m / (4.0 * cc * Tmax) * k3p * sat(s_z / eps)  # eq. (16)
+             + k4 * ed_z / cc
+             + (-K1 * vz * abs(vz) + m * gravity - m * paz) / (4.0 * Tmax * cc)
+             + 1.0)
+    tau_t += d_z * m / (4.0 * Tmax * cc)  # observer feedback, as eq. (40) for z
+    tau_t = min(_TAU_T_HI, max(_TAU_T_LO, tau_t))
+    thrust = Tmax * (4.0 * tau_t - 4.0)  # eq. (5)
+    thrust_ctrl = max(thrust, 0.05 * 4.0 * Tmax)  # the x/y laws divide by Thrust
+
+    # --- x and y, eq. (6)-(12), with observer feedback eq. (40)
+    e_x, ed_x = x - px, vx - pvx
+    e_y, ed_y = y - py, vy - pvy
+    s_x = a1 * e_x + ed_x  # eq. (7)
+    s_y = a1 * e_y + ed_y
+    k1p_x = _adaptive_gain(gk[G_K1], gk[G_B1X], gk[G_B2X], e_x, ed_x)  # eq. (10)
+    k1p_y = _adaptive_gain(gk[G_K1], gk[G_B1Y], gk[G_B2Y], e_y, ed_y)
+    mt = m / thrust_ctrl
+    u1 = (k1p_x * mt * sat(s_x / eps) + k2 * mt * ed_x + gk[G_CX] * mt * s_x  # eq. (9)
+          - K1 * vx * abs(vx) / thrust_ctrl - mt * pax) + d_x * mt  # eq. (40)
+    u2 = (k1p_y * mt * sat(s_y / eps) + k2 * mt * ed_y + gk[G_CY] * mt * s_y
+          - K1 * vy * abs(vy) / thrust_ctrl - mt * pay) + d_y * mt
+
+    # --- desired attitude, eq. (13), with the tilt limit of section 2.1
+    h = math.hypot(u1, u2)
+    h_max = math.sin(math.radians(gk[G_TILT]))
+    if h > h_max:
+        u1, u2 = u1 * h_max / h, u2 * h_max / h
+    sps, cps = math.sin(psi), math.cos(psi)
+    des_phi = math.asin(max(-1.0, min(1.0, u1 * sps - u2 * cps)))
+    des_theta = math.asin(max(-1.0, min(1.0, (u1 * cps + u2 * sps) / math.cos(des_phi))))
+
+    # --- advance the observers with the model of eq. (37) and the controls applied
+    sf, cf = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
+    f_x = -((sf * sps + cf * st * cps) * thrust + K1 * vx * abs(vx)) / m
+    f_y = -((-sf * cps + cf * st * sps) * thrust + K1 * vy * abs(vy)) / m
+    f_z = -((cf * ct) * thrust + K1 * vz * abs(vz)) / m + gravity
+    _, zx = dob_step(zx, vx, f_x, k_ob, dt)
+    _, zy = dob_step(zy, vy, f_y, k_ob, dt)
+    _, zz = dob_step(zz, vz, f_z, k_ob, dt)
+    return (des_phi, des_theta, tau_t, zx, zy, zz, s_x, s_y, s_z, d_x, d_y, d_z, k1p_x, k1p_y, k3p, u1, u2)
 
 
 # --------------------------------------------------------------------------- inner loop
@@ -298,89 +334,134 @@ class SmcAttitudeLaw:
     def step(self, state: SmcAttitudeState, est: StateEstimate, target: AttitudeTarget, dt: float,
              ) -> tuple[tuple[float, float, float], SmcAttitudeState, dict[str, float]]:
         """One inner-loop step -> ((tau_P, tau_R, tau_Y), next state, logged signals)."""
-        g, v = self.gains, self.vehicle
-        Jx, Jy, Jz, K2 = v.Jx, v.Jy, v.Jz, v.K2
-        lT = v.arm_length * v.T_max
-        Qm = v.Q_max
-        p, q, r = est.rates
-        phi = max(-ANGLE_GUARD, min(ANGLE_GUARD, est.euler[0]))
-        theta = max(-ANGLE_GUARD, min(ANGLE_GUARD, est.euler[1]))
-        psi = est.euler[2]
-        if not state.started:
-            state = SmcAttitudeState((-g.k_ob * p, -g.k_ob * q, -g.k_ob * r), True)
+        p, q, r = (float(c) for c in est.rates)
+        phi, theta, psi = (float(c) for c in est.euler)
         zp, zq, zr = state.z_in
-        d_p, d_q, d_r = (zp + g.k_ob * p, zq + g.k_ob * q, zr + g.k_ob * r)  # eq. (42), first line
-        if not g.observers:
-            d_p = d_q = d_r = 0.0
-
-        sf, cf, tf = math.sin(phi), math.cos(phi), math.tan(phi)
-        st, ct, tt = math.sin(theta), math.cos(theta), math.tan(theta)
-        # Euler-angle rates from body rates, eq. (1)
-        phid = p + q * tt * sf + r * tt * cf
-        thetad = q * cf - r * sf
-        psid = (q * sf + r * cf) / ct
-
-        # eq. (20), (25), (30): the drift terms of phi-, theta-, psi-ddot
-        f_phi = (q * (thetad * sf / ct**2 + tt * cf * phid) + r * (thetad * cf / ct**2 - tt * sf * phid)
-                 - (Jz - Jy) / Jx * q * r - K2 / Jx * p * abs(p)
-                 - (Jx - Jz) / Jy * p * r * tt * sf - K2 / Jy * q * abs(q) * tt * sf
-                 - (Jy - Jx) / Jz * p * q * tt * cf - K2 / Jz * r * abs(r) * tt * cf)
-        f_theta = (-(q * sf * phid + r * cf * phid + (Jx - Jz) / Jy * p * r * cf + K2 / Jy * q * abs(q) * cf)
-                   + (Jy - Jx) / Jz * p * q * sf + K2 / Jz * r * abs(r) * sf)
-        f_psi = (q * (cf * ct * phid + sf * st * thetad) / ct**2
-                 + r * (-sf * ct * phid + cf * st * thetad) / ct**2
-                 - cf * (Jy - Jx) / (ct * Jz) * p * q - cf * K2 / (ct * Jz) * r * abs(r)
-                 - sf * (Jx - Jz) / (ct * Jy) * p * r - sf * K2 / (ct * Jy) * q * abs(q))
-
-        des_phi, des_theta, des_psi = target.euler
-        e_phi = phi - des_phi
-        e_theta = theta - des_theta
-        e_psi = wrap_pi(psi - des_psi)
-        ed_phi = phid - target.euler_rate[0]
-        ed_theta = thetad - target.euler_rate[1]
-        ed_psi = psid - target.euler_rate[2]
-        s_phi = g.a3 * e_phi + ed_phi  # eq. (21)
-        s_theta = g.a3 * e_theta + ed_theta  # eq. (26)
-        s_psi = g.a4 * e_psi + ed_psi  # eq. (31)
-        acc_phi, acc_theta, acc_psi = target.euler_accel  # des_phi-ddot of eq. (22) etc.
-
-        # eq. (36): B; eq. (22), (27), (32) with des-ddot where the paper prints des
-        b1 = g.k5 * sat(s_phi / g.epsilon) + g.k6 * ed_phi + Jx / (2 * SQRT2 * lT) * (f_phi - acc_phi)
-        b2 = (g.k5 * sat(s_theta / g.epsilon) + g.k6 * ed_theta) / cf \
-            + Jy / (cf * 2 * SQRT2 * lT) * (f_theta - acc_theta)
-        b3 = -(ct / cf) * (g.k7 * sat(s_psi / g.epsilon) + g.k8 * ed_psi) \
-            - Jz * ct / (4 * Qm * cf) * (f_psi - acc_psi)
-        # eq. (34)-(35): A [tau_R, tau_P, tau_Y] = B; A is block upper-triangular, its
-        # lower 2x2 block has determinant 1 + tan(phi)^2 > 0, so solve it directly.
-        a12 = Jx / Jy * tt * sf
-        a13 = -4 * Jx * Qm * tt * cf / (2 * SQRT2 * Jz * lT)
-        a23 = 4 * Jy * Qm * tf / (2 * SQRT2 * Jz * lT)
-        a32 = -2 * SQRT2 * Jz * lT * tf / (4 * Jy * Qm)
-        det = 1.0 - a23 * a32
-        tau_p = (b2 - a23 * b3) / det
-        tau_y = (b3 - a32 * b2) / det
-        tau_r = b1 - a12 * tau_p - a13 * tau_y
-
-        # observer feedback: eq. (43) for pitch, and by analogy roll and yaw, each
-        # with the sign of its own input gain (r-dot = +4 Qmax tau_Y / Jz)
-        tau_r += d_p * Jx / (2 * SQRT2 * lT)
-        tau_p += d_q * Jy / (2 * SQRT2 * lT)
-        tau_y -= d_r * Jz / (4 * Qm)
-        tau_p = min(TAU_MAX[1], max(TAU_MIN[1], tau_p))
-        tau_r = min(TAU_MAX[2], max(TAU_MIN[2], tau_r))
-        tau_y = min(TAU_MAX[3], max(TAU_MIN[3], tau_y))
-
-        # observers: model angular accelerations of eq. (1)/(41) with the applied controls
-        f_p = (-2 * SQRT2 * lT * tau_r - q * r * (Jz - Jy) - K2 * p * abs(p)) / Jx
-        f_q = (-2 * SQRT2 * lT * tau_p - p * r * (Jx - Jz) - K2 * q * abs(q)) / Jy
-        f_r = (4 * Qm * tau_y - p * q * (Jy - Jx) - K2 * r * abs(r)) / Jz
-        _, zp = dob_step(zp, p, f_p, g.k_ob, dt)
-        _, zq = dob_step(zq, q, f_q, g.k_ob, dt)
-        _, zr = dob_step(zr, r, f_r, g.k_ob, dt)
-
+        des = target.euler
+        rate = target.euler_rate
+        acc = target.euler_accel
+        (tau_p, tau_r, tau_y, zp, zq, zr, s_phi, s_theta, s_psi, d_p, d_q, d_r) = _smc_attitude_kernel(
+            pack_smc_gains(self.gains), pack_vehicle(self.vehicle, 0.0), zp, zq, zr, state.started,
+            p, q, r, phi, theta, psi, float(des[0]), float(des[1]), float(des[2]),
+            float(rate[0]), float(rate[1]), float(rate[2]), float(acc[0]), float(acc[1]), float(acc[2]),
+            float(dt))
         outputs = {"s_phi": s_phi, "s_theta": s_theta, "s_psi": s_psi,
                    "d_p": d_p, "d_q": d_q, "d_r": d_r}
         return (tau_p, tau_r, tau_y), SmcAttitudeState((zp, zq, zr), True), outputs
+
+
+def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
+                         des_phi, des_theta, des_psi, rate_phi, rate_theta, rate_psi,
+                         acc_phi, acc_theta, acc_psi, dt):
+    """The inner loop in scalar form: roll, pitch, yaw (eq. 19-36) with torque observers (eq. 41-43).
+
+    Plain floats in and out, so :class:`SmcAttitudeLaw` and the compiled fast
+    rollout run this same function.
+
+    Returns
+    -------
+    tuple of 12 floats
+        (tau_P, tau_R, tau_Y, z_in p, q, r at t + dt, s_phi, s_theta, s_psi, d_p, d_q, d_r).
+    """
+    Jx, Jy, Jz, K2 = vp[VP_JX], vp[VP_JY], vp[VP_JZ], vp[VP_K2]
+    lT = vp[VP_L] * vp[VP_TMAX]
+    Qm = vp[VP_QMAX]
+    a3, k5, k6 = gk[G_A3], gk[G_K5], gk[G_K6]
+    a4, k7, k8 = gk[G_A4], gk[G_K7], gk[G_K8]
+    k_ob, eps = gk[G_KOB], gk[G_EPS]
+    phi = max(-ANGLE_GUARD, min(ANGLE_GUARD, phi))
+    theta = max(-ANGLE_GUARD, min(ANGLE_GUARD, theta))
+    if not started:
+        zp, zq, zr = -k_ob * p, -k_ob * q, -k_ob * r
+    d_p, d_q, d_r = (zp + k_ob * p, zq + k_ob * q, zr + k_ob * r)  # eq. (42), first line
+    if gk[G_OBS] == 0.0:
+        d_p = d_q = d_r = 0.0
+
+    sf, cf, tf = math.sin(phi), math.cos(phi), math.tan(phi)
+    st, ct, tt = math.sin(theta), math.cos(theta), math.tan(theta)
+    # Euler-angle rates from body rates, eq. (1)
+    phid = p + q * tt * sf + r * tt * cf
+    thetad = q * cf - r * sf
+    psid = (q * sf + r * cf) / ct
+
+    # eq. (20), (25), (30): the drift terms of phi-, theta-, psi-ddot
+    f_phi = (q * (thetad * sf / ct**2 + tt * cf * phid) + r * (thetad * cf / ct**2 - tt * sf * phid)
+             - (Jz - Jy) / Jx * q * r - K2 / Jx * p * abs(p)
+             - (Jx - Jz) / Jy * p * r * tt * sf - K2 / Jy * q * abs(q) * tt * sf
+             - (Jy - Jx) / Jz * p * q * tt * cf - K2 / Jz * r * abs(r) * tt * cf)
+    f_theta = (-(q * sf * phid + r * cf * phid + (Jx - Jz) / Jy * p * r * cf + K2 / Jy * q * abs(q) * cf)
+               + (Jy - Jx) / Jz * p * q * sf + K2 / Jz * r * abs(r) * sf)
+    f_psi = (q * (cf * ct * phid + sf * st * thetad) / ct**2
+             + r * (-sf * ct * phid + cf * st * thetad) / ct**2
+             - cf * (Jy - Jx) / (ct * Jz) * p * q - cf * K2 / (ct * Jz) * r * abs(r)
+             - sf * (Jx - Jz) / (ct * Jy) * p * r - sf * K2 / (ct * Jy) * q * abs(q))
+
+    e_phi = phi - des_phi
+    e_theta = theta - des_theta
+    e_psi = wrap_pi(psi - des_psi)
+    ed_phi = phid - rate_phi
+    ed_theta = thetad - rate_theta
+    ed_psi = psid - rate_psi
+    s_phi = a3 * e_phi + ed_phi  # eq. (21)
+    s_theta = a3 * e_theta + ed_theta  # eq. (26)
+    s_psi = a4 * e_psi + ed_psi  # eq. (31)
+    # acc_*: des_phi-ddot of eq. (22) etc.
+
+    # eq. (36): B; eq. (22), (27), (32) with des-ddot where the paper prints des
+    b1 = k5 * sat(s_phi / eps) + k6 * ed_phi + Jx / (2 * SQRT2 * lT) * (f_phi - acc_phi)
+    b2 = (k5 * sat(s_theta / eps) + k6 * ed_theta) / cf \
+        + Jy / (cf * 2 * SQRT2 * lT) * (f_theta - acc_theta)
+    b3 = -(ct / cf) * (k7 * sat(s_psi / eps) + k8 * ed_psi) \
+        - Jz * ct / (4 * Qm * cf) * (f_psi - acc_psi)
+    # eq. (34)-(35): A [tau_R, tau_P, tau_Y] = B; A is block upper-triangular, its
+    # lower 2x2 block has determinant 1 + tan(phi)^2 > 0, so solve it directly.
+    a12 = Jx / Jy * tt * sf
+    a13 = -4 * Jx * Qm * tt * cf / (2 * SQRT2 * Jz * lT)
+    a23 = 4 * Jy * Qm * tf / (2 * SQRT2 * Jz * lT)
+    a32 = -2 * SQRT2 * Jz * lT * tf / (4 * Jy * Qm)
+    det = 1.0 - a23 * a32
+    tau_p = (b2 - a23 * b3) / det
+    tau_y = (b3 - a32 * b2) / det
+    tau_r = b1 - a12 * tau_p - a13 * tau_y
+
+    # observer feedback: eq. (43) for pitch, and by analogy roll and yaw, each
+    # with the sign of its own input gain (r-dot = +4 Qmax tau_Y / Jz)
+    tau_r += d_p * Jx / (2 * SQRT2 * lT)
+    tau_p += d_q * Jy / (2 * SQRT2 * lT)
+    tau_y -= d_r * Jz / (4 * Qm)
+    tau_p = min(_TAU_P_HI, max(_TAU_P_LO, tau_p))
+    tau_r = min(_TAU_R_HI, max(_TAU_R_LO, tau_r))
+    tau_y = min(_TAU_Y_HI, max(_TAU_Y_LO, tau_y))
+
+    # observers: model angular accelerations of eq. (1)/(41) with the applied controls
+    f_p = (-2 * SQRT2 * lT * tau_r - q * r * (Jz - Jy) - K2 * p * abs(p)) / Jx
+    f_q = (-2 * SQRT2 * lT * tau_p - p * r * (Jx - Jz) - K2 * q * abs(q)) / Jy
+    f_r = (4 * Qm * tau_y - p * q * (Jy - Jx) - K2 * r * abs(r)) / Jz
+    _, zp = dob_step(zp, p, f_p, k_ob, dt)
+    _, zq = dob_step(zq, q, f_q, k_ob, dt)
+    _, zr = dob_step(zr, r, f_r, k_ob, dt)
+    return (tau_p, tau_r, tau_y, zp, zq, zr, s_phi, s_theta, s_psi, d_p, d_q, d_r)
+
+
+def _smc_kernel(gk, vp, cs, est, sp, dt):
+    """Figure 5 in scalar form: position kernel then attitude kernel, as :class:`CascadeController`.
+
+    For the compiled rollout. ``cs`` is the 8-float controller state (z_in x, y,
+    z, started, z_in p, q, r, started), updated in place; ``est`` the 12-state
+    seen; ``sp`` (x, y, z, vx, vy, vz, ax, ay, az, yaw, yaw_rate, yaw_accel).
+    Returns the clipped (tau_T, tau_P, tau_R, tau_Y).
+    """
+    o = _smc_position_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0,
+                             est[0], est[1], est[2], est[3], est[4], est[5], est[6], est[7], est[8],
+                             sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
+    i = _smc_attitude_kernel(gk, vp, cs[4], cs[5], cs[6], cs[7] != 0.0,
+                             est[9], est[10], est[11], est[6], est[7], est[8],
+                             o[0], o[1], sp[9], 0.0, 0.0, sp[10], 0.0, 0.0, sp[11], dt)
+    cs[0], cs[1], cs[2], cs[3] = o[3], o[4], o[5], 1.0
+    cs[4], cs[5], cs[6], cs[7] = i[3], i[4], i[5], 1.0
+    # CascadeController clips the assembled command once more
+    return (min(max(o[2], _TAU_T_LO), _TAU_T_HI), min(max(i[0], _TAU_P_LO), _TAU_P_HI),
+            min(max(i[1], _TAU_R_LO), _TAU_R_HI), min(max(i[2], _TAU_Y_LO), _TAU_Y_HI))
 
 
 def smc_controller(gains: SmcGains, vehicle: VehicleParams, gravity: float):
@@ -389,5 +470,3 @@ def smc_controller(gains: SmcGains, vehicle: VehicleParams, gravity: float):
 
     return CascadeController(SmcPositionLaw(gains, vehicle, gravity), SmcAttitudeLaw(gains, vehicle), name="smc")
 
-
-SMC_GAIN_NAMES = tuple(f.name for f in fields(SmcGains))

@@ -46,6 +46,9 @@ PWM_PER_TAU = 1000.0
 #: Section 2.1 ranges of [tau_T, tau_P, tau_R, tau_Y].
 TAU_MIN = np.array([1.0, -0.05, -0.05, -0.1])
 TAU_MAX = np.array([2.0, 0.05, 0.05, 0.1])
+# the same ranges as plain floats, for the scalar kernels
+_TAU_T_LO, _TAU_P_LO, _TAU_R_LO, _TAU_Y_LO = (float(x) for x in TAU_MIN)
+_TAU_T_HI, _TAU_P_HI, _TAU_R_HI, _TAU_Y_HI = (float(x) for x in TAU_MAX)
 
 
 def clip_virtual(tau: np.ndarray) -> np.ndarray:
@@ -56,6 +59,36 @@ def clip_virtual(tau: np.ndarray) -> np.ndarray:
 def pwm_from_virtual(tau: np.ndarray) -> np.ndarray:
     """Eq. (4), first half: PWM (us) of motors 1-4 from the virtual controls."""
     return PWM_PER_TAU * (MIX @ np.asarray(tau, dtype=float))
+
+
+def _mixer_kernel(tau_t: float, tau_p: float, tau_r: float, tau_y: float,
+                  pwm_min: float, pwm_max: float, clip: bool) -> tuple[float, float, float, float]:
+    """Eq. (4) in scalar form: virtual controls -> normalised motor commands (v1, v2, v3, v4).
+
+    Plain floats in and out so the same function runs in Python and compiled
+    (the fast rollout of :mod:`px4_smc.tuning.rollout` jit-compiles it).
+    """
+    if clip:  # section 2.1 ranges
+        tau_t = min(max(tau_t, _TAU_T_LO), _TAU_T_HI)
+        tau_p = min(max(tau_p, _TAU_P_LO), _TAU_P_HI)
+        tau_r = min(max(tau_r, _TAU_R_LO), _TAU_R_HI)
+        tau_y = min(max(tau_y, _TAU_Y_LO), _TAU_Y_HI)
+    # rows of MIX: PWM_i = 1000 (M tau)_i
+    pwm1 = PWM_PER_TAU * (tau_t - tau_p + tau_r + tau_y)
+    pwm2 = PWM_PER_TAU * (tau_t + tau_p - tau_r + tau_y)
+    pwm3 = PWM_PER_TAU * (tau_t - tau_p - tau_r - tau_y)
+    pwm4 = PWM_PER_TAU * (tau_t + tau_p + tau_r - tau_y)
+    span = pwm_max - pwm_min
+    v1 = (pwm1 - pwm_min) / span
+    v2 = (pwm2 - pwm_min) / span
+    v3 = (pwm3 - pwm_min) / span
+    v4 = (pwm4 - pwm_min) / span
+    if clip:
+        v1 = min(max(v1, 0.0), 1.0)
+        v2 = min(max(v2, 0.0), 1.0)
+        v3 = min(max(v3, 0.0), 1.0)
+        v4 = min(max(v4, 0.0), 1.0)
+    return v1, v2, v3, v4
 
 
 def motors_from_virtual(tau: np.ndarray, params: VehicleParams, clip: bool = True) -> np.ndarray:
@@ -75,11 +108,8 @@ def motors_from_virtual(tau: np.ndarray, params: VehicleParams, clip: bool = Tru
     numpy.ndarray, shape (4,)
         v in [0, 1] when ``clip``.
     """
-    tau = np.asarray(tau, dtype=float)
-    if clip:
-        tau = clip_virtual(tau)
-    v = (pwm_from_virtual(tau) - params.pwm_min) / (params.pwm_max - params.pwm_min)
-    return np.clip(v, 0.0, 1.0) if clip else v
+    t_t, t_p, t_r, t_y = (float(x) for x in np.asarray(tau, dtype=float))
+    return np.array(_mixer_kernel(t_t, t_p, t_r, t_y, float(params.pwm_min), float(params.pwm_max), bool(clip)))
 
 
 def virtual_from_motors(v: np.ndarray, params: VehicleParams) -> np.ndarray:
@@ -91,6 +121,19 @@ def virtual_from_motors(v: np.ndarray, params: VehicleParams) -> np.ndarray:
     v = np.asarray(v, dtype=float)
     pwm = v * (params.pwm_max - params.pwm_min) + params.pwm_min
     return np.linalg.solve(MIX, pwm / PWM_PER_TAU)
+
+
+def _forces_kernel(v1: float, v2: float, v3: float, v4: float, t_max: float, q_max: float,
+                   arm_length: float) -> tuple[float, float, float, float]:
+    """Eq. (1) and (3) in scalar form: (thrust, L, M, N) from the motor commands."""
+    T1, T2, T3, T4 = t_max * v1, t_max * v2, t_max * v3, t_max * v4  # eq. (3)
+    Q1, Q2, Q3, Q4 = q_max * v1, q_max * v2, q_max * v3, q_max * v4
+    arm = math.sqrt(2.0) / 2.0 * arm_length
+    thrust = T1 + T2 + T3 + T4
+    L = arm * (T2 + T3 - T1 - T4)
+    M = arm * (T1 + T3 - T2 - T4)
+    N = Q1 + Q2 - Q3 - Q4
+    return thrust, L, M, N
 
 
 def forces_from_motors(v: np.ndarray, params: VehicleParams) -> tuple[float, float, float, float]:
@@ -107,14 +150,8 @@ def forces_from_motors(v: np.ndarray, params: VehicleParams) -> tuple[float, flo
     tuple of float
         (thrust (N) along -z_body, L, M, N body torques (N m), FRD).
     """
-    T1, T2, T3, T4 = (params.T_max * float(x) for x in v)
-    Q1, Q2, Q3, Q4 = (params.Q_max * float(x) for x in v)
-    arm = math.sqrt(2.0) / 2.0 * params.arm_length
-    thrust = T1 + T2 + T3 + T4
-    L = arm * (T2 + T3 - T1 - T4)
-    M = arm * (T1 + T3 - T2 - T4)
-    N = Q1 + Q2 - Q3 - Q4
-    return thrust, L, M, N
+    v1, v2, v3, v4 = (float(x) for x in v)
+    return _forces_kernel(v1, v2, v3, v4, float(params.T_max), float(params.Q_max), float(params.arm_length))
 
 
 def hover_tau_thrust(params: VehicleParams, gravity: float) -> float:
