@@ -1,0 +1,376 @@
+"""``px4-smc reproduce``: every experiment of section 3 x every controller, beside the paper.
+
+Writes ``report.md`` with our Table 10 beside the paper's (values and
+ratios), the paper's claims of section 3 each marked holds / does not hold
+with our numbers, the largest steady wind each controller holds, and PNG
+figures of every flight.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import load_config
+from .gains import CONTROLLERS, gain_path, load_gains, make_controller
+from .io_util import atomic_write_text
+from .model.dynamics import initial_state, rk4_step
+from .model.mixer import motors_from_virtual
+from .model.profiles import Profile, Ramp
+from .params import Config
+from .scenarios import Scenario, load_scenario
+from .scoring import score_flight
+from .simulate import simulate
+
+__all__ = ["PAPER_TABLE10", "min_time_climb", "max_wind", "reproduce", "Job"]
+
+#: Table 10 of the paper: axis -> controller -> (Mp %, Ts s, Tr s, IAE, ITAE, ISE, ITSE).
+PAPER_TABLE10: dict[str, dict[str, tuple[float, ...]]] = {
+    "x": {"pid-position": (52.0197, 4.6427, 0.7134, 0.2610, 14.2687, 0.0077, 0.4232),
+          "pid-rate": (14.0381, 3.1368, 0.8642, 0.1677, 8.4630, 0.0037, 0.1854),
+          "smc": (4.5037, 2.2240, 1.3705, 0.1773, 8.9542, 0.0038, 0.1915)},
+    "y": {"pid-position": (6.6901, 2.6134, 0.8304, 0.2556, 12.6073, 0.0074, 0.3599),
+          "pid-rate": (7.4420, 3.7456, 0.8379, 0.1305, 6.7214, 0.0025, 0.1258),
+          "smc": (3.8777, 2.3412, 1.4672, 0.1096, 5.2685, 0.0017, 0.0823)},
+    "z": {"pid-position": (15.0943, 3.9990, 1.5232, 0.8560, 27.4586, 0.0817, 2.5453),
+          "pid-rate": (6.0805, 3.4192, 1.7296, 0.2363, 7.1725, 0.0077, 0.2246),
+          "smc": (3.0367, 2.4962, 1.6328, 0.0606, 1.8577, 0.0006, 0.0174)},
+    "yaw": {"pid-position": (2.6836, 1.5183, 1.0185, 0.9969, 62.8274, 0.1010, 6.3625),
+            "pid-rate": (2.7375, 1.6036, 1.0796, 6.4843, 409.2521, 4.2104, 265.3702),
+            "smc": (0.0390, 1.4370, 0.9618, 0.0951, 5.9757, 0.0013, 0.0838)},
+}
+METRIC_KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "iae", "itae", "ise", "itse")
+METRIC_NAMES = ("Mp %", "Ts s", "Tr s", "IAE", "ITAE", "ISE", "ITSE")
+
+SCENARIOS = ("step", "ramp_x", "ramp_y", "ramp_z", "ramp_yaw", "flower", "force_x", "force_y", "force_z",
+             "crosswind", "torque_roll", "torque_pitch", "torque_yaw")
+
+
+def min_time_climb(cfg: Config, height: float = 20.0, band: float = 0.02) -> float:
+    """Shortest time for the Table 5 vehicle to first reach the band of a ``height`` (m) climb.
+
+    Full thrust, then motors off, with the switch time chosen (bisection) so
+    that the apex is exactly at ``height``: the physical lower bound on a
+    climb's settling time, whatever the controller (Table 10's z row is below it).
+
+    Returns
+    -------
+    float
+        Time (s) at which the altitude first enters ``(1 - band) * height``.
+    """
+    v, g = cfg.vehicle, cfg.home.gravity
+    dt = 1e-3
+    full = motors_from_virtual(np.array([2.0, 0, 0, 0]), v)
+    off = np.zeros(4)
+
+    def fly(t_switch: float) -> tuple[float, float]:
+        s = initial_state()
+        t, t_band, apex = 0.0, math.inf, 0.0
+        while t < 30.0:
+            s = rk4_step(s, full if t < t_switch else off, dt, v, g)
+            t += dt
+            apex = max(apex, -s[2])
+            if math.isinf(t_band) and -s[2] >= (1 - band) * height:
+                t_band = t
+            if t > t_switch and s[5] > 0:  # falling again: apex passed
+                break
+        return apex, t_band
+
+    lo, hi = 0.0, 10.0
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        if fly(mid)[0] > height:
+            hi = mid
+        else:
+            lo = mid
+    return fly(hi)[1]
+
+
+def _wind_scenario(speed: float, duration: float) -> Scenario:
+    base = load_scenario("crosswind")
+    ramp = min(10.0, duration / 3)
+    # along north: eq. (1)'s drag is per NED axis, so a diagonal wind would be
+    # resisted by sqrt(2) less drag per unit of speed than a wind along an axis
+    return replace(base, name=f"wind_{speed:.1f}", duration=duration,
+                   wind=Profile((Ramp(t0=5.0, value=(speed, 0.0, 0.0), rise=ramp),)), hold_from=5.0 + ramp)
+
+
+def holds_wind(ctl: Any, cfg: Config, speed: float, *, tol: float = 1.0, duration: float = 40.0) -> bool:
+    """True when ``ctl`` keeps the hover point within ``tol`` (m) in a steady north wind of ``speed`` (m/s)."""
+    sc = _wind_scenario(speed, duration)
+    r = simulate(sc, ctl, cfg, estimator="truth")
+    if r.diverged:
+        return False
+    sel = r.t >= duration - 10.0
+    err = np.hypot(*(r.state[sel, :2] - r.setpoint[sel, :2]).T)
+    airborne = np.all(r.state[sel, 2] < -1.0)  # horizontal hold only: Table 7's climb is slow
+    return bool(np.max(err) <= tol and airborne)
+
+
+def max_wind(ctl: Any, cfg: Config, lo: float = 0.0, hi: float = 40.0, steps: int = 7) -> float:
+    """The largest steady wind (m/s, from the north) ``ctl`` holds, by bisection (paper: 30.5 m/s).
+
+    The tilt limit bounds it: drag K1 w^2 = m g tan(50 deg) gives w = 30.6 m/s for Table 5.
+    """
+    if not holds_wind(ctl, cfg, lo):
+        return 0.0
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        if holds_wind(ctl, cfg, mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@dataclass(frozen=True)
+class Job:
+    """One flight of the reproduction."""
+
+    scenario: str
+    controller: str
+    gains: str  # "paper" | "tuned"
+    estimator: str
+    seed: int
+    out: str
+    duration: float | None = None
+
+
+def _gains_file(controller: str, which: str) -> Path | None:
+    p = gain_path(controller, which)
+    return p if p.exists() else None
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Fly one job; returns its scored JSON (with the figure's file name)."""
+    cfg = load_config()
+    path = _gains_file(job.controller, job.gains)
+    if path is None:
+        return {"scenario": job.scenario, "controller": job.controller, "gains": job.gains, "missing": True}
+    loaded = load_gains(path, job.controller)
+    ctl = make_controller(loaded, cfg, allow_unstable=False)
+    sc = load_scenario(job.scenario)
+    res = simulate(sc, ctl, cfg, estimator=job.estimator, seed=job.seed, duration=job.duration)
+    scored = score_flight(sc, res.t, res.state[:, :3], res.state[:, 8], res.setpoint, controller=job.controller,
+                          seed=job.seed, observers=res.outputs, force_dist=res.force_dist,
+                          torque_dist=res.torque_dist, diverged=res.diverged)
+    scored["gains"] = job.gains
+    scored["estimator"] = job.estimator
+    from .plots import plot_flight
+
+    fig = f"{job.scenario}_{job.controller}_{job.gains}.png"
+    plot_flight(res, Path(job.out) / fig)
+    scored["figure"] = fig
+    return scored
+
+
+def _progress(done: int, total: int, label: str) -> None:
+    width = 30
+    filled = int(width * done / max(total, 1))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<40}")
+    sys.stderr.flush()
+    if done == total:
+        sys.stderr.write("\n")
+
+
+def reproduce(out: str | os.PathLike[str], *, estimator: str = "ekf", seed: int = 0,
+              scenarios: tuple[str, ...] = SCENARIOS, quick: bool = False, workers: int | None = None,
+              ) -> dict[str, Any]:
+    """Fly every scenario with every controller and gain set; write ``report.md``.
+
+    Parameters
+    ----------
+    out : path-like
+        Folder for report.md, results.json and the figures.
+    estimator : {"ekf", "truth"}
+        What the controllers see (the paper's section 3 is the PX4 stage: ekf).
+    quick : bool
+        A short version for CI: the step scenario only, paper and tuned gains.
+    """
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    if quick:
+        scenarios = ("step",)
+    jobs = [Job(s, c, g, estimator, seed, str(outdir)) for s in scenarios for c in CONTROLLERS
+            for g in ("tuned", "paper")]
+    results: list[dict[str, Any]] = []
+    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for i, r in enumerate(pool.map(run_job, jobs), 1):
+            results.append(r)
+            _progress(i, len(jobs), f"{r['scenario']} {r['controller']} {r.get('gains')}")
+    cfg = load_config()
+    t_min = min_time_climb(cfg)
+    winds: dict[str, float] = {}
+    if not quick:
+        for c in CONTROLLERS:
+            path = _gains_file(c, "tuned") or _gains_file(c, "paper")
+            if path is None:
+                continue
+            winds[c] = max_wind(make_controller(load_gains(path, c), cfg), cfg)
+    summary = {"estimator": estimator, "seed": seed, "min_time_climb_20m_s": t_min, "max_wind_m_s": winds,
+               "results": results}
+    atomic_write_text(outdir / "results.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
+    atomic_write_text(outdir / "report.md", render_report(summary))
+    return summary
+
+
+def _fmt(v: Any, nd: int = 4) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return "-"
+        return f"{v:.{nd}g}"
+    return str(v)
+
+
+def _find(results: list[dict], scenario: str, controller: str, gains: str) -> dict | None:
+    for r in results:
+        if r["scenario"] == scenario and r["controller"] == controller and r.get("gains") == gains \
+                and not r.get("missing"):
+            return r
+    return None
+
+
+def render_report(summary: dict[str, Any]) -> str:
+    """report.md from the summary of :func:`reproduce`."""
+    res = summary["results"]
+    L: list[str] = []
+    L.append("# Reproduction of the paper's section 3\n")
+    L.append(f"In-process, Table 5 model, Table 1 sensor noise, estimator `{summary['estimator']}`, "
+             f"seed {summary['seed']}. Generated by `px4-smc reproduce`; every number below is measured "
+             "by that run. `tuned` = PSO-tuned gains shipped in configs/gains (the default), "
+             "`paper` = Tables 7-9 as printed.\n")
+    L.append(f"Minimum-time 20 m climb of the Table 5 vehicle (full thrust, then motors off, first entry "
+             f"into the 2 % band): **{summary['min_time_climb_20m_s']:.3f} s**. Table 10's SMC z "
+             "settling time (2.4962 s) is below it.\n")
+    L.append("## Table 10: step tracking, ours beside the paper's\n")
+    L.append("Ratio = ours / paper. ITAE and ITSE weight by time since the run's start, over "
+             "[t_step + 2 Ts, t_step + 2 Ts + 10 s] (docs/metrics.md).\n")
+    for ax in ("x", "y", "z", "yaw"):
+        L.append(f"### {ax}\n")
+        L.append("| controller | gains | " + " | ".join(METRIC_NAMES) + " |")
+        L.append("|---|---|" + "---|" * len(METRIC_NAMES))
+        for c in CONTROLLERS:
+            paper = PAPER_TABLE10[ax][c]
+            L.append(f"| {c} | paper's Table 10 | " + " | ".join(_fmt(p) for p in paper) + " |")
+            for g in ("tuned", "paper"):
+                r = _find(res, "step", c, g)
+                if r is None or ax not in r["axes"]:
+                    continue
+                a = r["axes"][ax]
+                cells = []
+                for k, p in zip(METRIC_KEYS, paper):
+                    v = a.get(k)
+                    ratio = f" ({v / p:.2f}x)" if isinstance(v, (int, float)) and v is not None and p else ""
+                    cells.append(_fmt(v) + ratio)
+                L.append(f"| {c} | ours, {g} | " + " | ".join(cells) + " |")
+        L.append("")
+    L.append("## The paper's claims\n")
+    L.append("| claim (section) | ours | verdict |")
+    L.append("|---|---|---|")
+    for claim, ours, ok in _claims(summary):
+        L.append(f"| {claim} | {ours} | {'holds' if ok else 'does not hold'} |")
+    L.append("")
+    L.append("## Every flight\n")
+    L.append("| scenario | controller | gains | key numbers | figure |")
+    L.append("|---|---|---|---|---|")
+    for r in res:
+        if r.get("missing"):
+            continue
+        L.append(f"| {r['scenario']} | {r['controller']} | {r['gains']} | {_key_numbers(r)} | "
+                 f"[png]({r['figure']}) |")
+    L.append("")
+    return "\n".join(L)
+
+
+def _key_numbers(r: dict) -> str:
+    ex = r["extras"]
+    if r["scenario"] == "step":
+        parts = [f"{ax} Mp {_fmt(a.get('overshoot_pct'), 3)} % Ts {_fmt(a.get('settling_time_s'), 3)} s"
+                 for ax, a in r["axes"].items()]
+    elif "hold_radius_m" in ex:
+        parts = [f"hold radius {_fmt(ex.get('hold_radius_m'), 3)} m"]
+        for k in ("steady_state_error_m", "steady_state_error_z_m"):
+            if k in ex:
+                parts.append(f"{k} {_fmt(ex[k], 3)}")
+        parts += [f"{k} {_fmt(v, 3)}" for k, v in ex.items() if k.endswith("_convergence_s")]
+    else:
+        parts = [f"{ax} err p05..p95 {_fmt(a.get('err_p05'), 3)}..{_fmt(a.get('err_p95'), 3)} "
+                 f"rms {_fmt(a.get('err_rms'), 3)}" for ax, a in r["axes"].items()
+                 if a.get("err_rms") and a.get("err_rms") > 1e-9]
+    if ex.get("diverged"):
+        parts.append("DIVERGED")
+    return "; ".join(parts)
+
+
+def _claims(summary: dict) -> list[tuple[str, str, bool]]:
+    res = summary["results"]
+    out: list[tuple[str, str, bool]] = []
+    smc = _find(res, "step", "smc", "tuned") or _find(res, "step", "smc", "paper")
+    pids = [r for c in ("pid-position", "pid-rate") for r in [_find(res, "step", c, "tuned")
+                                                               or _find(res, "step", c, "paper")] if r]
+    if smc and pids:
+        for key, word in (("overshoot_pct", "overshoot"), ("settling_time_s", "settling time")):
+            rows, ok = [], True
+            for ax in ("x", "y", "z", "yaw"):
+                s = smc["axes"].get(ax, {}).get(key)
+                others = [p["axes"].get(ax, {}).get(key) for p in pids]
+                val = lambda v: math.inf if v is None else v  # noqa: E731
+                good = all(val(s) <= val(o) for o in others)
+                ok &= good
+                rows.append(f"{ax}: {_fmt(s, 3)} vs " + "/".join(_fmt(o, 3) for o in others))
+            out.append((f"SMC has the smallest {word} on every axis (3.1.1)", "; ".join(rows), ok))
+    for sc_name, axis_name in (("ramp_x", "x"), ("ramp_y", "y"), ("ramp_z", "z"), ("ramp_yaw", "yaw")):
+        s = _find(res, sc_name, "smc", "tuned")
+        ps = [_find(res, sc_name, c, "tuned") for c in ("pid-position", "pid-rate")]
+        if s and all(ps):
+            sv = s["axes"][axis_name]["err_rms"]
+            pv = [p["axes"][axis_name]["err_rms"] for p in ps]
+            out.append((f"SMC tracks the {axis_name} ramp best (3.1.2)",
+                        f"rms error {_fmt(sv, 3)} vs {'/'.join(_fmt(v, 3) for v in pv)}",
+                        all(sv is not None and v is not None and sv <= v for v in pv)))
+    s = _find(res, "flower", "smc", "tuned")
+    if s:
+        ax, ay = s["axes"]["x"], s["axes"]["y"]
+        within = (ax["err_p05"] is not None and ax["err_p05"] >= -0.19 - 0.05 and ax["err_p95"] <= 0.06 + 0.05
+                  and ay["err_p05"] >= -0.08 - 0.05 and ay["err_p95"] <= 0.23 + 0.05)
+        out.append(("Flower: SMC x error in -0.19..0.06 m, y in -0.08..0.23 m (3.1.3; ours p05..p95, +-5 cm)",
+                    f"x {_fmt(ax['err_p05'], 3)}..{_fmt(ax['err_p95'], 3)}, "
+                    f"y {_fmt(ay['err_p05'], 3)}..{_fmt(ay['err_p95'], 3)}", bool(within)))
+    for name, key in (("force_x", "dob_d_x_convergence_s"), ("force_y", "dob_d_y_convergence_s"),
+                      ("force_z", "dob_d_z_convergence_s")):
+        s = _find(res, name, "smc", "tuned")
+        if s and key in s["extras"]:
+            v = s["extras"][key]
+            out.append((f"{name}: the DOB estimate converges quickly (3.2.1; ours: within 5 % by 1.0 s)",
+                        f"{_fmt(v, 3)} s", v is not None and v <= 1.0))
+            sse = s["extras"].get("steady_state_error_m")
+            pid_sse = [(_find(res, name, c, "tuned") or {}).get("extras", {}).get("steady_state_error_m")
+                       for c in ("pid-position", "pid-rate")]
+            if sse is not None:
+                out.append((f"{name}: SMC has a smaller steady-state error than the PIDs (3.2.1)",
+                            f"{_fmt(sse, 3)} m vs {'/'.join(_fmt(v, 3) for v in pid_sse)}",
+                            all(v is None or sse <= v for v in pid_sse)))
+    s = _find(res, "crosswind", "smc", "tuned")
+    if s:
+        r = s["extras"].get("hold_radius_m")
+        out.append(("Crosswind: SMC holds within +-20 cm (3.2.2)", f"hold radius {_fmt(r, 3)} m",
+                    r is not None and r <= 0.20))
+        pid = [(_find(res, "crosswind", c, "tuned") or {}).get("extras", {}).get("hold_radius_m")
+               for c in ("pid-position", "pid-rate")]
+        out.append(("Crosswind: PIDs drift up to 75 cm, more than SMC (3.2.2)",
+                    "PID hold radius " + "/".join(_fmt(v, 3) for v in pid),
+                    all(v is not None and r is not None and v > r for v in pid)))
+    for c, w in summary.get("max_wind_m_s", {}).items():
+        out.append((f"Maximum steady wind held: 30.5 m/s (3.2.2), {c}", f"{w:.1f} m/s", abs(w - 30.5) <= 2.0))
+    return out
