@@ -5,8 +5,9 @@ A new command is a new module here plus one line in ``REGISTRARS``.
 
 from __future__ import annotations
 
-from . import simulate
+from . import reproduce, simulate
 
 REGISTRARS: list = [
     simulate.register,
+    reproduce.register,
 ]
