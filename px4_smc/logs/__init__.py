@@ -1,0 +1,52 @@
+"""ULog (.ulg) flight logs: writing (:class:`ULogWriter`) and reading (:func:`load_flight`)."""
+
+from .px4_topics import ARMING_STATE_ARMED, ARMING_STATE_DISARMED, NAV_STATE, PX4_TOPIC_SCHEMAS
+from .reader import (
+    FLIGHT_TOPICS,
+    ActuatorOutputs,
+    Attitude,
+    AttitudeSetpoint,
+    Flight,
+    LocalPosition,
+    LogMessage,
+    ModeChange,
+    PositionSetpoint,
+    RatesSetpoint,
+    SensorCombined,
+    TopicSeries,
+    ULogReadError,
+    VehicleStatus,
+    load_flight,
+    nav_state_name,
+    quaternion_to_euler,
+)
+from .ulog_writer import LOG_LEVELS, ULOG_TYPES, ULogTopic, ULogWriteError, ULogWriter
+
+__all__ = [
+    "ULogWriter",
+    "ULogTopic",
+    "ULogWriteError",
+    "LOG_LEVELS",
+    "ULOG_TYPES",
+    "PX4_TOPIC_SCHEMAS",
+    "ARMING_STATE_ARMED",
+    "ARMING_STATE_DISARMED",
+    "NAV_STATE",
+    "load_flight",
+    "Flight",
+    "ULogReadError",
+    "LocalPosition",
+    "PositionSetpoint",
+    "Attitude",
+    "AttitudeSetpoint",
+    "RatesSetpoint",
+    "ActuatorOutputs",
+    "SensorCombined",
+    "VehicleStatus",
+    "ModeChange",
+    "LogMessage",
+    "TopicSeries",
+    "FLIGHT_TOPICS",
+    "quaternion_to_euler",
+    "nav_state_name",
+]
