@@ -1,0 +1,21 @@
+# jMAVSim's default quadrotor ("Iris-like" in PX4's docs; its numbers are Table 5's):
+# mass 0.8 kg, arm 0.33/2 m, 4 N / 0.05 N m per rotor, dragMove 0.01.
+# PX4 flies it through its mixer and thrust curve, so the node maps the SMC's force
+# with the hover thrust it reads (MPC_THR_HOVER, PX4 default 0.5 for this airframe).
+name: jmavsim_iris
+description: "jMAVSim default quad (PX4 airframe 10017 iris); thrust mapped through MPC_THR_HOVER"
+vehicle:
+  mass: 0.8
+  arm_length: 0.165
+  Jx: 0.005
+  Jy: 0.005
+  Jz: 0.009
+  K1: 0.01
+  K2: 0.0
+  T_max: 4.0
+  Q_max: 0.05
+  pwm_max: 2000.0
+  pwm_min: 1000.0
+thrust_model: hover
+hover_thrust: 0.5
+hover_param: MPC_THR_HOVER

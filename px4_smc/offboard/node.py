@@ -1,0 +1,726 @@
+"""The asyncio offboard node: MAVLink telemetry in, SMC (or PID) attitude + thrust setpoints out.
+
+Start-up, as PX4 wants it
+-------------------------
+1. open the link (``accept_from`` the autopilot when its ids are configured)
+   and send our own HEARTBEAT at 1 Hz (an onboard controller);
+2. wait for the autopilot's HEARTBEAT; from then on accept only its ids;
+3. MAV_CMD_SET_MESSAGE_INTERVAL for ATTITUDE_QUATERNION, LOCAL_POSITION_NED
+   (or ODOMETRY), HIGHRES_IMU and EXTENDED_SYS_STATE;
+4. PARAM_REQUEST_READ of the hover thrust (MPC_THR_HOVER) and COM_OF_LOSS_T;
+5. stream setpoints (level, current yaw, zero thrust) for ``preflight_s`` of
+   vehicle time — PX4 enables offboard only after a proof-of-life stream of > 1 s
+   at > 2 Hz — then DO_SET_MODE OFFBOARD and arm;
+6. fly the scenario (its first segment is the take-off) on the vehicle's clock;
+7. AUTO.LAND, wait for the landing, disarm.
+
+Control
+-------
+Every position update (LOCAL_POSITION_NED or ODOMETRY) with a strictly newer
+vehicle timestamp runs one step of the outer law, with ``dt`` from the vehicle's
+``time_boot_ms`` / ``time_usec``, and sends one SET_ATTITUDE_TARGET — all inside
+the link's synchronous receive callback, so nothing waits for the event loop.
+Stale or repeated telemetry is dropped: time never runs backwards.
+
+Safety
+------
+Every setpoint passes :mod:`px4_smc.offboard.supervisor`. A watchdog (wall
+clock) fires the failsafe when telemetry has been silent for
+``limits.telemetry_timeout_s``: attitude streaming stops and HOLD (or LAND) is
+commanded. Leaving the geofence does the same. Cancellation (Ctrl-C) lands and
+disarms. Every exit path ends in :meth:`OffboardNode._safe_exit`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from ..control.base import Setpoint
+from ..estimate import StateEstimate
+from ..frames import quat_to_euler, quat_to_rotation
+from ..link import command_long, heartbeat_loop, open_connection, set_message_interval, wait_heartbeat
+from ..scenarios import Scenario, reference
+from . import px4
+from .laws import control_step
+from .profile import VehicleProfile
+from .supervisor import SafetyLimits, inside_geofence, supervise_attitude, supervise_position
+
+__all__ = ["NodeConfig", "FlightRecord", "FlightResult", "OffboardNode", "fly"]
+
+logger = logging.getLogger("px4_smc.offboard")
+
+PREFLIGHT, STARTING, FLYING, LANDING, FAILSAFE, DONE = "preflight", "starting", "flying", "landing", "failsafe", "done"
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    """How the node connects and what it asks for.
+
+    Attributes
+    ----------
+    url : str
+        MAVLink URL (see :mod:`px4_smc.link.url`), e.g. ``udpin://0.0.0.0:14540``
+        for PX4 SITL's offboard port.
+    target : (int, int)
+        Autopilot system and component id; 0 = take them from the first HEARTBEAT.
+    source : (int, int)
+        Our ids (MAVSDK's defaults 245/190 are an onboard computer).
+    telemetry_rate_hz : float
+        Rate requested for ATTITUDE_QUATERNION, the position message and HIGHRES_IMU.
+    position_source : {"local_position", "odometry"}
+    preflight_s : float
+        Vehicle time of setpoint streaming before OFFBOARD is requested (s).
+    connect_timeout_s, command_timeout_s, land_timeout_s : float
+        Wall-clock bounds (s).
+    dt_max_s : float
+        Longest dt handed to the law; larger telemetry gaps are clipped to it (s).
+    log_path : str or None
+        ULog the node writes (what it saw and sent).
+    land : bool
+        Land and disarm at the end of the scenario (else: HOLD).
+    """
+
+    url: str = "udpin://0.0.0.0:14540"
+    target: tuple[int, int] = (1, 1)
+    source: tuple[int, int] = (245, 190)
+    telemetry_rate_hz: float = 100.0
+    position_source: str = "local_position"
+    preflight_s: float = 1.2
+    connect_timeout_s: float = 10.0
+    command_timeout_s: float = 0.5
+    land_timeout_s: float = 60.0
+    dt_max_s: float = 0.1
+    log_path: str | None = None
+    land: bool = True
+
+
+@dataclass
+class FlightRecord:
+    """What the node saw and sent at each control step (scenario time base)."""
+
+    t: list = field(default_factory=list)
+    position: list = field(default_factory=list)
+    velocity: list = field(default_factory=list)
+    euler: list = field(default_factory=list)
+    setpoint: list = field(default_factory=list)
+    sent: list = field(default_factory=list)
+    outputs: dict = field(default_factory=dict)
+    latency_ns: list = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The record as numpy arrays (t (N,), position (N,3), euler (N,3), setpoint (N,4), sent (N,5))."""
+        n = len(self.t)
+        out = {
+            "t": np.asarray(self.t, dtype=float),
+            "position": np.asarray(self.position, dtype=float).reshape(n, 3),
+            "velocity": np.asarray(self.velocity, dtype=float).reshape(n, 3),
+            "euler": np.asarray(self.euler, dtype=float).reshape(n, 3),
+            "setpoint": np.asarray(self.setpoint, dtype=float).reshape(n, 4),
+            "sent": np.asarray(self.sent, dtype=float).reshape(n, -1) if n else np.zeros((0, 5)),
+            "latency_ns": np.asarray(self.latency_ns, dtype=float),
+        }
+        return out
+
+
+@dataclass
+class FlightResult:
+    """How a flight ended.
+
+    Attributes
+    ----------
+    completed : bool
+        The whole scenario was flown.
+    reason : str
+        Why the node stopped (``completed``, ``telemetry silent ...``, ``geofence ...``, ``cancelled``).
+    record : FlightRecord
+    events : list of (float, str)
+        Wall-clock (loop time, s) stamped events: phases, failsafes, commands.
+    failsafe_at : float or None
+        Loop time the failsafe fired (s).
+    last_telemetry_at : float or None
+        Loop time of the last accepted telemetry (s).
+    final_mode : str
+        The vehicle's last reported mode.
+    armed : bool
+        The vehicle's last reported arming state.
+    params : dict
+        Parameters read from the vehicle.
+    stats : dict
+        Link counters, dropped telemetry, supervisor corrections.
+    """
+
+    completed: bool
+    reason: str
+    record: FlightRecord
+    events: list
+    failsafe_at: float | None
+    last_telemetry_at: float | None
+    final_mode: str
+    armed: bool
+    params: dict
+    stats: dict
+
+
+class OffboardNode:
+    """One flight of one scenario over one MAVLink link.
+
+    Parameters
+    ----------
+    config : NodeConfig
+    scenario : Scenario
+    profile : VehicleProfile
+    limits : SafetyLimits
+    law : PositionLaw or None
+        The outer loop (None with ``mode="position"``).
+    gravity : float
+        m/s^2.
+    mode : {"attitude", "position"}
+        ``attitude``: SET_ATTITUDE_TARGET from ``law``; ``position``:
+        SET_POSITION_TARGET_LOCAL_NED of the scenario (PX4's own position control).
+    controller_name : str
+        For logs and results.
+    """
+
+    def __init__(self, config: NodeConfig, scenario: Scenario, profile: VehicleProfile, limits: SafetyLimits,
+                 law: Any = None, *, gravity: float = 9.81, mode: str = "attitude", controller_name: str = "smc"):
+        if mode not in ("attitude", "position"):
+            raise ValueError("mode: expected attitude or position")
+        if mode == "attitude" and law is None:
+            raise ValueError("an attitude-mode node needs a position law")
+        self.config = config
+        self.scenario = scenario
+        self.profile = profile
+        self.limits = limits
+        self.law = law
+        self.gravity = gravity
+        self.mode = mode
+        self.controller_name = controller_name
+        self.phase = PREFLIGHT
+        self.reason = ""
+        self.record = FlightRecord()
+        self.events: list[tuple[float, str]] = []
+        self.params: dict[str, float] = {}
+        self.stats = {"telemetry_dropped": 0, "steps": 0, "supervisor_flags": 0, "preflight_sent": 0}
+        self._conn = None
+        self._target = config.target
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._law_state = law.initial_state() if law is not None else None
+        self._full_thrust = profile.full_thrust(gravity)
+        # telemetry cache
+        self._att: tuple[float, tuple, tuple] | None = None  # (t, euler, rates)
+        self._t_last: float | None = None
+        self._t0: float | None = None
+        self._t_preflight0: float | None = None
+        self._last_telemetry_wall: float | None = None
+        self._hb_armed = False
+        self._hb_mode = 0
+        self._hb_seen = asyncio.Event()
+        self._landed_state = mavlink.MAV_LANDED_STATE_UNDEFINED
+        self._first_estimate = asyncio.Event()
+        self._preflight_ready = asyncio.Event()
+        self._finished = asyncio.Event()
+        self._failsafe_at: float | None = None
+        self._log = None
+        self._topics: dict[str, Any] = {}
+        self._out_keys: tuple[str, ...] = ()
+        self._background: set[asyncio.Task] = set()
+        self._last_est: StateEstimate | None = None
+
+    # ------------------------------------------------------------------ public
+    async def run(self) -> FlightResult:
+        """Connect, start up, fly the scenario, land; always end in a safe mode.
+
+        Returns
+        -------
+        FlightResult
+
+        Raises
+        ------
+        TimeoutError
+            No HEARTBEAT (or no telemetry) from the autopilot within ``connect_timeout_s``.
+        """
+        cfg = self.config
+        self._loop = asyncio.get_running_loop()
+        accept = self._target if self._target[0] else None
+        self._conn = conn = await open_connection(cfg.url, source_system=cfg.source[0],
+                                                  source_component=cfg.source[1], accept_from=accept)
+        hb_task = asyncio.create_task(heartbeat_loop(conn, period=1.0))
+        watchdog = None
+        removers = []
+        try:
+            hb = await wait_heartbeat(conn, timeout=cfg.connect_timeout_s,
+                                      from_system=self._target[0] or None, from_component=self._target[1] or None)
+            self._target = (hb.get_srcSystem(), hb.get_srcComponent())
+            conn._accept_from = self._target  # from now on: only the autopilot
+            self._event(f"autopilot {self._target[0]}/{self._target[1]} found ({px4.mode_name(hb.custom_mode)})")
+            self._on_heartbeat(hb)
+            removers += [conn.add_listener(self._on_heartbeat, "HEARTBEAT"),
+                         conn.add_listener(self._on_attitude_quaternion, "ATTITUDE_QUATERNION"),
+                         conn.add_listener(self._on_attitude, "ATTITUDE"),
+                         conn.add_listener(self._on_ext_state, "EXTENDED_SYS_STATE"),
+                         conn.add_listener(self._on_statustext, "STATUSTEXT")]
+            if cfg.position_source == "odometry":
+                removers.append(conn.add_listener(self._on_odometry, "ODOMETRY"))
+            else:
+                removers.append(conn.add_listener(self._on_local_position, "LOCAL_POSITION_NED"))
+            await self._request_streams()
+            await self._read_params()
+            async with asyncio.timeout(cfg.connect_timeout_s):
+                await self._first_estimate.wait()
+            self._open_log()
+            watchdog = asyncio.create_task(self._watchdog())
+            await self._wait_or_finished(self._preflight_ready.wait())
+            if not self._finished.is_set():
+                await self._start_offboard()
+            if not self._finished.is_set():
+                await self._finished.wait()
+        except asyncio.CancelledError:
+            self.reason = self.reason or "cancelled"
+            self._event("cancelled: landing and disarming")
+            # finish the clean-up below even though we were cancelled
+            with contextlib.suppress(asyncio.CancelledError):
+                await asyncio.shield(self._safe_exit())
+            raise
+        except BaseException as exc:
+            self.reason = self.reason or f"error: {exc!r}"
+            self._event(self.reason)
+            with contextlib.suppress(Exception):
+                await self._safe_exit()
+            raise
+        else:
+            await self._safe_exit()
+        finally:
+            if watchdog is not None:
+                watchdog.cancel()
+            for r in removers:
+                r()
+            for t in list(self._background):
+                t.cancel()
+            hb_task.cancel()
+            self._close_log()
+            await conn.aclose()
+        return self.result()
+
+    def result(self) -> FlightResult:
+        """The flight so far as a :class:`FlightResult`."""
+        stats = dict(self.stats)
+        if self._conn is not None:
+            stats["link"] = self._conn.stats.as_dict()
+        return FlightResult(
+            completed=self.reason == "completed", reason=self.reason, record=self.record, events=list(self.events),
+            failsafe_at=self._failsafe_at, last_telemetry_at=self._last_telemetry_wall,
+            final_mode=px4.mode_name(self._hb_mode), armed=self._hb_armed, params=dict(self.params), stats=stats)
+
+    def stop(self, reason: str = "stopped") -> None:
+        """Ask the node to end the flight now (it then lands and disarms)."""
+        if not self._finished.is_set():
+            self.reason = self.reason or reason
+            self._finish()
+
+    # --------------------------------------------------------------- start-up
+    async def _request_streams(self) -> None:
+        conn, rate = self._conn, self.config.telemetry_rate_hz
+        pos = "ODOMETRY" if self.config.position_source == "odometry" else "LOCAL_POSITION_NED"
+        wanted = (("ATTITUDE_QUATERNION", rate), (pos, rate), ("HIGHRES_IMU", rate), ("EXTENDED_SYS_STATE", 5.0))
+        acks = await asyncio.gather(*(set_message_interval(conn, self._target, name, hz,
+                                                           timeout=self.config.command_timeout_s)
+                                      for name, hz in wanted))
+        for (name, hz), ack in zip(wanted, acks):
+            res = "no ack" if ack is None else mavlink.enums["MAV_RESULT"][ack.result].name
+            self._event(f"SET_MESSAGE_INTERVAL {name} {hz:g} Hz: {res}")
+
+    async def _read_params(self) -> None:
+        names = [n for n in (self.profile.hover_param, "COM_OF_LOSS_T") if n]
+        for name in names:
+            val = await self.read_param(name)
+            if val is not None:
+                self.params[name] = val
+        hp = self.profile.hover_param
+        if hp and hp in self.params:
+            self.profile = self.profile.with_hover(self.params[hp])
+            self._event(f"{hp} = {self.params[hp]:.4g}")
+        elif hp:
+            self._event(f"{hp} not read: using the profile's {self.profile.hover_thrust:.4g}")
+        self._full_thrust = self.profile.full_thrust(self.gravity)
+
+    async def read_param(self, name: str, retries: int = 3) -> float | None:
+        """PARAM_REQUEST_READ ``name``; its value, or None when the vehicle does not answer."""
+        conn = self._conn
+        q = conn.subscribe("PARAM_VALUE", maxsize=64)
+        pid = px4.param_id(name)
+        try:
+            for _ in range(retries):
+                conn.send(conn.mav.param_request_read_encode(self._target[0], self._target[1], pid, -1))
+                deadline = self._loop.time() + self.config.command_timeout_s
+                while (rem := deadline - self._loop.time()) > 0:
+                    try:
+                        msg = await asyncio.wait_for(q.get(), rem)
+                    except TimeoutError:
+                        break
+                    got = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
+                    if got.rstrip("\x00") == name:
+                        return px4.param_value(msg)
+            return None
+        finally:
+            conn.unsubscribe(q)
+
+    async def _start_offboard(self) -> None:
+        ack = await self._set_mode(px4.MODE_OFFBOARD)
+        self._event(f"DO_SET_MODE OFFBOARD: {ack}")
+        if not await self._wait_until(lambda: px4.split_custom_mode(self._hb_mode) == px4.MODE_OFFBOARD, 5.0):
+            self._fail("vehicle did not enter OFFBOARD")
+            return
+        ack = await command_long(self._conn, self._target, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,),
+                                 timeout=self.config.command_timeout_s)
+        self._event(f"ARM: {self._ack_name(ack)}")
+        if not await self._wait_until(lambda: self._hb_armed, 5.0):
+            self._fail("vehicle did not arm")
+            return
+        self.phase = FLYING
+        self._event("flying")
+
+    async def _set_mode(self, mode: tuple[int, int]) -> str:
+        ack = await command_long(self._conn, self._target, mavlink.MAV_CMD_DO_SET_MODE,
+                                 (float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(mode[0]), float(mode[1])),
+                                 timeout=self.config.command_timeout_s)
+        return self._ack_name(ack)
+
+    @staticmethod
+    def _ack_name(ack) -> str:
+        return "no ack" if ack is None else mavlink.enums["MAV_RESULT"][ack.result].name
+
+    async def _wait_until(self, cond, timeout: float, *, abort_on_finish: bool = True) -> bool:
+        deadline = self._loop.time() + timeout
+        while not cond():
+            if (abort_on_finish and self._finished.is_set()) or self._loop.time() > deadline:
+                return cond()
+            await asyncio.sleep(0.005)
+        return True
+
+    async def _wait_or_finished(self, aw) -> None:
+        t1 = asyncio.ensure_future(aw)
+        t2 = asyncio.ensure_future(self._finished.wait())
+        try:
+            await asyncio.wait({t1, t2}, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            t1.cancel()
+            t2.cancel()
+
+    # ----------------------------------------------------------------- safety
+    async def _watchdog(self) -> None:
+        loop = self._loop
+        timeout = self.limits.telemetry_timeout_s
+        period = min(0.02, timeout / 10)
+        while self.phase not in (DONE, FAILSAFE, LANDING):
+            await asyncio.sleep(period)
+            last = self._last_telemetry_wall
+            if last is not None and loop.time() - last > timeout:
+                self._failsafe(f"telemetry silent for {loop.time() - last:.3f} s (limit {timeout:g} s)")
+                return
+
+    def _failsafe(self, why: str) -> None:
+        """Stop sending attitude now and command HOLD/LAND (in the background)."""
+        if self.phase in (FAILSAFE, DONE):
+            return
+        self.phase = FAILSAFE
+        self._failsafe_at = self._loop.time()
+        self.reason = self.reason or why
+        self._event(f"FAILSAFE: {why}; commanding {self.limits.failsafe_action.upper()}")
+        self._log_text("ERROR", f"failsafe: {why}")
+        mode = px4.MODE_LAND if self.limits.failsafe_action == "land" else px4.MODE_HOLD
+        # one immediate frame, then the retried command
+        conn = self._conn
+        conn.send(conn.mav.command_long_encode(self._target[0], self._target[1], mavlink.MAV_CMD_DO_SET_MODE, 0,
+                                               float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(mode[0]),
+                                               float(mode[1]), 0, 0, 0, 0))
+        self._spawn(self._set_mode(mode))
+        self._finish()
+
+    def _fail(self, why: str) -> None:
+        self.reason = self.reason or why
+        self._event(why)
+        self._finish()
+
+    def _finish(self) -> None:
+        self._finished.set()
+
+    def _spawn(self, coro) -> None:
+        task = asyncio.ensure_future(coro)
+        self._background.add(task)
+        task.add_done_callback(self._background.discard)
+
+    async def _safe_exit(self) -> None:
+        """Leave the vehicle in a safe mode: failsafe mode kept, else LAND, wait, disarm."""
+        if self.phase == DONE:
+            return
+        if self.phase == FAILSAFE:
+            # the failsafe already commanded HOLD/LAND; make sure it is acknowledged
+            await asyncio.gather(*list(self._background), return_exceptions=True)
+            self.phase = DONE
+            return
+        was = self.phase
+        self.phase = LANDING  # stop streaming
+        if not self._hb_armed and was == PREFLIGHT:
+            self.phase = DONE
+            return
+        if not self.config.land:
+            ack = await self._set_mode(px4.MODE_HOLD)
+            self._event(f"HOLD: {ack}")
+            self.phase = DONE
+            return
+        ack = await command_long(self._conn, self._target, mavlink.MAV_CMD_NAV_LAND, (),
+                                 timeout=self.config.command_timeout_s)
+        self._event(f"NAV_LAND: {self._ack_name(ack)}")
+        if ack is None or ack.result != mavlink.MAV_RESULT_ACCEPTED:
+            self._event(f"DO_SET_MODE AUTO.LAND: {await self._set_mode(px4.MODE_LAND)}")
+        landed = await self._wait_until(
+            lambda: not self._hb_armed or self._landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND,
+            self.config.land_timeout_s, abort_on_finish=False)
+        if landed and self._hb_armed:
+            ack = await command_long(self._conn, self._target, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (0.0,),
+                                     timeout=self.config.command_timeout_s)
+            self._event(f"DISARM: {self._ack_name(ack)}")
+            await self._wait_until(lambda: not self._hb_armed, 2.0, abort_on_finish=False)
+        elif not landed:
+            self._event("not landed within land_timeout_s: left in AUTO.LAND")
+        self._event(f"exit: mode {px4.mode_name(self._hb_mode)}, armed {self._hb_armed}")
+        self.phase = DONE
+
+    # -------------------------------------------------------------- listeners
+    def _on_heartbeat(self, msg) -> None:
+        if msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
+            return
+        self._hb_armed = px4.is_armed(msg)
+        self._hb_mode = msg.custom_mode
+        if self.phase == FLYING and px4.split_custom_mode(msg.custom_mode) != px4.MODE_OFFBOARD:
+            # PX4 left offboard (its own failsafe, RC override, a GCS): stop fighting it
+            self.phase = FAILSAFE
+            self.reason = self.reason or f"vehicle left OFFBOARD ({px4.mode_name(msg.custom_mode)})"
+            self._failsafe_at = self._loop.time()
+            self._event(self.reason)
+            self._finish()
+
+    def _on_ext_state(self, msg) -> None:
+        self._landed_state = msg.landed_state
+
+    def _on_statustext(self, msg) -> None:
+        text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+        self._event(f"vehicle: {text.rstrip(chr(0))}")
+
+    def _on_attitude_quaternion(self, msg) -> None:
+        q = (msg.q1, msg.q2, msg.q3, msg.q4)
+        if not all(math.isfinite(v) for v in q) or not (0.5 < sum(v * v for v in q) < 1.5):
+            self.stats["telemetry_dropped"] += 1
+            return
+        rates = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+        if not all(math.isfinite(v) for v in rates):
+            self.stats["telemetry_dropped"] += 1
+            return
+        self._att = (msg.time_boot_ms * 1e-3, quat_to_euler(q), rates)
+
+    def _on_attitude(self, msg) -> None:
+        if self._att is not None and self._att[0] >= msg.time_boot_ms * 1e-3:
+            return  # ATTITUDE_QUATERNION is the primary source
+        e = (msg.roll, msg.pitch, msg.yaw)
+        r = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+        if all(math.isfinite(v) for v in (*e, *r)):
+            self._att = (msg.time_boot_ms * 1e-3, e, r)
+
+    def _on_local_position(self, msg) -> None:
+        t0 = time.perf_counter_ns()
+        self._on_position(msg.time_boot_ms * 1e-3, (msg.x, msg.y, msg.z), (msg.vx, msg.vy, msg.vz), t0)
+
+    def _on_odometry(self, msg) -> None:
+        t0 = time.perf_counter_ns()
+        q = msg.q
+        if all(math.isfinite(v) for v in q) and 0.5 < sum(v * v for v in q) < 1.5:
+            rates = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+            self._att = (msg.time_usec * 1e-6, quat_to_euler(q), rates)
+        vel = (msg.vx, msg.vy, msg.vz)
+        if msg.child_frame_id in (mavlink.MAV_FRAME_BODY_FRD, mavlink.MAV_FRAME_BODY_NED) and self._att:
+            vel = tuple(float(v) for v in quat_to_rotation(np.asarray(q)) @ np.asarray(vel))
+        self._on_position(msg.time_usec * 1e-6, (msg.x, msg.y, msg.z), vel, t0)
+
+    def _on_position(self, t: float, pos, vel, t_arrival_ns: int) -> None:
+        """One position update: the control step (runs inside the receive callback)."""
+        if self.phase in (DONE,):
+            return
+        att = self._att
+        if (att is None or not all(math.isfinite(v) for v in (*pos, *vel))
+                or (self._t_last is not None and t <= self._t_last)):
+            self.stats["telemetry_dropped"] += 1
+            return
+        dt = min(self.config.dt_max_s, t - self._t_last) if self._t_last is not None else 0.0
+        self._t_last = t
+        self._last_telemetry_wall = self._loop.time()
+        est = StateEstimate(t=t, position=np.array(pos, dtype=float), velocity=np.array(vel, dtype=float),
+                            euler=np.array(att[1], dtype=float), rates=np.array(att[2], dtype=float))
+        self._last_est = est
+        if not self._first_estimate.is_set():
+            self._first_estimate.set()
+        phase = self.phase
+        if phase == PREFLIGHT or phase == STARTING:
+            self._send_idle(est, t)
+            return
+        if phase != FLYING:
+            return  # failsafe / landing: attitude streaming stopped
+        if not inside_geofence(pos, self.limits):
+            self._failsafe(f"geofence: position {tuple(round(p, 2) for p in pos)} outside the box")
+            return
+        if self._t0 is None:
+            self._t0 = t
+            dt = 0.0
+        ts = t - self._t0
+        sc = self.scenario
+        if ts >= sc.duration:
+            self.reason = self.reason or "completed"
+            self._event("scenario completed")
+            self.phase = LANDING
+            self._finish()
+            return
+        sp = reference(sc, ts)
+        if self.mode == "position":
+            self._step_position(est, sp, t, ts, t_arrival_ns)
+        else:
+            self._step_attitude(est, sp, t, ts, dt, t_arrival_ns)
+
+    def _send_idle(self, est: StateEstimate, t: float) -> None:
+        """Pre-flight proof of life: level, current yaw, zero thrust (or hold position)."""
+        conn = self._conn
+        tb = int(t * 1000) & 0xFFFFFFFF
+        if self.mode == "position":
+            sp = supervise_position(est.position, (0.0, 0.0, 0.0), float(est.euler[2]), self.limits,
+                                    fallback_position=tuple(est.position))
+            conn.send(conn.mav.set_position_target_local_ned_encode(
+                tb, self._target[0], self._target[1], mavlink.MAV_FRAME_LOCAL_NED, px4.POSITION_TYPE_MASK,
+                *sp.position, *sp.velocity, 0.0, 0.0, 0.0, sp.yaw, 0.0))
+        else:
+            att = supervise_attitude(0.0, 0.0, float(est.euler[2]), 0.0, self.limits)
+            conn.send(conn.mav.set_attitude_target_encode(tb, self._target[0], self._target[1],
+                                                          px4.ATTITUDE_TYPE_MASK, att.q, 0.0, 0.0, 0.0, att.thrust))
+        self.stats["preflight_sent"] += 1
+        if self._t_preflight0 is None:
+            self._t_preflight0 = t
+        if (not self._preflight_ready.is_set() and t - self._t_preflight0 >= self.config.preflight_s
+                and self.stats["preflight_sent"] >= 10):
+            self._preflight_ready.set()
+
+    def _step_attitude(self, est: StateEstimate, sp: Setpoint, t: float, ts: float, dt: float, t_arr: int) -> None:
+        res = control_step(self.law, self._law_state, est, sp, dt, vehicle=self.profile.vehicle,
+                           full_thrust=self._full_thrust, limits=self.limits)
+        self._law_state = res.state
+        att = res.attitude
+        conn = self._conn
+        conn.send(conn.mav.set_attitude_target_encode(int(t * 1000) & 0xFFFFFFFF, self._target[0], self._target[1],
+                                                      px4.ATTITUDE_TYPE_MASK, att.q, 0.0, 0.0, 0.0, att.thrust))
+        lat = time.perf_counter_ns() - t_arr
+        if att.flags:
+            self.stats["supervisor_flags"] += 1
+        self._record(est, sp, ts, (*att.euler, att.thrust, res.tau_thrust), res.outputs, lat, t)
+        if self._log is not None:
+            tu = int(t * 1e6)
+            self._topics["att"].write(tu, (*att.q, att.thrust, *att.euler, res.tau_thrust, res.thrust_raw, att.flags))
+
+    def _step_position(self, est: StateEstimate, sp: Setpoint, t: float, ts: float, t_arr: int) -> None:
+        safe = supervise_position(sp.position, sp.velocity, sp.yaw, self.limits,
+                                  fallback_position=tuple(est.position), fallback_yaw=float(est.euler[2]))
+        conn = self._conn
+        conn.send(conn.mav.set_position_target_local_ned_encode(
+            int(t * 1000) & 0xFFFFFFFF, self._target[0], self._target[1], mavlink.MAV_FRAME_LOCAL_NED,
+            px4.POSITION_TYPE_MASK, *safe.position, *safe.velocity, 0.0, 0.0, 0.0, safe.yaw, 0.0))
+        lat = time.perf_counter_ns() - t_arr
+        self._record(est, sp, ts, (math.nan, math.nan, safe.yaw, math.nan, math.nan), {}, lat, t)
+
+    def _record(self, est, sp, ts, sent, outputs, lat, t) -> None:
+        r = self.record
+        r.t.append(ts)
+        r.position.append(tuple(est.position))
+        r.velocity.append(tuple(est.velocity))
+        r.euler.append(tuple(est.euler))
+        r.setpoint.append((*sp.position, sp.yaw))
+        r.sent.append(sent)
+        r.latency_ns.append(lat)
+        n = len(r.t)
+        for k, v in outputs.items():
+            arr = r.outputs.get(k)
+            if arr is None:
+                arr = r.outputs[k] = [math.nan] * (n - 1)
+            arr.append(v)
+        self.stats["steps"] = n
+        if self._log is not None:
+            tu = int(t * 1e6)
+            tp = self._topics
+            tp["est"].write(tu, (*est.position, *est.velocity, *est.euler, *est.rates))
+            tp["sp"].write(tu, (ts, *sp.position, *sp.velocity, sp.yaw))
+            tp["ctl"].write(tu, tuple(float(outputs.get(k, math.nan)) for k in _CTL_KEYS))
+            tp["lat"].write(tu, (min(lat // 1000, 0xFFFFFFFF),))
+
+    # -------------------------------------------------------------------- log
+    def _open_log(self) -> None:
+        path = self.config.log_path
+        if not path:
+            return
+        from ..logs.ulog_writer import ULogWriter
+
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        t0 = int((self._t_last or 0.0) * 1e6)
+        w = ULogWriter(path, start_timestamp_us=t0)
+        w.add_info("sys_name", "px4-smc offboard node")
+        w.add_info("controller", self.controller_name)
+        w.add_info("scenario", self.scenario.name)
+        w.add_info("vehicle_profile", self.profile.name)
+        for k, v in self.params.items():
+            w.add_parameter(k, float(v))
+        f = "float"
+        self._topics = {
+            "est": w.add_topic("offboard_estimate", [(n, f) for n in
+                                                     ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
+                                                      "rollspeed", "pitchspeed", "yawspeed")]),
+            "sp": w.add_topic("offboard_reference", [("t_scenario", f), ("x", f), ("y", f), ("z", f), ("vx", f),
+                                                     ("vy", f), ("vz", f), ("yaw", f)]),
+            "att": w.add_topic("offboard_attitude_target", [("q_d", "float[4]"), ("thrust", f), ("roll_d", f),
+                                                            ("pitch_d", f), ("yaw_d", f), ("tau_thrust", f),
+                                                            ("thrust_raw", f), ("supervisor_flags", "uint8_t")]),
+            "ctl": w.add_topic("offboard_controller", [(k, f) for k in _CTL_KEYS]),
+            "lat": w.add_topic("offboard_latency", [("telemetry_to_setpoint_us", "uint32_t")]),
+        }
+        self._log = w
+        for tw, text in self.events:
+            self._log_text("INFO", text)
+
+    def _log_text(self, level: str, text: str) -> None:
+        if self._log is not None:
+            with contextlib.suppress(Exception):
+                self._log.log(level, text[:200], int((self._t_last or 0.0) * 1e6))
+
+    def _close_log(self) -> None:
+        if self._log is not None:
+            with contextlib.suppress(Exception):
+                self._log.close()
+            self._log = None
+
+    def _event(self, text: str) -> None:
+        now = self._loop.time() if self._loop is not None else 0.0
+        self.events.append((now, text))
+        logger.info("%s", text)
+        if self._log is not None:
+            self._log_text("INFO", text)
+
+
+_CTL_KEYS = ("s_x", "s_y", "s_z", "d_x", "d_y", "d_z")
+
+
+async def fly(config: NodeConfig, scenario: Scenario, profile: VehicleProfile, limits: SafetyLimits, law=None,
+              **kw) -> FlightResult:
+    """Fly one scenario with a new :class:`OffboardNode` (see its parameters)."""
+    return await OffboardNode(config, scenario, profile, limits, law, **kw).run()
