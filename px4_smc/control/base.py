@@ -187,3 +187,22 @@ def tau_thrust_to_normalized(tau_thrust: float) -> float:
 def normalized_to_tau_thrust(thrust: float) -> float:
     """Mean motor command in [0, 1] -> tau_T in [1, 2]."""
     return 1.0 + min(1.0, max(0.0, thrust))
+
+
+def attitude_from_u(u1: float, u2: float, psi: float, tilt_max_deg: float = 50.0) -> tuple[float, float]:
+    """Eq. (13) with the tilt limit of section 2.1: (u1, u2) -> (des_phi, des_theta) (rad).
+
+    ``u1 = sin phi sin psi + cos phi sin theta cos psi`` and
+    ``u2 = -sin phi cos psi + cos phi sin theta sin psi`` are the bracketed
+    direction factors of eq. (1)'s x and y rows (x-ddot = -(T/m) u1 - ...).
+    The vector (u1, u2) is scaled down to length sin(tilt_max) when longer,
+    and the arcsin arguments are clipped to [-1, 1].
+    """
+    h = math.hypot(u1, u2)
+    h_max = math.sin(math.radians(tilt_max_deg))
+    if h > h_max:
+        u1, u2 = u1 * h_max / h, u2 * h_max / h
+    sps, cps = math.sin(psi), math.cos(psi)
+    des_phi = math.asin(max(-1.0, min(1.0, u1 * sps - u2 * cps)))
+    des_theta = math.asin(max(-1.0, min(1.0, (u1 * cps + u2 * sps) / math.cos(des_phi))))
+    return des_phi, des_theta
