@@ -5,9 +5,11 @@ A new command is a new module here plus one line in ``REGISTRARS``.
 
 from __future__ import annotations
 
-from . import reproduce, simulate
+from . import fly, reproduce, simulate, tune
 
 REGISTRARS: list = [
     simulate.register,
     reproduce.register,
+    fly.register,
+    tune.register,
 ]

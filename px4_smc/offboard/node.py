@@ -340,7 +340,7 @@ class OffboardNode:
             self._event(f"SET_MESSAGE_INTERVAL {name} {hz:g} Hz: {res}")
 
     async def _read_params(self) -> None:
-        names = [n for n in (self.profile.hover_param, "COM_OF_LOSS_T") if n]
+        names = list(dict.fromkeys(n for n in ("MPC_THR_HOVER", "COM_OF_LOSS_T", self.profile.hover_param) if n))
         for name in names:
             val = await self.read_param(name)
             if val is not None:
@@ -556,7 +556,7 @@ class OffboardNode:
         if self.phase in (DONE,):
             return
         att = self._att
-        if (att is None or not all(math.isfinite(v) for v in (*pos, *vel))
+        if (att is None or not math.isfinite(t) or not all(math.isfinite(v) for v in (*pos, *vel))
                 or (self._t_last is not None and t <= self._t_last)):
             self.stats["telemetry_dropped"] += 1
             return

@@ -1,0 +1,132 @@
+"""``px4-smc fly``: fly a scenario over MAVLink with the offboard node and print its metrics.
+
+Without ``--connect`` the bundled fake vehicle is started in the same process (an
+asyncio task on a free loopback port, lockstep by default) and flown; with
+``--connect URL`` a running PX4 SITL (or any PX4) is flown. The output is the
+table (or, with ``--json``, the schema) of ``px4-smc simulate``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from ..cli import UserError, add_config_args, config_from_args
+from ..scenarios import list_scenarios, load_scenario
+from ..scoring import format_table
+
+__all__ = ["register"]
+
+CONTROLLER_CHOICES = ("smc", "pid-position", "pid-rate", "px4-position")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "fly", help="fly a scenario over MAVLink (fake vehicle or PX4 SITL) and print its metrics",
+        description="Fly one of the paper's scenarios with the offboard node: the outer SMC (or a PID "
+        "baseline) runs on the vehicle's telemetry and streams SET_ATTITUDE_TARGET. Without --connect the "
+        "bundled fake vehicle is started and flown. Scenarios: " + ", ".join(list_scenarios()),
+    )
+    p.add_argument("--connect", metavar="URL",
+                   help="fly a running vehicle, e.g. udpin://0.0.0.0:14540 (PX4 SITL's offboard port)")
+    p.add_argument("--scenario", default="step", help="scenario name or YAML path (default step)")
+    p.add_argument("--controller", default="smc", choices=CONTROLLER_CHOICES)
+    p.add_argument("--gains", default="tuned", help="paper | tuned | FILE (default tuned, else paper)")
+    p.add_argument("--vehicle", default=None, metavar="PROFILE",
+                   help="vehicle profile (configs/vehicles): paper, px4_sih_quadx, jmavsim_iris or a YAML path "
+                        "(default: paper with the fake vehicle, px4_sih_quadx with --connect)")
+    p.add_argument("--seed", type=int, help="fake vehicle noise seed (default simulation.seed)")
+    clock = p.add_mutually_exclusive_group()
+    clock.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
+                       help="fake vehicle runs as fast as the node answers (default, deterministic)")
+    clock.add_argument("--realtime", dest="lockstep", action="store_false", help="fake vehicle in real time")
+    p.add_argument("--inner", default=None, help="fake vehicle inner loop (e.g. px4 or smc)")
+    p.add_argument("--duration", type=float, help="override the scenario's duration (s)")
+    p.add_argument("--target", default="1/1", metavar="SYS/COMP", help="autopilot ids (0/0: first heartbeat)")
+    p.add_argument("--rate", type=float, default=100.0, help="telemetry rate to request (Hz, default 100)")
+    p.add_argument("--odometry", action="store_true", help="use ODOMETRY instead of LOCAL_POSITION_NED")
+    p.add_argument("--tilt-max", type=float, default=50.0, help="supervisor tilt limit (deg, default 50)")
+    p.add_argument("--geofence", type=float, nargs=6, metavar=("NMIN", "EMIN", "DMIN", "NMAX", "EMAX", "DMAX"),
+                   default=(-50.0, -50.0, -60.0, 50.0, 50.0, 1.0), help="NED box (m)")
+    p.add_argument("--failsafe", choices=("hold", "land"), default="hold",
+                   help="mode commanded when telemetry stops or the geofence is left")
+    p.add_argument("--no-land", action="store_true", help="HOLD at the end instead of landing")
+    p.add_argument("--allow-unstable-gains", action="store_true")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--out", metavar="DIR", help="write the node's ULog and the metrics JSON here")
+    add_config_args(p)
+    p.set_defaults(func=_cmd)
+
+
+def _target(text: str) -> tuple[int, int]:
+    try:
+        a, b = text.split("/")
+        ids = (int(a), int(b))
+    except ValueError:
+        raise UserError(f"--target: expected SYS/COMP, e.g. 1/1, got {text!r}") from None
+    if not all(0 <= v <= 255 for v in ids):
+        raise UserError(f"--target: expected ids 0..255, got {text!r}")
+    return ids
+
+
+def _cmd(args: argparse.Namespace) -> int:
+    from ..offboard.flight import FlightRequest, run_flight
+    from ..offboard.node import NodeConfig
+    from ..offboard.profile import load_profile
+    from ..offboard.supervisor import SafetyLimits
+
+    cfg = config_from_args(args)
+    sc = load_scenario(args.scenario)
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise UserError("--duration: expected a value > 0")
+        sc = replace(sc, duration=args.duration)
+    fake = args.connect is None
+    profile = load_profile(args.vehicle or ("paper" if fake else "px4_sih_quadx"))
+    gains = None
+    if args.controller != "px4-position":
+        from .simulate import resolve_gains
+
+        gains = resolve_gains(args.controller, args.gains)
+    try:
+        limits = SafetyLimits(tilt_max_deg=args.tilt_max, geofence_min=tuple(args.geofence[:3]),
+                              geofence_max=tuple(args.geofence[3:]), failsafe_action=args.failsafe)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    seed = cfg.simulation.seed if args.seed is None else args.seed
+    out = Path(args.out) if args.out else None
+    log_path = None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        log_path = str(out / f"{sc.name}_{args.controller}_node.ulg")
+    node = NodeConfig(url=args.connect or "", target=_target(args.target), telemetry_rate_hz=args.rate,
+                      position_source="odometry" if args.odometry else "local_position",
+                      log_path=log_path, land=not args.no_land)
+    req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
+                        limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
+                        allow_unstable=args.allow_unstable_gains)
+    try:
+        result, scored = asyncio.run(run_flight(req, cfg))
+    except RuntimeError as exc:
+        raise UserError(str(exc)) from None
+    except (TimeoutError, OSError) as exc:
+        raise UserError(f"{args.connect or 'fake vehicle'}: {exc or 'no heartbeat from the autopilot'}") from None
+    if log_path:
+        scored["extras"]["node_ulog"] = log_path
+    if out is not None:
+        from ..io_util import atomic_write_text
+
+        atomic_write_text(out / f"{sc.name}_{args.controller}_fly.json",
+                          json.dumps(scored, indent=2, allow_nan=False) + "\n")
+    if args.json:
+        print(json.dumps(scored, indent=2, allow_nan=False))
+    else:
+        print(format_table([scored]))
+    if not result.completed:
+        print(f"px4-smc: flight not completed: {result.reason}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,73 @@
+"""The supervisor never lets a non-finite or out-of-range setpoint through."""
+
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from px4_smc.frames import quat_to_euler
+from px4_smc.offboard.supervisor import (
+    FLAG_NONFINITE_ANGLE, FLAG_THRUST_CLIPPED, FLAG_TILT_LIMITED, SafetyLimits, inside_geofence,
+    supervise_attitude, supervise_position, tilt_of,
+)
+
+anyfloat = st.floats(allow_nan=True, allow_infinity=True, width=64)
+limits_st = st.builds(
+    lambda tilt, lo, span: SafetyLimits(tilt_max_deg=tilt, thrust_min=lo, thrust_max=min(1.0, lo + span)),
+    st.floats(1.0, 89.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+
+
+def _tilt_of_q(q):
+    w, x, y, z = q
+    return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))  # body z vs NED z
+
+
+@settings(max_examples=400, deadline=None)
+@given(anyfloat, anyfloat, anyfloat, anyfloat, anyfloat, anyfloat, limits_st)
+def test_attitude_always_safe(phi, theta, psi, thrust, fb_yaw, fb_thrust, limits):
+    out = supervise_attitude(phi, theta, psi, thrust, limits, fallback_yaw=fb_yaw, fallback_thrust=fb_thrust)
+    assert all(math.isfinite(v) for v in (*out.q, out.thrust, *out.euler))
+    assert abs(sum(v * v for v in out.q) - 1.0) < 1e-9
+    assert 0.0 <= limits.thrust_min <= out.thrust <= limits.thrust_max <= 1.0
+    tmax = math.radians(limits.tilt_max_deg)
+    assert tilt_of(out.euler[0], out.euler[1]) <= tmax + 1e-9
+    assert _tilt_of_q(out.q) <= tmax + 1e-6
+
+
+def test_attitude_passes_good_demands_unchanged():
+    out = supervise_attitude(0.1, -0.2, 1.0, 0.49, SafetyLimits())
+    assert out.flags == 0 and out.thrust == 0.49
+    assert quat_to_euler(out.q) == pytest.approx((0.1, -0.2, 1.0), abs=1e-12)
+
+
+def test_attitude_flags():
+    lim = SafetyLimits(tilt_max_deg=30.0)
+    assert supervise_attitude(math.nan, 0.0, 0.0, 0.5, lim).flags & FLAG_NONFINITE_ANGLE
+    assert supervise_attitude(1.0, 1.0, 0.0, 0.5, lim).flags & FLAG_TILT_LIMITED
+    assert supervise_attitude(0.0, 0.0, 0.0, 3.0, lim).flags & FLAG_THRUST_CLIPPED
+    assert supervise_attitude(0.0, 0.0, 0.0, math.inf, lim).thrust == 0.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.tuples(anyfloat, anyfloat, anyfloat), st.tuples(anyfloat, anyfloat, anyfloat), anyfloat,
+       st.tuples(anyfloat, anyfloat, anyfloat))
+def test_position_always_safe(pos, vel, yaw, fb):
+    lim = SafetyLimits()
+    out = supervise_position(pos, vel, yaw, lim, fallback_position=fb)
+    assert all(math.isfinite(v) for v in (*out.position, *out.velocity, out.yaw))
+    assert inside_geofence(out.position, lim)
+
+
+def test_geofence():
+    lim = SafetyLimits(geofence_min=(-1, -1, -2), geofence_max=(1, 1, 0.5))
+    assert inside_geofence((0, 0, -1), lim)
+    assert not inside_geofence((0, 2, -1), lim)
+    assert not inside_geofence((math.nan, 0, 0), lim)
+
+
+@pytest.mark.parametrize("kw", [dict(tilt_max_deg=0.0), dict(tilt_max_deg=90.0), dict(thrust_min=0.6, thrust_max=0.5),
+                                dict(thrust_max=1.5), dict(telemetry_timeout_s=0.0), dict(failsafe_action="rtl")])
+def test_limits_validate(kw):
+    with pytest.raises(ValueError):
+        SafetyLimits(**kw)
