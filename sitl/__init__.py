@@ -1,0 +1,20 @@
+"""A MAVLink-speaking fake PX4 multicopter on the paper's plant (stands in for PX4 SITL).
+
+* :class:`sitl.core.VehicleCore` - plant, sensors, estimator, modes, commands and
+  streams, without sockets or clocks (drive it with ``handle`` and ``advance``);
+* :class:`sitl.vehicle.FakeVehicle` - the asyncio endpoint: links from MAVSDK-style
+  URLs, real-time / accelerated / lockstep clock.
+"""
+
+from .core import STREAM_RATES_GCS, STREAM_RATES_ONBOARD, VehicleCore
+from .modes import base_mode, custom_mode
+
+__all__ = ["VehicleCore", "FakeVehicle", "STREAM_RATES_ONBOARD", "STREAM_RATES_GCS", "custom_mode", "base_mode"]
+
+
+def __getattr__(name):
+    if name == "FakeVehicle":
+        from .vehicle import FakeVehicle
+
+        return FakeVehicle
+    raise AttributeError(name)

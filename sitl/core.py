@@ -1,0 +1,898 @@
+"""The fake vehicle without sockets: plant, sensors, estimator, modes, commands, streams.
+
+:class:`VehicleCore` is driven by two calls and drained through one list:
+
+* :meth:`VehicleCore.handle` ``(msg, link)`` - one received pymavlink message;
+* :meth:`VehicleCore.advance` ``(n)`` - ``n`` physics steps (1 kHz by default);
+* :attr:`VehicleCore.outbox` - ``(message, link or None)`` pairs to send, ``None``
+  meaning every link; the asyncio endpoint (:mod:`sitl.vehicle`) sends and clears it.
+
+Time is simulation time only: ``t_us = k * dt_us`` after ``k`` physics steps; every
+MAVLink timestamp is taken from it. Nothing here reads a clock, so tests drive it
+step by step and a lockstep run is deterministic.
+
+PX4 behaviour reproduced (PX4 main, early 2025; see docs/paper-deviations.md,
+"Fake vehicle"): boot in HOLD disarmed; arming in HOLD / POSCTL on the ground
+accepted; OFFBOARD selectable while disarmed without setpoints, but arming in
+OFFBOARD without a live stream, or switching an armed vehicle to OFFBOARD without
+one, is refused with MAV_RESULT_TEMPORARILY_REJECTED; a stream is live while the
+last setpoint is younger than COM_OF_LOSS_T; when it stops, the vehicle leaves
+OFFBOARD after COM_OF_LOSS_T for the mode of COM_OBL_RC_ACT (Position) and says
+so in a STATUSTEXT; armed on the ground without taking off it disarms after
+COM_DISARM_PRFLT, after a landing after COM_DISARM_LAND.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from px4_smc.config import load_config
+from px4_smc.control.base import AttitudeTarget
+from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeState
+from px4_smc.control.px4_position import Px4PositionLaw, Px4PositionParams, Px4Trajectory
+from px4_smc.frames import euler_to_quat, quat_to_euler
+from px4_smc.model.dynamics import initial_state, rk4_step, state_derivative
+from px4_smc.model.ground import apply_ground
+from px4_smc.model.mixer import hover_tau_thrust, motors_from_virtual, pwm_from_virtual
+from px4_smc.model.wind import WindModel, gust_step
+
+from . import modes
+from .estimation import make_estimator
+from .params import INT32, REAL32, ParamSpec, ParamTable, decode_value, encode_value
+
+__all__ = ["VehicleCore", "QuatTarget", "STREAM_RATES_ONBOARD", "STREAM_RATES_GCS", "MAV_RESULT"]
+
+MAV_RESULT = {"ACCEPTED": 0, "TEMPORARILY_REJECTED": 1, "DENIED": 2, "UNSUPPORTED": 3, "FAILED": 4}
+_ACC, _TEMP, _DENIED, _UNSUP, _FAILED = 0, 1, 2, 3, 4
+
+#: Default stream rates (Hz) of PX4 SITL's onboard link (port 14540), as measured (issue 6).
+STREAM_RATES_ONBOARD = {
+    "HEARTBEAT": 1.0, "ATTITUDE": 96.0, "ATTITUDE_QUATERNION": 48.0, "HIGHRES_IMU": 48.0,
+    "GLOBAL_POSITION_INT": 48.0, "LOCAL_POSITION_NED": 29.0, "ODOMETRY": 29.0, "ALTITUDE": 10.0,
+    "ATTITUDE_TARGET": 10.0, "SERVO_OUTPUT_RAW": 10.0, "TIMESYNC": 10.0, "GPS_RAW_INT": 7.5,
+    "SYS_STATUS": 5.0, "EXTENDED_SYS_STATE": 5.0, "SCALED_PRESSURE": 5.0, "HOME_POSITION": 0.5,
+    "SYSTEM_TIME": 1.0, "DEBUG_VECT": 10.0,
+}
+#: A ground-station link (port 14550), lower rates as PX4's "normal" mode.
+STREAM_RATES_GCS = {
+    "HEARTBEAT": 1.0, "ATTITUDE": 20.0, "ATTITUDE_QUATERNION": 10.0, "GLOBAL_POSITION_INT": 5.0,
+    "LOCAL_POSITION_NED": 5.0, "ALTITUDE": 1.0, "GPS_RAW_INT": 1.0, "SYS_STATUS": 1.0,
+    "EXTENDED_SYS_STATE": 1.0, "HOME_POSITION": 0.5, "SYSTEM_TIME": 1.0, "TIMESYNC": 1.0,
+    "DEBUG_VECT": 1.0,
+}
+
+_COMMANDS = mavlink
+_FORCE_ARM = 21196
+#: Attitude-target type_mask bits as PX4's mavlink_receiver reads them.
+_ATT_IGN_ROLL_RATE, _ATT_IGN_PITCH_RATE, _ATT_IGN_YAW_RATE = 1, 2, 4
+_ATT_THRUST_BODY_SET, _ATT_IGN_THROTTLE, _ATT_IGN_ATTITUDE = 32, 64, 128
+#: Position-target type_mask bits.
+_POS_IGN = (1, 2, 4)
+_VEL_IGN = (8, 16, 32)
+_ACC_IGN = (64, 128, 256)
+_YAW_IGN, _YAWRATE_IGN = 1024, 2048
+#: The scripted epoch of SYSTEM_TIME (2025-01-01T00:00:00Z, us): deterministic, not the wall clock.
+_EPOCH_US = 1735689600 * 1_000_000
+#: A command equal to the previous one from the same sender within this time (us) is a resent copy;
+#: a TEMPORARILY_REJECTED command is always evaluated again ("try again later").
+DUPLICATE_WINDOW_US = 3_000_000
+_OBL_ACTION = {0: "POSCTL", 1: "ALTCTL", 2: "POSCTL", 3: "RTL", 4: "LAND", 5: "HOLD"}
+_SENSORS = (1 | 2 | 4 | 8 | 32 | 0x8000 | 0x200000 | 0x10000000)  # gyro acc mag baro gps motors ahrs prearm
+
+
+@dataclass(frozen=True)
+class QuatTarget(AttitudeTarget):
+    """An AttitudeTarget that also carries the setpoint quaternion (w, x, y, z) as received."""
+
+    quaternion: tuple[float, float, float, float] | None = None
+
+
+def _param_specs(cfg, hover: float) -> list[ParamSpec]:
+    pos = Px4PositionParams()
+    v, s = cfg.vehicle, cfg.sensors
+    specs = [
+        ParamSpec("COM_OF_LOSS_T", 1.0, REAL32, "s", "offboard setpoint timeout"),
+        ParamSpec("COM_OBL_RC_ACT", 0, INT32, "-", "offboard loss action: 0 Position, 1 Altitude, 2 Manual, "
+                  "3 Return, 4 Land, 5 Hold"),
+        ParamSpec("COM_DISARM_PRFLT", 10.0, REAL32, "s", "auto-disarm if armed on the ground without takeoff"),
+        ParamSpec("COM_DISARM_LAND", 2.0, REAL32, "s", "auto-disarm after landing"),
+        ParamSpec("MIS_TAKEOFF_ALT", 2.5, REAL32, "m", "takeoff altitude"),
+        ParamSpec("MPC_LAND_SPEED", 0.7, REAL32, "m/s", "landing descent rate"),
+        ParamSpec("MPC_THR_HOVER", hover, REAL32, "-", "hover thrust (the vehicle's, as PX4's estimator learns)"),
+    ]
+    for name in ("MPC_XY_P", "MPC_Z_P", "MPC_XY_VEL_P_ACC", "MPC_XY_VEL_I_ACC", "MPC_XY_VEL_D_ACC",
+                 "MPC_Z_VEL_P_ACC", "MPC_Z_VEL_I_ACC", "MPC_Z_VEL_D_ACC", "MPC_XY_VEL_MAX", "MPC_Z_VEL_MAX_UP",
+                 "MPC_Z_VEL_MAX_DN", "MPC_TILTMAX_AIR", "MPC_THR_MIN", "MPC_THR_MAX"):
+        specs.append(ParamSpec(name, getattr(pos, name), REAL32, "", "PX4 position control"))
+    att = Px4AttitudeLaw().params
+    for name in ("MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P", "MC_ROLLRATE_P", "MC_ROLLRATE_I", "MC_ROLLRATE_D",
+                 "MC_PITCHRATE_P", "MC_PITCHRATE_I", "MC_PITCHRATE_D", "MC_YAWRATE_P", "MC_YAWRATE_I",
+                 "MC_YAWRATE_D"):
+        specs.append(ParamSpec(name, getattr(att, name), REAL32, "", "PX4 attitude / rate control"))
+    specs += [
+        ParamSpec("SIM_MASS", v.mass, REAL32, "kg", "vehicle mass (Table 5)"),
+        ParamSpec("SIM_JX", v.Jx, REAL32, "kg m^2", "roll inertia"),
+        ParamSpec("SIM_JY", v.Jy, REAL32, "kg m^2", "pitch inertia"),
+        ParamSpec("SIM_JZ", v.Jz, REAL32, "kg m^2", "yaw inertia"),
+        ParamSpec("SIM_K1", v.K1, REAL32, "N/(m/s)^2", "translational drag"),
+        ParamSpec("SIM_T_MAX", v.T_max, REAL32, "N", "full thrust of one motor"),
+        ParamSpec("SIM_ACC_N", s.accel_noise, REAL32, "m/s^2", "accelerometer noise (Table 1)"),
+        ParamSpec("SIM_GYO_N", s.gyro_noise, REAL32, "rad/s", "gyro noise"),
+        ParamSpec("SIM_MAG_N", s.mag_noise, REAL32, "Gauss", "magnetometer noise"),
+        ParamSpec("SIM_PRS_N", s.baro_noise, REAL32, "m", "barometer noise"),
+    ]
+    for axis in ("FX", "FY", "FZ"):
+        specs.append(ParamSpec(f"SIM_DIST_{axis}", 0.0, REAL32, "m/s^2", "injected force disturbance, NED"))
+    for axis in ("TX", "TY", "TZ"):
+        specs.append(ParamSpec(f"SIM_DIST_{axis}", 0.0, REAL32, "rad/s^2", "injected torque disturbance, body"))
+    for axis in ("N", "E", "D"):
+        specs.append(ParamSpec(f"SIM_WIND_{axis}", 0.0, REAL32, "m/s", "injected wind, NED"))
+    return specs
+
+
+class _Link:
+    """Per-link stream schedule (interval and next due time, us)."""
+
+    def __init__(self, rates: dict[str, float], t_us: int):
+        self.defaults = {k: _interval(v) for k, v in rates.items()}
+        self.interval = dict(self.defaults)
+        self.next_due = {k: t_us for k in self.interval}
+
+
+def _interval(rate_hz: float) -> int:
+    return int(round(1e6 / rate_hz)) if rate_hz > 0 else -1
+
+
+class VehicleCore:
+    """A PX4-like multicopter on the paper's plant (no I/O).
+
+    Parameters
+    ----------
+    cfg : Config, optional
+        Tables 1-5 and the simulation section (default: the shipped configs/).
+    inner : {"px4", "smc"}
+        Onboard attitude loop for attitude setpoints: PX4's attitude P + rate PID
+        with PX4's defaults, or the paper's SMC attitude law with its torque DOBs.
+    scenario : Scenario, optional
+        Wind and force / torque disturbance profiles; their clock starts when the
+        vehicle first enters OFFBOARD armed.
+    seed : int, optional
+        Sensor-noise and gust seed (default ``cfg.simulation.seed``).
+    smc_gains : SmcGains, optional
+        For ``inner="smc"`` (default: configs/gains/smc_paper.yaml).
+    log_dir : path-like, optional
+        Write one ULog per flight there.
+    links : dict, optional
+        Link name -> stream-rate table; default one link ``"onboard"``.
+    """
+
+    def __init__(self, cfg=None, *, inner: str = "px4", scenario=None, seed: int | None = None,
+                 smc_gains=None, log_dir=None, links: dict[str, dict[str, float]] | None = None,
+                 log_rate: float = 50.0):
+        self.cfg = cfg = cfg if cfg is not None else load_config()
+        sim = cfg.simulation
+        self.seed = sim.seed if seed is None else int(seed)
+        self.dt_us = int(round(1e6 / sim.physics_rate))
+        self.dt = self.dt_us * 1e-6
+        self.ratio = max(1, int(round(sim.physics_rate / sim.control_rate)))
+        self.dt_ctrl = self.ratio * self.dt
+        self.k = 0
+        self.vehicle = cfg.vehicle
+        self.g = cfg.home.gravity
+        self.home = cfg.home
+        self.state = initial_state((cfg.home.init_north, cfg.home.init_east, cfg.home.init_down))
+        self.origin = self.state[0:3].copy()
+        self.motors = np.zeros(4)
+        self.tau = np.array([1.0, 0.0, 0.0, 0.0])
+        self.hover = hover_tau_thrust(self.vehicle, self.g) - 1.0
+        self.params = ParamTable(_param_specs(cfg, self.hover))
+        self.mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.outbox: list[tuple[Any, str | None]] = []
+        self.links: dict[str, _Link] = {}
+        for name, rates in (links or {"onboard": STREAM_RATES_ONBOARD}).items():
+            self.add_link(name, rates)
+
+        # modes and arming
+        self.mode = "HOLD"
+        self.armed = False
+        self.arm_time_us = 0
+        self.took_off = False
+        self.landed_since_us: int | None = 0
+        self.failsafe = False
+        self._hold_target: tuple[float, float, float, float] | None = None
+        self._hold_idle = True
+
+        # offboard setpoints
+        self.setpoint: tuple[str, Any] | None = None
+        self.last_sp_us: int | None = None
+        self.last_sp_time_boot_ms = -1
+        self.setpoints_received = 0
+        self.scenario = scenario
+        self._scenario_t0_us: int | None = None
+
+        # control laws
+        if inner not in ("px4", "smc"):
+            raise ValueError(f"inner: expected px4 or smc, got {inner!r}")
+        self.inner_name = inner
+        self._px4_att = Px4AttitudeLaw()
+        if inner == "smc":
+            from px4_smc.control.smc import SmcAttitudeLaw
+
+            self._inner = SmcAttitudeLaw(smc_gains if smc_gains is not None else _paper_smc_gains(), self.vehicle)
+        else:
+            self._inner = self._px4_att
+        self._rebuild_position_law()
+        self._reset_laws()
+        self.target: AttitudeTarget | None = None
+        self.rate_sp: tuple[float, float, float] | None = None
+
+        # environment
+        self.wind_model = WindModel(cfg.wind, scenario.wind) if scenario is not None else WindModel(cfg.wind)
+        self.gust = np.zeros(3)
+        self._has_gust = self.wind_model.has_gust
+        self._rng = np.random.default_rng(self.seed)
+        self.force_dist = np.zeros(3)
+        self.torque_dist = np.zeros(3)
+        self.wind = self.wind_model.at(0.0)
+        self.extra_force = np.zeros(3)
+        self.extra_torque = np.zeros(3)
+        self.extra_wind = np.zeros(3)
+
+        # sensors and estimator
+        self.sensors = _make_sensors(cfg, self.seed)
+        self.imu = self.mag = self.baro = self.gps = None
+        self.estimator = make_estimator(cfg, self.seed, self.state)
+        self.est = self.estimator.estimate(0.0)
+
+        # commands
+        self._last_cmd: dict[tuple[int, int, int], tuple[tuple, int, int]] = {}
+        self.commands_acted = 0
+        self.statustexts: list[tuple[int, int, str]] = []
+
+        # log
+        self.log_dir = Path(log_dir) if log_dir is not None else None
+        self.log_interval_us = _interval(log_rate)
+        self._log = None
+        self._next_log_us = 0
+        self.flights = 0
+        self.log_paths: list[Path] = []
+        self._recompute_next_due()
+
+    # ------------------------------------------------------------------ time
+    @property
+    def t_us(self) -> int:
+        """Simulation time (us since boot)."""
+        return self.k * self.dt_us
+
+    @property
+    def t(self) -> float:
+        """Simulation time (s since boot)."""
+        return self.k * self.dt
+
+    @property
+    def time_boot_ms(self) -> int:
+        """Simulation time as MAVLink's time_boot_ms."""
+        return self.t_us // 1000
+
+    # ------------------------------------------------------------------ links
+    def add_link(self, name: str, rates: dict[str, float]) -> None:
+        """Register a link with its default stream rates (Hz)."""
+        self.links[name] = _Link(rates, self.k * self.dt_us)
+        self._recompute_next_due()
+
+    def _recompute_next_due(self) -> None:
+        nd = [t for ln in self.links.values() for k, t in ln.next_due.items() if ln.interval[k] > 0]
+        self._next_due = min(nd) if nd else 1 << 62
+
+    # ---------------------------------------------------------- control API
+    def set_disturbance(self, force=None, torque=None, wind=None) -> None:
+        """Inject disturbances on top of the scenario's (the Python control API).
+
+        Parameters
+        ----------
+        force : sequence of 3 float, optional
+            Acceleration disturbance, NED (m/s^2).
+        torque : sequence of 3 float, optional
+            Angular-acceleration disturbance, body FRD (rad/s^2).
+        wind : sequence of 3 float, optional
+            Wind, NED (m/s).
+        """
+        for arr, val, names in ((self.extra_force, force, ("SIM_DIST_FX", "SIM_DIST_FY", "SIM_DIST_FZ")),
+                                (self.extra_torque, torque, ("SIM_DIST_TX", "SIM_DIST_TY", "SIM_DIST_TZ")),
+                                (self.extra_wind, wind, ("SIM_WIND_N", "SIM_WIND_E", "SIM_WIND_D"))):
+            if val is not None:
+                arr[:] = [float(x) for x in val]
+                for n, x in zip(names, arr):
+                    self.params.set(n, x)
+        self._update_env(self.t)
+
+    def say(self, severity: int, text: str) -> None:
+        """Send a STATUSTEXT (and log it): severity 0 (EMERGENCY) .. 7 (DEBUG)."""
+        self.statustexts.append((self.t_us, severity, text))
+        self._send(self.mav.statustext_encode(severity, text.encode()[:50]))
+        if self._log is not None:
+            self._log.message(self.t_us, "WARNING" if severity <= 4 else "INFO", text)
+
+    # -------------------------------------------------------------- physics
+    def advance(self, n: int = 1) -> None:
+        """Run ``n`` physics steps (each ``dt`` s), with control, streams and log."""
+        v, g, dt, ratio = self.vehicle, self.g, self.dt, self.ratio
+        sensors = self.sensors
+        for _ in range(n):
+            k = self.k
+            t = k * dt
+            if k % ratio == 0:
+                self._update_env(t)
+                self._supervise()
+                self._control(t)
+            state = self.state
+            if sensors is not None and t + 1e-9 >= sensors.next_time:
+                motors, wind, fd, td = self.motors, self.wind, self.force_dist, self.torque_dist
+                for smp in sensors.update(t, state, lambda: state_derivative(state, motors, v, g, wind, fd, td)):
+                    self._take_sample(smp)
+            new = apply_ground(rk4_step(state, self.motors, dt, v, g, self.wind, self.force_dist, self.torque_dist))
+            if k % ratio == 0 and not math.isfinite(float(new.sum())):
+                new = apply_ground(initial_state(tuple(state[0:3]) if np.all(np.isfinite(state[0:3]))
+                                                 else tuple(self.origin)))
+            if self._has_gust:
+                self.gust = gust_step(self.gust, dt, self.wind_model, self._rng)
+            self.state = new
+            self.k = k + 1
+            self.estimator.step(self.k * dt, state, new, self.motors, (self.wind, self.force_dist, self.torque_dist))
+            t_us = self.k * self.dt_us
+            if t_us >= self._next_due:
+                self._streams(t_us)
+            if self._log is not None and t_us >= self._next_log_us:
+                self._log_sample(t_us)
+
+    def _take_sample(self, smp) -> None:
+        kind = type(smp).__name__
+        if kind == "ImuSample":
+            self.imu = smp
+        elif kind == "MagSample":
+            self.mag = smp
+        elif kind == "BaroSample":
+            self.baro = smp
+        elif kind == "GpsSample":
+            self.gps = smp
+
+    def _update_env(self, t: float) -> None:
+        sc = self.scenario
+        ts = None if self._scenario_t0_us is None else t - self._scenario_t0_us * 1e-6
+        gust = self.gust if self._has_gust else None
+        if sc is not None and ts is not None:
+            self.wind = self.wind_model.at(ts, gust) + self.extra_wind
+            self.force_dist = np.asarray(sc.disturbances.force.at(ts), dtype=float) + self.extra_force
+            self.torque_dist = np.asarray(sc.disturbances.torque.at(ts), dtype=float) + self.extra_torque
+        else:
+            self.wind = self.wind_model.at(0.0, gust) + self.extra_wind if sc is None else \
+                self.wind_model.steady + (gust if gust is not None else 0.0) + self.extra_wind
+            self.force_dist = self.extra_force.copy()
+            self.torque_dist = self.extra_torque.copy()
+
+    # ------------------------------------------------------------- control
+    def _rebuild_position_law(self) -> None:
+        P = self.params
+        names = [f for f in Px4PositionParams.__dataclass_fields__ if f in P]
+        self._pos_law = Px4PositionLaw(Px4PositionParams(gravity=self.g, **{n: P[n] for n in names}))
+        att = Px4AttitudeLaw().params
+        self._px4_att = Px4AttitudeLaw(replace(att, **{n: P[n] for n in att.__dataclass_fields__ if n in P}))
+        if self.inner_name == "px4":
+            self._inner = self._px4_att
+
+    def _reset_laws(self) -> None:
+        self._pos_state = self._pos_law.initial_state()
+        self._inner_state = self._inner.initial_state()
+        self._rate_state = Px4AttitudeState()
+
+    def offboard_live(self) -> bool:
+        """True while the last setpoint is younger than COM_OF_LOSS_T."""
+        if self.last_sp_us is None:
+            return False
+        return self.t_us - self.last_sp_us <= self.params["COM_OF_LOSS_T"] * 1e6
+
+    @property
+    def landed(self) -> bool:
+        """On the ground (the land detector's verdict)."""
+        return self.state[2] >= self.origin[2] - 0.02 and abs(self.state[5]) < 0.1
+
+    def _supervise(self) -> None:
+        t_us = self.t_us
+        P = self.params
+        if self.state[2] < self.origin[2] - 0.3:
+            if not self.took_off and self.armed:
+                self.took_off = True
+            self.landed_since_us = None
+        elif self.landed:
+            if self.landed_since_us is None:
+                self.landed_since_us = t_us
+        if self.mode == "OFFBOARD" and self.armed and not self.offboard_live():
+            action = _OBL_ACTION.get(int(P["COM_OBL_RC_ACT"]), "POSCTL")
+            self.failsafe = True
+            self._set_mode(action)
+            self.say(4, f"Offboard signal lost: failsafe {_MODE_TEXT.get(action, action)}")
+        if self.armed and self.landed_since_us is not None:
+            if not self.took_off and t_us - self.arm_time_us >= P["COM_DISARM_PRFLT"] * 1e6 \
+                    and P["COM_DISARM_PRFLT"] > 0:
+                self._disarm("Disarmed by auto preflight disarming")
+            elif self.took_off and t_us - self.landed_since_us >= P["COM_DISARM_LAND"] * 1e6 \
+                    and P["COM_DISARM_LAND"] > 0:
+                self._disarm("Disarmed by landing")
+        if self.mode == "TAKEOFF" and self._hold_target is not None and self.armed:
+            if abs(self.state[2] - self._hold_target[2]) < 0.2:
+                self._set_mode("HOLD")
+        if self.mode == "RTL" and self._hold_target is not None and self.armed:
+            if math.hypot(self.state[0] - self.origin[0], self.state[1] - self.origin[1]) < 1.0:
+                self._set_mode("LAND")
+
+    def _control(self, t: float) -> None:
+        est = self.est = self.estimator.estimate(t)
+        if not self.armed:
+            self.tau = np.array([1.0, 0.0, 0.0, 0.0])
+            self.motors = np.zeros(4)
+            self.target = self.rate_sp = None
+            return
+        dt = self.dt_ctrl
+        target = None
+        rate_sp = None
+        if self.mode == "OFFBOARD" and self.setpoint is not None:
+            kind, sp = self.setpoint
+            if kind == "attitude":
+                target = sp
+            elif kind == "rates":
+                rate_sp, thrust = sp
+                target = None
+            else:
+                target, self._pos_state, _ = self._pos_law.step(self._pos_state, est, sp, dt)
+        elif self.mode == "OFFBOARD":
+            target = None
+        else:
+            target = self._auto_target(est, dt)
+        if rate_sp is not None:
+            u, integral = self._px4_att._rate_pid(self._rate_state, est, list(rate_sp), dt)
+            self._rate_state = Px4AttitudeState(integral, tuple(float(c) for c in est.rates))
+            s = self._px4_att.params.torque_scale
+            tau = np.array([1.0 + thrust, -s * u[1], -s * u[0], s * u[2]])
+        elif target is None:
+            tau = np.array([1.0, 0.0, 0.0, 0.0])
+        else:
+            (tp, tr, ty), self._inner_state, out = self._inner.step(self._inner_state, est, target, dt)
+            tau = np.array([target.tau_thrust, tp, tr, ty])
+            if "rate_sp_p" in out:
+                rate_sp = (out["rate_sp_p"], out["rate_sp_q"], out["rate_sp_r"])
+        if self.landed and not self.took_off and tau[0] - 1.0 < self.hover * 0.5:
+            # on the ground below half hover thrust: idle, integrators held (PX4's maybe_landed)
+            self._inner_state = self._inner.initial_state()
+            tau[1:] = 0.0
+        self.target, self.rate_sp = target, rate_sp
+        self.tau = tau
+        self.motors = motors_from_virtual(tau, self.vehicle)
+
+    def _auto_target(self, est, dt):
+        """HOLD, POSCTL, ALTCTL, TAKEOFF, LAND, RTL: PX4's position controller on a fixed target."""
+        if self._hold_target is None:
+            self._set_hold_here()
+        if self._hold_idle and self.mode not in ("TAKEOFF",):
+            return None  # armed on the ground in a hold mode: motors idle, as PX4 (no takeoff)
+        x, y, z, yaw = self._hold_target
+        if self.mode == "LAND":
+            traj = Px4Trajectory((x, y, math.nan), (math.nan, math.nan, self.params["MPC_LAND_SPEED"]),
+                                 yaw=yaw)
+        else:
+            traj = Px4Trajectory((x, y, z), yaw=yaw)
+        target, self._pos_state, _ = self._pos_law.step(self._pos_state, est, traj, dt)
+        return target
+
+    def _set_hold_here(self) -> None:
+        s = self.state
+        if self.mode == "TAKEOFF":
+            z = self.origin[2] - self.params["MIS_TAKEOFF_ALT"]
+            self._hold_target = (float(s[0]), float(s[1]), float(z), float(s[8]))
+            self._hold_idle = False
+        elif self.mode == "RTL":
+            self._hold_target = (float(self.origin[0]), float(self.origin[1]), float(min(s[2], self.origin[2] - 5)),
+                                 float(s[8]))
+            self._hold_idle = self.landed
+        else:
+            self._hold_target = (float(s[0]), float(s[1]), float(s[2]), float(s[8]))
+            self._hold_idle = self.landed
+
+    def _set_mode(self, name: str) -> None:
+        if name == self.mode:
+            return
+        self.mode = name
+        self._hold_target = None
+        self._pos_state = self._pos_law.initial_state()
+        if name != "OFFBOARD":
+            self.setpoint = None if self.armed else self.setpoint
+        else:
+            self.failsafe = False
+            if self.armed and self._scenario_t0_us is None:
+                self._scenario_t0_us = self.t_us
+        self._state_changed()
+
+    def _arm(self) -> None:
+        self.armed = True
+        self.arm_time_us = self.t_us
+        self.took_off = False
+        self.failsafe = False
+        self.landed_since_us = self.t_us if self.landed else None
+        self._hold_target = None
+        self._reset_laws()
+        if self.mode == "OFFBOARD" and self._scenario_t0_us is None:
+            self._scenario_t0_us = self.t_us
+        self._open_log()
+        self._state_changed()
+
+    def _disarm(self, why: str = "") -> None:
+        self.armed = False
+        self.motors = np.zeros(4)
+        self.tau = np.array([1.0, 0.0, 0.0, 0.0])
+        if why:
+            self.say(6, why)
+        self._state_changed()
+        self._close_log()
+
+    def _state_changed(self) -> None:
+        # An extra HEARTBEAT right away, so that clients see a mode or arming change without
+        # waiting up to 1 s for the next periodic one (PX4 only has the periodic one).
+        self._send(self._build("HEARTBEAT", self.t_us))
+        if self._log is not None:
+            self._log.status(self.t_us, modes.NAV_STATE_OF.get(self.mode, 0), self.armed, self.arm_time_us,
+                             self.failsafe)
+
+    # ---------------------------------------------------------- messages in
+    def handle(self, msg, link: str | None = None) -> None:
+        """Act on one received message (``link`` = the name of the link it came on)."""
+        mtype = msg.get_type()
+        tgt = getattr(msg, "target_system", 0)
+        if tgt not in (0, 1) and mtype not in ("TIMESYNC",):
+            return
+        fn = getattr(self, "_on_" + mtype, None)
+        if fn is not None:
+            fn(msg, link)
+
+    def _send(self, msg, link: str | None = None) -> None:
+        self.outbox.append((msg, link))
+
+    def _on_COMMAND_LONG(self, msg, link) -> None:
+        params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
+        self._command(msg.command, params, msg, link)
+
+    def _on_COMMAND_INT(self, msg, link) -> None:
+        params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x * 1e-7, msg.y * 1e-7, msg.z)
+        self._command(msg.command, params, msg, link)
+
+    def _command(self, cmd: int, params: tuple, msg, link) -> None:
+        src = (msg.get_srcSystem(), msg.get_srcComponent(), int(cmd))
+        prev = self._last_cmd.get(src)
+        key = tuple(float("nan") if p != p else p for p in params)
+        if (prev is not None and prev[2] != _TEMP and _same(prev[0], key)
+                and self.t_us - prev[1] <= DUPLICATE_WINDOW_US):
+            result = prev[2]  # a resent copy: answer again, act once
+        else:
+            result = self._execute(int(cmd), params, link)
+            self.commands_acted += 1
+            self._last_cmd[src] = (key, self.t_us, result)
+        self._send(self.mav.command_ack_encode(int(cmd), result, 0, 0, src[0], src[1]), link)
+        for m in getattr(self, "_after_ack", ()):
+            self._send(m, link)
+        self._after_ack = []
+
+    def _execute(self, cmd: int, p: tuple, link) -> int:
+        M = mavlink
+        if cmd == M.MAV_CMD_COMPONENT_ARM_DISARM:
+            force = int(round(p[1])) == _FORCE_ARM
+            if p[0] >= 0.5:
+                if self.armed:
+                    return _ACC
+                if self.mode == "OFFBOARD" and not self.offboard_live() and not force:
+                    self.say(4, "Arming denied: offboard signal lost")
+                    return _TEMP
+                self._arm()
+                return _ACC
+            if not self.armed:
+                return _ACC
+            if not self.landed and not force:
+                self.say(4, "Disarming denied: not landed")
+                return _DENIED
+            self._disarm("Disarmed by external command")
+            return _ACC
+        if cmd == M.MAV_CMD_DO_SET_MODE:
+            name = modes.mode_from_custom(p[1], p[2]) if int(p[0]) & 1 else None
+            if name is None:
+                return _DENIED
+            if name == "OFFBOARD" and self.armed and not self.offboard_live():
+                self.say(4, "Switching to Offboard is currently not possible")
+                return _TEMP
+            if name == "TAKEOFF" and not self.armed:
+                return _DENIED
+            self.failsafe = False
+            self._set_mode(name)
+            return _ACC
+        if cmd == M.MAV_CMD_NAV_TAKEOFF:
+            if not self.armed:
+                return _DENIED
+            if p[6] == p[6] and p[6] != 0:  # AMSL altitude given
+                self.params.set("MIS_TAKEOFF_ALT", max(0.5, p[6] - (self.home.alt - self.origin[2])))
+            self._set_mode("TAKEOFF")
+            self._hold_target = None
+            return _ACC
+        if cmd == M.MAV_CMD_NAV_LAND:
+            self._set_mode("LAND")
+            return _ACC
+        if cmd == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            self._set_mode("RTL")
+            return _ACC
+        if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
+            name = _msg_name(int(p[0]))
+            if name is None or name not in _BUILDERS:
+                return _UNSUP
+            ln = self.links.get(link) if link is not None else None
+            targets = [ln] if ln is not None else list(self.links.values())
+            for ln in targets:
+                iv = p[1]
+                if iv == 0:
+                    interval = ln.defaults.get(name, -1)
+                elif iv < 0:
+                    interval = -1
+                else:
+                    interval = max(int(iv), 1000)  # at most 1 kHz, the physics rate
+                ln.interval[name] = interval
+                ln.next_due[name] = self.t_us
+            self._recompute_next_due()
+            return _ACC
+        if cmd == M.MAV_CMD_GET_MESSAGE_INTERVAL:
+            name = _msg_name(int(p[0]))
+            if name is None:
+                return _UNSUP
+            ln = self.links.get(link) or next(iter(self.links.values()))
+            self._after_ack = [self.mav.message_interval_encode(int(p[0]), ln.interval.get(name, 0)
+                                                                if ln.interval.get(name, -1) > 0 else -1)]
+            return _ACC
+        if cmd == M.MAV_CMD_REQUEST_MESSAGE:
+            name = _msg_name(int(p[0]))
+            if name == "AUTOPILOT_VERSION":
+                self._after_ack = [self._autopilot_version()]
+                return _ACC
+            if name is not None and name in _BUILDERS:
+                self._after_ack = [self._build(name, self.t_us)]
+                return _ACC
+            return _UNSUP
+        if cmd == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            self._after_ack = [self._autopilot_version()]
+            return _ACC
+        return _UNSUP
+
+    def _autopilot_version(self):
+        M = mavlink
+        caps = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+                | M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+        version = (1 << 24) | (15 << 16) | (0 << 8) | 255  # "PX4 v1.15.0" (official)
+        return self.mav.autopilot_version_encode(caps, version, version, 0, 0, [0] * 8, [0] * 8, [0] * 8,
+                                                 0, 0, 1, [0] * 18)
+
+    def _on_SET_ATTITUDE_TARGET(self, msg, link) -> None:
+        m = msg.type_mask
+        if not m & _ATT_IGN_THROTTLE:
+            if m & _ATT_THRUST_BODY_SET:
+                tb = getattr(msg, "thrust_body", (0.0, 0.0, 0.0))
+                thrust = -float(tb[2])
+            else:
+                thrust = float(msg.thrust)
+        else:
+            thrust = self._last_thrust()
+        if not math.isfinite(thrust):
+            return
+        thrust = min(1.0, max(0.0, thrust))
+        if not m & _ATT_IGN_ATTITUDE:
+            q = tuple(float(c) for c in msg.q)
+            n = math.sqrt(sum(c * c for c in q))
+            if not (math.isfinite(n) and n > 0.5):
+                return
+            q = tuple(c / n for c in q)
+            yaw_rate = 0.0 if m & _ATT_IGN_YAW_RATE else float(msg.body_yaw_rate)
+            sp = QuatTarget(quat_to_euler(np.array(q)), 1.0 + thrust, euler_rate=(0.0, 0.0, yaw_rate), quaternion=q)
+            self._new_setpoint(("attitude", sp), msg.time_boot_ms)
+        elif not (m & (_ATT_IGN_ROLL_RATE | _ATT_IGN_PITCH_RATE | _ATT_IGN_YAW_RATE)):
+            rates = (float(msg.body_roll_rate), float(msg.body_pitch_rate), float(msg.body_yaw_rate))
+            if all(math.isfinite(r) for r in rates):
+                self._new_setpoint(("rates", (rates, thrust)), msg.time_boot_ms)
+
+    def _last_thrust(self) -> float:
+        if self.setpoint is not None and self.setpoint[0] == "attitude":
+            return self.setpoint[1].tau_thrust - 1.0
+        return self.hover
+
+    def _on_SET_POSITION_TARGET_LOCAL_NED(self, msg, link) -> None:
+        if msg.coordinate_frame not in (mavlink.MAV_FRAME_LOCAL_NED,):
+            return
+        m = msg.type_mask
+        pos = tuple(math.nan if m & b else float(v) for b, v in zip(_POS_IGN, (msg.x, msg.y, msg.z)))
+        vel = tuple(math.nan if m & b else float(v) for b, v in zip(_VEL_IGN, (msg.vx, msg.vy, msg.vz)))
+        acc = tuple(math.nan if m & b else float(v) for b, v in zip(_ACC_IGN, (msg.afx, msg.afy, msg.afz)))
+        if all(math.isnan(c) for c in pos + vel + acc):
+            return
+        yaw = math.nan if m & _YAW_IGN else float(msg.yaw)
+        yawspeed = math.nan if m & _YAWRATE_IGN else float(msg.yaw_rate)
+        self._new_setpoint(("position", Px4Trajectory(pos, vel, acc, yaw, yawspeed)), msg.time_boot_ms)
+
+    def _new_setpoint(self, sp, time_boot_ms: int) -> None:
+        if self.setpoint is None or self.setpoint[0] != sp[0]:
+            self._pos_state = self._pos_law.initial_state()
+        self.setpoint = sp
+        self.last_sp_us = self.t_us
+        self.last_sp_time_boot_ms = int(time_boot_ms)
+        self.setpoints_received += 1
+
+    def _on_TIMESYNC(self, msg, link) -> None:
+        if msg.tc1 == 0:
+            self._send(self.mav.timesync_encode(self.t_us * 1000, msg.ts1), link)
+
+    def _on_PARAM_REQUEST_LIST(self, msg, link) -> None:
+        for i in range(len(self.params)):
+            self._send(self._param_value(self.params.names[i]), link)
+
+    def _on_PARAM_REQUEST_READ(self, msg, link) -> None:
+        name = msg.param_id if msg.param_index < 0 else (
+            self.params.names[msg.param_index] if msg.param_index < len(self.params) else None)
+        if name in self.params:
+            self._send(self._param_value(name), link)
+
+    def _on_PARAM_SET(self, msg, link) -> None:
+        name = msg.param_id
+        if name not in self.params:
+            return
+        ptype = self.params.specs[name].type
+        raw = decode_value(msg.param_value, ptype if msg.param_type == ptype else REAL32)
+        if not math.isfinite(raw):
+            return
+        self.set_param(name, raw)
+        self._send(self._param_value(name), None)
+
+    def _on_NAMED_VALUE_FLOAT(self, msg, link) -> None:
+        name = "SIM_" + msg.name
+        if name.startswith(("SIM_DIST_", "SIM_WIND_")) and name in self.params and math.isfinite(msg.value):
+            self.set_param(name, msg.value)
+
+    def set_param(self, name: str, value: float) -> None:
+        """Set a parameter and apply it (plant, laws, disturbances)."""
+        self.params.set(name, value)
+        P = self.params
+        if name.startswith(("SIM_DIST_", "SIM_WIND_")):
+            self.extra_force[:] = (P["SIM_DIST_FX"], P["SIM_DIST_FY"], P["SIM_DIST_FZ"])
+            self.extra_torque[:] = (P["SIM_DIST_TX"], P["SIM_DIST_TY"], P["SIM_DIST_TZ"])
+            self.extra_wind[:] = (P["SIM_WIND_N"], P["SIM_WIND_E"], P["SIM_WIND_D"])
+            self._update_env(self.t)
+        elif name in ("SIM_MASS", "SIM_JX", "SIM_JY", "SIM_JZ", "SIM_K1", "SIM_T_MAX"):
+            self.vehicle = replace(self.vehicle, mass=P["SIM_MASS"], Jx=P["SIM_JX"], Jy=P["SIM_JY"],
+                                   Jz=P["SIM_JZ"], K1=P["SIM_K1"], T_max=P["SIM_T_MAX"])
+        elif name in ("SIM_ACC_N", "SIM_GYO_N", "SIM_MAG_N", "SIM_PRS_N"):
+            s = replace(self.cfg.sensors, accel_noise=P["SIM_ACC_N"], gyro_noise=P["SIM_GYO_N"],
+                        mag_noise=P["SIM_MAG_N"], baro_noise=P["SIM_PRS_N"])
+            self.cfg = replace(self.cfg, sensors=s)
+            self.sensors = _make_sensors(self.cfg, self.seed, start=self.t)
+        elif name.startswith(("MPC_", "MC_")):
+            self._rebuild_position_law()
+
+    def _param_value(self, name: str):
+        spec = self.params.specs[name]
+        return self.mav.param_value_encode(name.encode(), encode_value(self.params[name], spec.type), spec.type,
+                                           len(self.params), self.params.index(name))
+
+    # --------------------------------------------------------- messages out
+    def _streams(self, t_us: int) -> None:
+        cache: dict[str, Any] = {}
+        for lname, ln in self.links.items():
+            for name, due in ln.next_due.items():
+                iv = ln.interval[name]
+                if iv <= 0 or t_us < due:
+                    continue
+                msg = cache.get(name)
+                if msg is None:
+                    msg = cache[name] = self._build(name, t_us)
+                if isinstance(msg, list):
+                    for m in msg:
+                        self._send(m, lname)
+                else:
+                    self._send(msg, lname)
+                due += iv
+                ln.next_due[name] = due if due > t_us else t_us + iv
+        self._recompute_next_due()
+
+    def _build(self, name: str, t_us: int):
+        return _BUILDERS[name](self, t_us)
+
+    def heartbeat(self):
+        """The HEARTBEAT PX4 would send now."""
+        M = mavlink
+        status = M.MAV_STATE_ACTIVE if self.armed else M.MAV_STATE_STANDBY
+        if self.failsafe and self.armed:
+            status = M.MAV_STATE_CRITICAL
+        return self.mav.heartbeat_encode(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4,
+                                         modes.base_mode(self.mode, self.armed), modes.custom_mode(self.mode),
+                                         status, 3)
+
+    def geodetic(self, ned) -> tuple[float, float, float]:
+        """NED position (m, relative to the sim origin) -> lat, lon (deg), alt AMSL (m)."""
+        from px4_smc.model.sensors import ned_to_geodetic
+
+        h = self.home
+        return ned_to_geodetic(ned[0], ned[1], ned[2], h.lat, h.lon, h.alt)
+
+    # ----------------------------------------------------------------- log
+    def _open_log(self) -> None:
+        if self.log_dir is None:
+            return
+        self._close_log()
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.flights += 1
+        path = self.log_dir / f"flight_{self.flights:03d}.ulg"
+        params = {n: (self.params[n], self.params.specs[n].type == INT32) for n in self.params.names}
+        info = {"sys_name": "px4-smc fake vehicle", "ver_sw": "px4-smc sitl", "sys_mcu": "python",
+                "inner_loop": self.inner_name, "sim_seed": str(self.seed)}
+        self._log = FlightLogCls(path, self.t_us, params, info)
+        self.log_paths.append(path)
+        self._next_log_us = self.t_us
+
+    def _close_log(self) -> None:
+        if self._log is not None:
+            self._log.status(self.t_us, modes.NAV_STATE_OF.get(self.mode, 0), self.armed, self.arm_time_us,
+                             self.failsafe)
+            self._log.close()
+            self._log = None
+
+    def _log_sample(self, t_us: int) -> None:
+        pwm = pwm_from_virtual(self.tau) if self.armed else np.full(4, self.vehicle.pwm_min)
+        self._log.sample(t_us, self.est, self.state, self.target, self.rate_sp, self.tau, self.motors, pwm,
+                         self.imu, (self.force_dist, self.torque_dist, self.wind))
+        if (t_us // 1_000_000) != ((t_us - self.log_interval_us) // 1_000_000):
+            self._log.status(t_us, modes.NAV_STATE_OF.get(self.mode, 0), self.armed, self.arm_time_us,
+                             self.failsafe)
+        self._next_log_us = t_us + self.log_interval_us
+
+    def close(self) -> None:
+        """Finish the current log (if any)."""
+        self._close_log()
+
+
+_MODE_TEXT = {"POSCTL": "Position", "ALTCTL": "Altitude", "RTL": "Return", "LAND": "Land", "HOLD": "Hold"}
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    return all((x == y) or (x != x and y != y) for x, y in zip(a, b))
+
+
+def _msg_name(msg_id: int) -> str | None:
+    cls = mavlink.mavlink_map.get(msg_id)
+    return None if cls is None else cls.msgname
+
+
+def _paper_smc_gains():
+    from px4_smc.config import build, read_yaml
+    from px4_smc.control.smc import SmcGains
+    from px4_smc.gains import gain_path
+
+    path = gain_path("smc", "paper")
+    return build(SmcGains, read_yaml(path)["gains"], str(path), "gains")
+
+
+def _make_sensors(cfg, seed: int, start: float = 0.0):
+    try:
+        from px4_smc.model.sensors import SensorSuite
+    except ImportError:  # pragma: no cover - sensors not there
+        return None
+    return SensorSuite.from_config(cfg, seed=seed)
+
+
+from .flightlog import FlightLog as FlightLogCls  # noqa: E402
+from .telemetry import BUILDERS as _BUILDERS  # noqa: E402

@@ -1,0 +1,239 @@
+"""The fake vehicle's asyncio endpoint: MAVLink links plus the clock around a VehicleCore.
+
+Usage (tests, nodes)::
+
+    from sitl import FakeVehicle
+
+    async with FakeVehicle(urls=["udpout://127.0.0.1:PORT"], speed="lockstep") as fv:
+        ...                     # fly it with any MAVLink client on udpin://127.0.0.1:PORT
+        fv.core.set_disturbance(force=(1.0, 0.0, 0.0))
+
+Clock modes (``speed``):
+
+* ``1.0`` (default): real time; the physics (1 kHz) is run in chunks every
+  ``tick`` (2 ms) of wall time to catch up with the wall clock;
+* ``N``: N times faster than real time, the same way;
+* ``"lockstep"``: the simulation advances in frames of ``lockstep_period``
+  (20 ms = 20 physics steps). After each frame the vehicle sends the telemetry
+  due in it and then a SYSTEM_TIME whose ``time_boot_ms`` marks the end of the
+  frame; it runs the next frame only when a SET_ATTITUDE_TARGET or
+  SET_POSITION_TARGET_LOCAL_NED with ``time_boot_ms >=`` that mark has arrived
+  (the client's answer to the frame). Everything a client sends before its
+  answer is acted on before the next frame, so a client that answers every
+  frame gets a deterministic flight. Before the first setpoint of the run the
+  clock is held at 0 (commands are answered and a HEARTBEAT goes out every wall
+  second); if no answer comes within ``lockstep_timeout`` (1 s of wall time), the
+  vehicle free-runs in real time until the next setpoint arrives, so a client
+  that stops streaming meets the offboard-loss failsafe after COM_OF_LOSS_T
+  of simulation time, as on PX4.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Any, Sequence
+
+from px4_smc.link import open_connection, parse_url
+
+from .core import STREAM_RATES_GCS, STREAM_RATES_ONBOARD, VehicleCore
+
+__all__ = ["FakeVehicle", "DEFAULT_URLS"]
+
+logger = logging.getLogger(__name__)
+
+#: PX4 SITL's links: the offboard API port 14540 (sent from local port 14580) and the
+#: ground-station port 14550 (from 18570), on loopback.
+DEFAULT_URLS = ("udpout://127.0.0.1:14540?bind=127.0.0.1:14580", "udpout://127.0.0.1:14550?bind=127.0.0.1:18570")
+
+_SETPOINTS = ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED")
+
+
+class FakeVehicle:
+    """A fake PX4 vehicle on MAVLink links.
+
+    Parameters
+    ----------
+    cfg : Config, optional
+        Default: the shipped configs/.
+    urls : sequence of str
+        MAVSDK-style URLs (``udpout://HOST:PORT[?bind=H:P]``, ``udpin://``, ``tcpin://`` ...).
+        A link to port 14550 gets the ground-station stream rates, others PX4's onboard rates.
+    speed : float or "lockstep"
+        See the module docstring.
+    inner : {"px4", "smc"}
+        Onboard attitude loop.
+    scenario : Scenario, optional
+        Wind and disturbance profiles.
+    seed : int, optional
+        Noise seed.
+    log_dir : path-like, optional
+        One ULog per flight.
+    lockstep_period : float
+        Lockstep frame (s), a whole number of physics steps.
+    lockstep_timeout : float
+        Wall time (s) to wait for a frame's answer before free-running.
+    tick : float
+        Wall-time chunk (s) of the real-time clock.
+    **core_kw
+        Passed to :class:`~sitl.core.VehicleCore` (``smc_gains``, ``log_rate``).
+    """
+
+    def __init__(self, cfg=None, *, urls: Sequence[str] = DEFAULT_URLS, speed: float | str = 1.0,
+                 inner: str = "px4", scenario=None, seed: int | None = None, log_dir=None,
+                 lockstep_period: float = 0.02, lockstep_timeout: float = 1.0, tick: float = 0.002, **core_kw):
+        if speed == "lockstep":
+            self.lockstep = True
+            self.speed = 1.0
+        else:
+            self.lockstep = False
+            self.speed = float(speed)
+            if not self.speed > 0:
+                raise ValueError(f"speed: expected a number > 0 or 'lockstep', got {speed!r}")
+        self.endpoints = [parse_url(u) for u in urls]
+        links = {}
+        self._names = []
+        for i, ep in enumerate(self.endpoints):
+            name = f"link{i}:{ep.url}"
+            self._names.append(name)
+            links[name] = STREAM_RATES_GCS if ep.port == 14550 else STREAM_RATES_ONBOARD
+        self.core = VehicleCore(cfg, inner=inner, scenario=scenario, seed=seed, log_dir=log_dir, links=links,
+                                **core_kw)
+        self.frame_steps = max(1, int(round(lockstep_period / self.core.dt)))
+        self.lockstep_timeout = float(lockstep_timeout)
+        self.tick = float(tick)
+        self.conns: dict[str, Any] = {}
+        self._task: asyncio.Task | None = None
+        self._answer = asyncio.Event()
+        self._await_ms = -1
+        self._free_run = False
+        self.lockstep_timeouts = 0
+        self.overruns = 0
+        self.frames = 0
+
+    # ----------------------------------------------------------- lifecycle
+    async def start(self) -> "FakeVehicle":
+        """Open the links and start the clock."""
+        for name, ep in zip(self._names, self.endpoints):
+            conn = await open_connection(ep, source_system=1, source_component=1)
+            self.conns[name] = conn
+            conn.add_listener(lambda msg, _n=name: self._on_message(msg, _n))
+        self._flush()
+        self._task = asyncio.create_task(self._run_lockstep() if self.lockstep else self._run_realtime())
+        return self
+
+    async def stop(self) -> None:
+        """Stop the clock, finish the log, close the links."""
+        if self._task is not None:
+            self._task.cancel()
+            try:
+                await self._task
+            except (asyncio.CancelledError, Exception):  # noqa: BLE001
+                pass
+            self._task = None
+        self.core.close()
+        for conn in self.conns.values():
+            conn.close()
+        self.conns.clear()
+
+    async def __aenter__(self) -> "FakeVehicle":
+        return await self.start()
+
+    async def __aexit__(self, *exc) -> None:
+        await self.stop()
+
+    @property
+    def local_addresses(self) -> list:
+        """Bound local address of each link (host, port)."""
+        return [c.local_address for c in self.conns.values()]
+
+    async def wait_sim_time(self, t: float, timeout: float = 30.0) -> None:
+        """Wait until the simulation time reaches ``t`` (s); TimeoutError after ``timeout`` wall s."""
+        loop = asyncio.get_running_loop()
+        end = loop.time() + timeout
+        while self.core.t < t:
+            if loop.time() > end:
+                raise TimeoutError(f"simulation time {self.core.t:.3f} s did not reach {t} s")
+            await asyncio.sleep(0.002)
+
+    # ----------------------------------------------------------------- I/O
+    def _on_message(self, msg, name: str) -> None:
+        core = self.core
+        core.handle(msg, name)
+        if self.lockstep and msg.get_type() in _SETPOINTS:
+            self._free_run = False
+            if core.last_sp_time_boot_ms >= self._await_ms:
+                self._answer.set()
+        if core.outbox:
+            self._flush()
+
+    def _flush(self) -> None:
+        core = self.core
+        conns = self.conns
+        for msg, link in core.outbox:
+            if link is None:
+                for c in conns.values():
+                    c.send(msg)
+            else:
+                c = conns.get(link)
+                if c is not None:
+                    c.send(msg)
+        core.outbox.clear()
+
+    # --------------------------------------------------------------- clock
+    async def _run_realtime(self) -> None:
+        loop = asyncio.get_running_loop()
+        core = self.core
+        dt = core.dt
+        max_lag = max(1, int(0.25 / dt))
+        wall0, k0 = loop.time(), core.k
+        while True:
+            n = k0 + int((loop.time() - wall0) * self.speed / dt) - core.k
+            if n > max_lag:  # fell behind (machine too slow): drop the backlog, keep going
+                self.overruns += 1
+                n = max_lag
+                wall0, k0 = loop.time(), core.k + n
+            if n > 0:
+                core.advance(n)
+                self._flush()
+            await asyncio.sleep(self.tick)
+
+    async def _run_lockstep(self) -> None:
+        loop = asyncio.get_running_loop()
+        core = self.core
+        last_hb = loop.time()
+        while True:
+            if core.setpoints_received == 0:
+                # clock held at its start until the first setpoint: answer commands, say we are here
+                now = loop.time()
+                if now - last_hb >= 1.0:
+                    last_hb = now
+                    core.outbox.append((core.heartbeat(), None))
+                    self._flush()
+                await asyncio.sleep(0.005)
+                continue
+            if self._free_run:
+                wall0, k0 = loop.time(), core.k
+                while self._free_run:
+                    await asyncio.sleep(self.tick)
+                    n = k0 + int((loop.time() - wall0) / core.dt) - core.k
+                    if n > 0:
+                        core.advance(min(n, self.frame_steps))
+                        self._flush()
+                continue
+            core.advance(self.frame_steps)
+            self.frames += 1
+            self._await_ms = core.time_boot_ms
+            core.outbox.append((core.mav.system_time_encode(_EPOCH_US + core.t_us, self._await_ms), None))
+            self._answer.clear()
+            self._flush()
+            if core.last_sp_time_boot_ms >= self._await_ms:
+                continue
+            try:
+                await asyncio.wait_for(self._answer.wait(), self.lockstep_timeout)
+            except (asyncio.TimeoutError, TimeoutError):
+                self.lockstep_timeouts += 1
+                self._free_run = True
+
+
+_EPOCH_US = 1735689600 * 1_000_000
