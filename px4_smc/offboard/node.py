@@ -88,6 +88,10 @@ class NodeConfig:
         ULog the node writes (what it saw and sent).
     land : bool
         Land and disarm at the end of the scenario (else: HOLD).
+    lockstep_answer : bool
+        Answer every SYSTEM_TIME frame mark of a lockstep vehicle (the bundled fake
+        vehicle) by re-sending the last setpoint stamped with the mark, also while
+        landing; never during a failsafe. Off for PX4.
     """
 
     url: str = "udpin://0.0.0.0:14540"
@@ -102,6 +106,7 @@ class NodeConfig:
     dt_max_s: float = 0.1
     log_path: str | None = None
     land: bool = True
+    lockstep_answer: bool = False
 
 
 @dataclass
@@ -235,6 +240,8 @@ class OffboardNode:
         self._out_keys: tuple[str, ...] = ()
         self._background: set[asyncio.Task] = set()
         self._last_est: StateEstimate | None = None
+        self._last_sp: tuple | None = None  # ("att", q, thrust) or ("pos", position, velocity, yaw)
+        self._last_stamp_ms = -1
 
     # ------------------------------------------------------------------ public
     async def run(self) -> FlightResult:
@@ -268,15 +275,20 @@ class OffboardNode:
                          conn.add_listener(self._on_attitude_quaternion, "ATTITUDE_QUATERNION"),
                          conn.add_listener(self._on_attitude, "ATTITUDE"),
                          conn.add_listener(self._on_ext_state, "EXTENDED_SYS_STATE"),
-                         conn.add_listener(self._on_statustext, "STATUSTEXT")]
+                         conn.add_listener(self._on_statustext, "STATUSTEXT"),
+                         conn.add_listener(self._on_system_time, "SYSTEM_TIME")]
             if cfg.position_source == "odometry":
                 removers.append(conn.add_listener(self._on_odometry, "ODOMETRY"))
             else:
                 removers.append(conn.add_listener(self._on_local_position, "LOCAL_POSITION_NED"))
-            await self._request_streams()
-            await self._read_params()
-            async with asyncio.timeout(cfg.connect_timeout_s):
-                await self._first_estimate.wait()
+            boot = asyncio.create_task(self._bootstrap())
+            try:
+                await self._request_streams()
+                await self._read_params()
+                async with asyncio.timeout(cfg.connect_timeout_s):
+                    await self._first_estimate.wait()
+            finally:
+                boot.cancel()
             self._open_log()
             watchdog = asyncio.create_task(self._watchdog())
             await self._wait_or_finished(self._preflight_ready.wait())
@@ -415,6 +427,48 @@ class OffboardNode:
         finally:
             t1.cancel()
             t2.cancel()
+
+    async def _bootstrap(self) -> None:
+        """Level, zero-thrust setpoints at 20 Hz (wall) until the first estimate.
+
+        A lockstep vehicle holds its clock (and its telemetry) until the first
+        setpoint; a disarmed PX4 ignores them.
+        """
+        conn = self._conn
+        while not self._first_estimate.is_set():
+            att = supervise_attitude(0.0, 0.0, 0.0, 0.0, self.limits)
+            self._send_att(0, att.q, att.thrust)
+            await asyncio.sleep(0.05)
+
+    def _send_att(self, stamp_ms: int, q, thrust: float) -> None:
+        conn = self._conn
+        conn.send(conn.mav.set_attitude_target_encode(stamp_ms & 0xFFFFFFFF, self._target[0], self._target[1],
+                                                      px4.ATTITUDE_TYPE_MASK, q, 0.0, 0.0, 0.0, thrust))
+        self._last_sp = ("att", q, thrust)
+        if stamp_ms > self._last_stamp_ms:
+            self._last_stamp_ms = stamp_ms
+
+    def _send_pos(self, stamp_ms: int, position, velocity, yaw: float) -> None:
+        conn = self._conn
+        conn.send(conn.mav.set_position_target_local_ned_encode(
+            stamp_ms & 0xFFFFFFFF, self._target[0], self._target[1], mavlink.MAV_FRAME_LOCAL_NED,
+            px4.POSITION_TYPE_MASK, *position, *velocity, 0.0, 0.0, 0.0, yaw, 0.0))
+        self._last_sp = ("pos", position, velocity, yaw)
+        if stamp_ms > self._last_stamp_ms:
+            self._last_stamp_ms = stamp_ms
+
+    def _on_system_time(self, msg) -> None:
+        """Lockstep: answer the frame mark with the last setpoint (never in a failsafe)."""
+        if not self.config.lockstep_answer or self.phase in (FAILSAFE, DONE) or self._last_sp is None:
+            return
+        mark = msg.time_boot_ms
+        if mark <= self._last_stamp_ms:
+            return
+        sp = self._last_sp
+        if sp[0] == "att":
+            self._send_att(mark, sp[1], sp[2])
+        else:
+            self._send_pos(mark, sp[1], sp[2], sp[3])
 
     # ----------------------------------------------------------------- safety
     async def _watchdog(self) -> None:
@@ -596,18 +650,14 @@ class OffboardNode:
 
     def _send_idle(self, est: StateEstimate, t: float) -> None:
         """Pre-flight proof of life: level, current yaw, zero thrust (or hold position)."""
-        conn = self._conn
-        tb = int(t * 1000) & 0xFFFFFFFF
+        tb = int(t * 1000)
         if self.mode == "position":
             sp = supervise_position(est.position, (0.0, 0.0, 0.0), float(est.euler[2]), self.limits,
                                     fallback_position=tuple(est.position))
-            conn.send(conn.mav.set_position_target_local_ned_encode(
-                tb, self._target[0], self._target[1], mavlink.MAV_FRAME_LOCAL_NED, px4.POSITION_TYPE_MASK,
-                *sp.position, *sp.velocity, 0.0, 0.0, 0.0, sp.yaw, 0.0))
+            self._send_pos(tb, sp.position, sp.velocity, sp.yaw)
         else:
             att = supervise_attitude(0.0, 0.0, float(est.euler[2]), 0.0, self.limits)
-            conn.send(conn.mav.set_attitude_target_encode(tb, self._target[0], self._target[1],
-                                                          px4.ATTITUDE_TYPE_MASK, att.q, 0.0, 0.0, 0.0, att.thrust))
+            self._send_att(tb, att.q, att.thrust)
         self.stats["preflight_sent"] += 1
         if self._t_preflight0 is None:
             self._t_preflight0 = t
@@ -620,9 +670,7 @@ class OffboardNode:
                            full_thrust=self._full_thrust, limits=self.limits)
         self._law_state = res.state
         att = res.attitude
-        conn = self._conn
-        conn.send(conn.mav.set_attitude_target_encode(int(t * 1000) & 0xFFFFFFFF, self._target[0], self._target[1],
-                                                      px4.ATTITUDE_TYPE_MASK, att.q, 0.0, 0.0, 0.0, att.thrust))
+        self._send_att(int(t * 1000), att.q, att.thrust)
         lat = time.perf_counter_ns() - t_arr
         if att.flags:
             self.stats["supervisor_flags"] += 1
@@ -634,10 +682,7 @@ class OffboardNode:
     def _step_position(self, est: StateEstimate, sp: Setpoint, t: float, ts: float, t_arr: int) -> None:
         safe = supervise_position(sp.position, sp.velocity, sp.yaw, self.limits,
                                   fallback_position=tuple(est.position), fallback_yaw=float(est.euler[2]))
-        conn = self._conn
-        conn.send(conn.mav.set_position_target_local_ned_encode(
-            int(t * 1000) & 0xFFFFFFFF, self._target[0], self._target[1], mavlink.MAV_FRAME_LOCAL_NED,
-            px4.POSITION_TYPE_MASK, *safe.position, *safe.velocity, 0.0, 0.0, 0.0, safe.yaw, 0.0))
+        self._send_pos(int(t * 1000), safe.position, safe.velocity, safe.yaw)
         lat = time.perf_counter_ns() - t_arr
         self._record(est, sp, ts, (math.nan, math.nan, safe.yaw, math.nan, math.nan), {}, lat, t)
 
