@@ -1,0 +1,29 @@
+# PSO search space for the SMC (section 2.4). The particle lives in the space of the
+# free gains below; the dependent gains of section 2.2 are derived for every particle
+# (k2 = a1, k4 = a2 m / (4 Tmax), k6 = a3 Jx / (2 sqrt2 Tmax l), k8 = a4 Jz / (4 Qmax)),
+# so every particle is a stabilising SMC. Bounds are [low, high]; positions are clipped to them.
+controller: smc
+scenario: tuning        # section 2.4.2: 0 -> (4, 4, -20) m, yaw 0 -> 90 deg at t = 0
+duration: 30.0          # s; the 20 s of the scenario file cannot hold the ITAE window
+                        # [2 Ts, 2 Ts + 10] for Ts > 5 s; 30 s holds it for every Ts <= 10 s,
+                        # beyond which the Ts score is < 5 % of its maximum anyway
+fixed:                  # section 2.4.2
+  epsilon: 0.5
+  k1: 0.001
+  k3: 0.1
+  k_ob: 5.0
+bounds:                 # Table 7 lies inside every range
+  a1: [0.5, 10.0]       # 1/s, x/y sliding surface (eq. 7)
+  a2: [0.5, 20.0]       # 1/s, z sliding surface (eq. 15)
+  b1x: [0.0, 5.0]       # eq. (10)
+  b2x: [0.0, 5.0]
+  b1y: [0.0, 5.0]
+  b2y: [0.0, 5.0]
+  c_x: [0.01, 5.0]      # 1/s, eq. (9); > 0 (section 2.2)
+  c_y: [0.01, 5.0]
+  b3: [0.0, 10.0]       # eq. (17)
+  b4: [0.0, 5.0]
+  a3: [1.0, 30.0]       # 1/s, roll/pitch surfaces (eq. 21, 26)
+  k5: [0.001, 0.5]      # eq. (22), (27); > 0
+  a4: [0.5, 15.0]       # 1/s, yaw surface (eq. 31)
+  k7: [0.01, 2.0]       # eq. (32); > 0

@@ -1,0 +1,137 @@
+"""``px4-smc tune``: PSO gain tuning of section 2.4 on the fast in-process model."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["register", "write_gain_file", "plot_convergence"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "tune", help="tune a controller's gains with PSO (section 2.4)",
+        description="Particle swarm optimisation (eq. 44) of a controller's gains on the tuning flight of "
+        "section 2.4.2, scored with eq. (45) (Table 6 sigmas). For the SMC the particle lives in the free "
+        "gains and the dependent ones are derived from the stability conditions of section 2.2. Writes a "
+        "gain file loadable with --gains PATH, a convergence plot like Figure 12 and a checkpoint after "
+        "every iteration.")
+    from ..cli import add_config_args
+
+    p.add_argument("--controller", required=True, choices=("smc", "pid-position", "pid-rate"))
+    p.add_argument("--iterations", type=int, default=100, help="PSO iterations K, the initial swarm included "
+                   "(default 100)")
+    p.add_argument("--particles", type=int, default=30, help="swarm size N (default 30)")
+    p.add_argument("--seed", type=int, default=0, help="PSO seed (default 0)")
+    p.add_argument("--executor", default="local",
+                   help="local (one process per core), local:N, serial, or dask://HOST:PORT (default local)")
+    p.add_argument("--space", metavar="FILE", help="search-space YAML (default configs/tuning/<controller>.yaml)")
+    p.add_argument("--resume", metavar="DIR", help="continue the run checkpointed in DIR")
+    p.add_argument("--checkpoint", metavar="DIR", help="checkpoint folder (default <out>.tune/)")
+    p.add_argument("--out", required=True, metavar="GAINS.yaml", help="gain file to write")
+    p.add_argument("--plot", metavar="PNG", help="convergence plot (default <out> with .png)")
+    p.add_argument("--omega", type=float, default=0.4, help="inertia weight of eq. (44) (default 0.4)")
+    p.add_argument("--c1", type=float, default=0.5, help="personal acceleration constant (default 0.5)")
+    p.add_argument("--c2", type=float, default=0.5, help="global acceleration constant (default 0.5)")
+    p.add_argument("--lr", type=float, default=0.5, help="learn rate, 0..1 (default 0.5)")
+    p.add_argument("--noise", action="store_true",
+                   help="white noise on the state the controller sees (default: the noise-free model)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_config_args(p)
+    p.set_defaults(func=_cmd_tune)
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from ..cli import UserError, config_from_args
+    from ..config import ConfigError
+    from ..tuning.pso import PsoParams
+    from ..tuning.rollout import NoiseSpec
+    from ..tuning.run import progress_bar, tune
+    from ..tuning.space import load_space, space_path
+
+    if args.iterations < 1 or args.particles < 1:
+        raise UserError("--iterations and --particles: expected integers >= 1")
+    try:
+        params = PsoParams(args.omega, args.c1, args.c2, args.lr)
+    except ValueError as exc:
+        raise UserError(f"--lr: {exc}") from None
+    cfg = config_from_args(args)
+    space = load_space(args.space or space_path(args.controller))
+    if space.controller != args.controller:
+        raise ConfigError(space.path, "controller", f"a search space for {args.controller}", space.controller)
+    out = Path(args.out)
+    ckpt = Path(args.resume or args.checkpoint or out.with_suffix(".tune"))
+    try:
+        res = tune(space, cfg, particles=args.particles, iterations=args.iterations, seed=args.seed,
+                   params=params, executor=args.executor, checkpoint_dir=ckpt, resume=bool(args.resume),
+                   noise=NoiseSpec() if args.noise else None,
+                   progress=None if args.quiet else progress_bar(sys.stderr))
+    except ValueError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise UserError(str(exc)) from None
+    source = (f"PSO (px4-smc tune): {args.iterations} iterations x {args.particles} particles, seed "
+              f"{args.seed}, on {space.scenario} ({res.state.history[-1]['best_breakdown'] and ''}"
+              f"{space.duration or ''} s), score {res.state.gbest_score:.4f}")
+    write_gain_file(out, args.controller, res.values, source, res.breakdown)
+    plot = Path(args.plot) if args.plot else out.with_suffix(".png")
+    plot_convergence(res.state.history, plot, title=f"PSO convergence, {args.controller}")
+    print(f"wrote {out} (score {res.state.gbest_score:.4f}, {res.flights} flights in {res.wall_s:.1f} s on "
+          f"{res.executor}), {plot}, checkpoint {ckpt}")
+    return 0
+
+
+_ORDER = {
+    "smc": ("a1", "a2", "k2", "b1x", "b2x", "b1y", "b2y", "c_x", "c_y", "b3", "b4", "a3", "k5", "k6", "a4",
+            "k7", "k8", "k4", "epsilon", "k1", "k3", "k_ob"),
+}
+
+
+def write_gain_file(path: Path, controller: str, values: dict, source: str, breakdown: dict | None = None) -> None:
+    """A gain file as :func:`px4_smc.gains.load_gains` reads it (written atomically)."""
+    import os
+
+    import yaml
+
+    order = _ORDER.get(controller, tuple(values))
+    gains = {k: float(values[k]) for k in order if k in values}
+    gains.update({k: (float(v) if not isinstance(v, bool) else v) for k, v in values.items() if k not in gains})
+    lines = [f"# {controller} gains tuned by PSO (section 2.4); dependent gains derived from section 2.2.\n"]
+    if breakdown:
+        parts = ", ".join(f"{p} {v:.4f}" for p, v in breakdown.get("part_totals", {}).items())
+        lines.append(f"# eq. (45) score {breakdown.get('total', float('nan')):.4f} ({parts})\n")
+    body = yaml.safe_dump({"controller": controller, "source": source, "gains": gains}, sort_keys=False)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("".join(lines) + body)
+    os.replace(tmp, path)
+
+
+def plot_convergence(history: list, path: Path, title: str = "PSO convergence") -> None:
+    """Figure 12: total score, and the Ts, OsUs and ITAE scores of each part, per iteration (Gbest)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    it = [h["iteration"] for h in history]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    ax = axes[0][0]
+    ax.plot(it, [h["best"] for h in history], label="total (Gbest)")
+    for part in ("xy", "z", "yaw"):
+        ax.plot(it, [h["best_breakdown"]["part_totals"][part] for h in history], label=part)
+    ax.set_title("score")
+    ax.legend(fontsize=8)
+    for ax, crit, name in ((axes[0][1], "ts", "Ts"), (axes[1][0], "osus", "OsUs"), (axes[1][1], "itae", "ITAE")):
+        for part in ("xy", "z", "yaw"):
+            ax.plot(it, [h["best_breakdown"]["scores"][part][crit] for h in history], label=part)
+        ax.set_title(f"{name} score")
+        ax.legend(fontsize=8)
+    for ax in axes[1]:
+        ax.set_xlabel("iteration")
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,103 @@
+"""The PSO score of a flight: eq. (45) via :mod:`px4_smc.metrics` on the step axes of a scenario.
+
+ITAE, Ts and OsUs per part (x+y, z, yaw) from :func:`px4_smc.metrics.axis_metrics`
+(yaw in degrees, see docs/metrics.md), scored with the Table 6 sigmas by
+:func:`px4_smc.metrics.pso_score`. A diverged flight, or one whose metrics
+cannot be computed, gets the worst score (0, every criterion NaN): never a
+crash, never a NaN total.
+
+One rule beyond :mod:`px4_smc.metrics`: an axis that never reaches 90 % of its
+step (rise time infinite) has its OsUs counted as failed too. Taken literally,
+a vehicle that never leaves the ground has 0 % overshoot and undershoot and
+would collect the largest single score of Table 6 (OsUs_z, sigma 0.5: 79.8 of
+about 115) for doing nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..metrics import CRITERIA, PARTS, ScoreBreakdown, axis_metrics, pso_score, score_criteria
+from ..scenarios import Scenario
+
+__all__ = ["step_times", "flight_axis_metrics", "score_flight", "worst_score", "breakdown_to_dict"]
+
+
+def step_times(scenario: Scenario) -> dict[str, float]:
+    """Time of the (first) reference step of each axis (s); 0 for an axis without terms."""
+    out = {}
+    for axis in ("x", "y", "z", "yaw"):
+        terms = getattr(scenario, axis)
+        out[axis] = float(terms[0].t0) if terms else 0.0
+    return out
+
+
+def flight_axis_metrics(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, scenario: Scenario,
+                        ) -> dict[str, dict]:
+    """:func:`~px4_smc.metrics.axis_metrics` of x, y, z (m) and yaw (deg, unwrapped) of one flight.
+
+    ``state`` is (N, 12) as :mod:`px4_smc.model.dynamics`; ``setpoint`` (N, 4)
+    des_x, des_y, des_z, des_psi (rad).
+    """
+    ts = step_times(scenario)
+    yaw = np.degrees(np.unwrap(state[:, 8]))
+    yaw_ref = np.degrees(setpoint[:, 3])
+    return {
+        "x": axis_metrics(t, state[:, 0], setpoint[:, 0], ts["x"]),
+        "y": axis_metrics(t, state[:, 1], setpoint[:, 1], ts["y"]),
+        "z": axis_metrics(t, state[:, 2], setpoint[:, 2], ts["z"]),
+        "yaw": axis_metrics(t, yaw, yaw_ref, ts["yaw"]),
+    }
+
+
+def worst_score() -> ScoreBreakdown:
+    """The score of a failed flight: every criterion NaN, every score 0."""
+    return pso_score({p: {c: math.nan for c in CRITERIA} for p in PARTS})
+
+
+def score_flight(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, scenario: Scenario,
+                 diverged: bool, duration: float | None = None) -> ScoreBreakdown:
+    """Eq. (45) of one flight; the worst score when it diverged or stopped early.
+
+    Parameters
+    ----------
+    t, state, setpoint : numpy.ndarray
+        As :class:`px4_smc.tuning.rollout.FastResult` or :class:`px4_smc.simulate.SimResult`.
+    scenario : Scenario
+        For the step times of the axes.
+    diverged : bool
+        The rollout's verdict.
+    duration : float, optional
+        Expected length (s); a shorter record counts as failed.
+    """
+    if diverged or t.size < 2 or not np.all(np.isfinite(state)):
+        return worst_score()
+    if duration is not None and t[-1] < duration - 0.5:
+        return worst_score()
+    try:
+        m = flight_axis_metrics(t, state, setpoint, scenario)
+        for axis in m.values():
+            if axis.get("rise_time_s") is None:  # never reached 90 %: no over- or undershoot to speak of
+                axis["overshoot_pct"] = axis["undershoot_pct"] = None
+        b = pso_score(score_criteria(m["x"], m["y"], m["z"], m["yaw"]))
+    except (ValueError, FloatingPointError, ZeroDivisionError):
+        return worst_score()
+    if not math.isfinite(b.total):
+        return worst_score()
+    return b
+
+
+def breakdown_to_dict(b: ScoreBreakdown) -> dict[str, Any]:
+    """A ScoreBreakdown as plain JSON-able data (NaN criteria as None)."""
+    def num(v: float):
+        return float(v) if math.isfinite(v) else None
+
+    return {
+        "total": float(b.total),
+        "part_totals": {p: float(v) for p, v in b.part_totals.items()},
+        "scores": {p: {c: float(v) for c, v in d.items()} for p, d in b.scores.items()},
+        "criteria": {p: {c: num(v) for c, v in d.items()} for p, d in b.criteria.items()},
+    }

@@ -1,0 +1,158 @@
+"""Search spaces (``configs/tuning/<controller>.yaml``): which gains the PSO moves, and within which bounds.
+
+A particle is a point in the space of the *free* gains. :meth:`SearchSpace.gains`
+turns it into the controller's gains: for the SMC the dependent gains of
+section 2.2 are derived with :func:`px4_smc.control.smc.dependent_gains`, so
+every particle satisfies the stability conditions by construction.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..config import CONFIG_DIR, ConfigError, read_yaml
+from ..params import VehicleParams
+
+__all__ = ["SearchSpace", "load_space", "space_path", "TUNING_DIR", "DEPENDENT"]
+
+TUNING_DIR = CONFIG_DIR / "tuning"
+
+#: Gains fixed by the equality conditions of section 2.2; never free.
+DEPENDENT = {"smc": ("k2", "k4", "k6", "k8")}
+
+
+def _gain_class(controller: str) -> type:
+    if controller == "smc":
+        from ..control.smc import SmcGains
+
+        return SmcGains
+    if controller in ("pid-position", "pid-rate"):
+        from ..control import pid  # noqa: F401  (lands separately)
+
+        return pid.PidPositionGains if controller == "pid-position" else pid.PidRateGains
+    raise KeyError(controller)
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    """Free gains with bounds, fixed gains, and the tuning flight."""
+
+    controller: str
+    names: tuple[str, ...]
+    low: np.ndarray
+    high: np.ndarray
+    fixed: dict[str, float]
+    scenario: str
+    duration: float | None
+    path: str
+
+    @property
+    def dim(self) -> int:
+        return len(self.names)
+
+    def clip(self, x: np.ndarray) -> np.ndarray:
+        return np.minimum(np.maximum(x, self.low), self.high)
+
+    def values(self, x: np.ndarray, vehicle: VehicleParams) -> dict[str, float]:
+        """Every gain of the controller for particle ``x`` (free + fixed + derived)."""
+        vals = dict(self.fixed)
+        vals.update({n: float(v) for n, v in zip(self.names, x)})
+        if self.controller == "smc":
+            from ..control.smc import dependent_gains
+
+            vals.update(dependent_gains(vals["a1"], vals["a2"], vals["a3"], vals["a4"], vehicle))
+        return vals
+
+    def gains(self, x: np.ndarray, vehicle: VehicleParams) -> Any:
+        """The gains dataclass of particle ``x``."""
+        cls = _gain_class(self.controller)
+        return cls(**self.values(x, vehicle))
+
+
+def space_path(controller: str) -> Path:
+    return TUNING_DIR / f"{controller.replace('-', '_')}.yaml"
+
+
+def load_space(path: str | os.PathLike[str]) -> SearchSpace:
+    """Load and validate a search-space file; every error is a one-line :class:`ConfigError`."""
+    f = str(path)
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f, "", "a mapping with keys controller, bounds", data)
+    known = ("controller", "scenario", "duration", "fixed", "bounds")
+    for k in data:
+        if k not in known:
+            raise ConfigError(f, str(k), "a known key (one of: " + ", ".join(known) + ")", "unknown key")
+    controller = data.get("controller")
+    if controller not in ("smc", "pid-position", "pid-rate"):
+        raise ConfigError(f, "controller", "one of smc, pid-position, pid-rate", controller)
+    try:
+        cls = _gain_class(controller)
+    except ImportError:
+        raise ConfigError(f, "controller", "a controller that is installed (px4_smc.control.pid is missing)",
+                          controller) from None
+    gain_fields = {fl.name: fl for fl in fields(cls)}
+    numeric = {n for n, fl in gain_fields.items() if fl.type in (float, "float")}
+
+    bounds = data.get("bounds")
+    if not isinstance(bounds, dict) or not bounds:
+        raise ConfigError(f, "bounds", "a non-empty mapping gain: [low, high]", bounds)
+    names, lo, hi = [], [], []
+    dependent = DEPENDENT.get(controller, ())
+    for name, b in bounds.items():
+        key = f"bounds.{name}"
+        if name in dependent:
+            raise ConfigError(f, key, "a free gain; it is derived from the stability conditions of section 2.2",
+                              name)
+        if name not in numeric:
+            raise ConfigError(f, key, f"a numeric gain of {controller} (one of: {', '.join(sorted(numeric))})",
+                              name)
+        if (not isinstance(b, (list, tuple)) or len(b) != 2
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in b)):
+            raise ConfigError(f, key, "[low, high] with two numbers", b)
+        a, c = float(b[0]), float(b[1])
+        if not (np.isfinite(a) and np.isfinite(c) and a < c):
+            raise ConfigError(f, key, "finite low < high", b)
+        names.append(str(name))
+        lo.append(a)
+        hi.append(c)
+
+    fixed_raw = data.get("fixed", {}) or {}
+    if not isinstance(fixed_raw, dict):
+        raise ConfigError(f, "fixed", "a mapping gain: value", fixed_raw)
+    fixed: dict[str, float] = {}
+    for name, v in fixed_raw.items():
+        if name not in gain_fields or name in dependent or name in names:
+            raise ConfigError(f, f"fixed.{name}", "a gain that is neither free nor derived", name)
+        fixed[str(name)] = v
+
+    scenario = data.get("scenario", "tuning")
+    if not isinstance(scenario, str):
+        raise ConfigError(f, "scenario", "a scenario name or path", scenario)
+    duration = data.get("duration")
+    if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
+                                 or not duration > 0):
+        raise ConfigError(f, "duration", "a positive number of seconds", duration)
+    space = SearchSpace(controller, tuple(names), np.array(lo), np.array(hi), fixed, scenario,
+                        None if duration is None else float(duration), f)
+    # the bounds must respect each gain's own limits (e.g. c_x > 0 of section 2.2)
+    for name, a, c in zip(names, lo, hi):
+        meta = gain_fields[name].metadata
+        if meta.get("gt") is not None and not a > meta["gt"]:
+            raise ConfigError(f, f"bounds.{name}", f"a low bound > {meta['gt']:g}", a)
+        if meta.get("ge") is not None and not a >= meta["ge"]:
+            raise ConfigError(f, f"bounds.{name}", f"a low bound >= {meta['ge']:g}", a)
+        if meta.get("le") is not None and not c <= meta["le"]:
+            raise ConfigError(f, f"bounds.{name}", f"a high bound <= {meta['le']:g}", c)
+    from dataclasses import MISSING
+
+    required = {n for n, fl in gain_fields.items() if fl.default is MISSING and fl.default_factory is MISSING}
+    missing = sorted(required - set(names) - set(fixed) - set(dependent))
+    if missing:
+        raise ConfigError(f, "bounds", "every gain either free (bounds) or fixed; missing: " + ", ".join(missing))
+    return space

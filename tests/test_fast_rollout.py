@@ -1,0 +1,88 @@
+"""The fast rollout (px4_smc.tuning.rollout) against the readable reference loop (px4_smc.simulate)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from px4_smc.control import smc as smc_mod
+from px4_smc.control.smc import pack_smc_gains, smc_controller
+from px4_smc.gains import gain_path, load_gains
+from px4_smc.scenarios import load_scenario
+from px4_smc.simulate import simulate
+from px4_smc.tuning import rollout as R
+from px4_smc.tuning.score import score_flight
+
+
+@pytest.fixture(scope="module")
+def paper_gains():
+    return load_gains(gain_path("smc", "paper")).gains
+
+
+@pytest.mark.parametrize("scenario,duration", [("tuning", 3.0), ("force_x", 21.0)])
+def test_fast_rollout_matches_reference_loop(cfg, paper_gains, scenario, duration):
+    """Same trajectory and controls within 1e-9 for a noise-free flight (force_x: the disturbance at 20 s)."""
+    sc = load_scenario(scenario)
+    ref = simulate(sc, smc_controller(paper_gains, cfg.vehicle, cfg.home.gravity), cfg, duration=duration)
+    fast = R.fly(R.prepare_flight(sc, cfg, duration), "smc", paper_gains)
+    assert fast.state.shape == ref.state.shape and not fast.diverged
+    assert np.max(np.abs(fast.state - ref.state)) < 1e-9
+    assert np.max(np.abs(fast.tau - ref.tau)) < 1e-9
+    assert np.array_equal(fast.t, ref.t)
+    assert np.allclose(fast.setpoint, ref.setpoint, atol=1e-12)
+
+
+def test_plain_python_loop_is_the_same_loop(cfg, paper_gains):
+    """Without numba the same loop runs uncompiled and gives the same numbers."""
+    prep = R.prepare_flight(load_scenario("tuning"), cfg, 0.5)
+    loop = R._make_loop(smc_mod._smc_kernel)
+    gk = pack_smc_gains(paper_gains)
+    S, TAU = np.empty((prep.n_ctrl, 12)), np.empty((prep.n_ctrl, 4))
+    j, div = loop(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab, prep.env_tab,
+                  np.zeros((0, 12)), 8, S, TAU)
+    fast = R.fly(prep, "smc", paper_gains)
+    assert j == prep.n_ctrl and not div
+    assert np.max(np.abs(S - fast.state)) < 1e-12
+
+
+def test_noise_is_seeded(cfg, paper_gains):
+    prep = R.prepare_flight(load_scenario("tuning"), cfg, 2.0)
+    a = R.fly(prep, "smc", paper_gains, R.NoiseSpec(), seed=3)
+    b = R.fly(prep, "smc", paper_gains, R.NoiseSpec(), seed=3)
+    c = R.fly(prep, "smc", paper_gains, R.NoiseSpec(), seed=4)
+    clean = R.fly(prep, "smc", paper_gains)
+    assert np.array_equal(a.state, b.state)
+    assert not np.array_equal(a.state, c.state)
+    assert not np.array_equal(a.state, clean.state)
+
+
+def test_failing_particles_get_the_worst_finite_score(cfg, paper_gains):
+    """Unstable (PID-like: no stability conditions) or broken particles: finite scores, never an exception."""
+    from px4_smc.tuning.executor import FlightJob, evaluate_chunk
+
+    sc = load_scenario("tuning")
+    prep = R.prepare_flight(sc, cfg, 30.0)
+    job = FlightJob("smc", prep, 30.0)
+    paper = evaluate_chunk(job, [pack_smc_gains(paper_gains)])[0]["total"]
+    g = list(pack_smc_gains(paper_gains))
+    tumbling = list(g)
+    tumbling[smc_mod.G_A3], tumbling[smc_mod.G_K5], tumbling[smc_mod.G_K6] = -8.0, -0.04, -0.02
+    on_ground = list(g)
+    on_ground[smc_mod.G_A2], on_ground[smc_mod.G_K4] = -10.0, -0.5  # wrong-signed z law: never lifts off
+    broken = list(g)
+    broken[smc_mod.G_EPS] = 0.0  # sat(s / 0) raises inside the kernel
+    res = evaluate_chunk(job, [tuple(tumbling), tuple(on_ground), tuple(broken)])
+    totals = [r["total"] for r in res]
+    assert all(math.isfinite(v) for v in totals)
+    assert totals[2] == 0.0
+    assert res[1]["part_totals"]["z"] == 0.0  # no OsUs credit for a step that never happened
+    assert max(totals) < 0.5 * paper
+    # a flight stopped as diverged scores 0 whatever its samples
+    r = R.fly(R.prepare_flight(sc, cfg, 2.0), "smc", paper_gains)
+    assert score_flight(r.t, r.state, r.setpoint, sc, True).total == 0.0
+
+
+def test_unknown_controller_is_a_clear_error(cfg):
+    prep = R.prepare_flight(load_scenario("tuning"), cfg, 0.1)
+    with pytest.raises(ValueError, match="no scalar kernel"):
+        R.fly(prep, "nope", ())

@@ -1,0 +1,150 @@
+"""PSO tuning (section 2.4): search space, stability by construction, determinism, resume, executors, CLI."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from px4_smc.cli import main
+from px4_smc.control.smc import stability_violations
+from px4_smc.gains import load_gains
+from px4_smc.tuning.pso import PsoParams, init_swarm, move_swarm, update_bests
+from px4_smc.tuning.run import load_checkpoint, tune
+from px4_smc.tuning.space import load_space, space_path
+
+SHORT = """controller: smc
+scenario: tuning
+duration: 2.0
+fixed: {epsilon: 0.5, k1: 0.001, k3: 0.1, k_ob: 5.0, b1x: 0.74, b2x: 1.43, b1y: 0.59, b2y: 1.09,
+        b4: 0.02, k5: 0.04, k7: 0.31}
+bounds:
+  a1: [0.5, 10.0]
+  a2: [0.5, 20.0]
+  c_x: [0.01, 5.0]
+  c_y: [0.01, 5.0]
+  b3: [0.0, 10.0]
+  a3: [1.0, 30.0]
+  a4: [0.5, 15.0]
+"""
+
+
+@pytest.fixture()
+def short_space(tmp_path):
+    p = tmp_path / "short.yaml"
+    p.write_text(SHORT)
+    return load_space(p)
+
+
+def test_shipped_space_loads():
+    s = load_space(space_path("smc"))
+    assert s.controller == "smc" and s.dim == 14 and s.duration == 30.0
+    assert not set(s.names) & {"k2", "k4", "k6", "k8"}
+
+
+def test_every_particle_is_stabilising(cfg):
+    """Dependent gains derived from the free ones satisfy every section 2.2 condition."""
+    s = load_space(space_path("smc"))
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        x = s.low + rng.random(s.dim) * (s.high - s.low)
+        assert stability_violations(s.gains(x, cfg.vehicle), cfg.vehicle) == []
+
+
+def test_pso_update_is_eq44_and_stays_in_bounds():
+    low, high = np.zeros(3), np.ones(3)
+    x, v = init_swarm(5, low, high, seed=1)
+    st = update_bests(0, x, v, np.arange(5.0), None)
+    assert st.gbest_index == 4 and np.array_equal(st.gbest, x[4])
+    p = PsoParams(omega=0.4, c1=0.5, c2=0.5, lr=0.5)
+    x2, v2 = move_swarm(st, p, low, high, seed=1)
+    rng = np.random.default_rng(np.random.SeedSequence([1, 1]))
+    r1, r2 = rng.random(x.shape), rng.random(x.shape)
+    v_ref = 0.4 * v + 0.5 * r1 * (st.pbest - x) + 0.5 * r2 * (st.gbest - x)
+    assert np.allclose(v2, v_ref) and np.allclose(x2, np.clip(x + 0.5 * v_ref, 0, 1))
+    st2 = update_bests(1, x2, v2, np.array([9.0, 0, 0, 0, 0]), st)
+    assert st2.gbest_index == 0 and st2.gbest_score == 9.0 and st2.pbest_score[4] == 4.0
+
+
+def test_tiny_pso_is_deterministic_and_resume_equals_uninterrupted(cfg, short_space, tmp_path):
+    kw = dict(particles=3, iterations=3, seed=5, executor="serial")
+    a = tune(short_space, cfg, checkpoint_dir=tmp_path / "a", **kw)
+    b = tune(short_space, cfg, checkpoint_dir=tmp_path / "b", **kw)
+    assert a.state.gbest_score == b.state.gbest_score and np.array_equal(a.state.gbest, b.state.gbest)
+    assert a.state.history == b.state.history
+    assert [h["iteration"] for h in a.state.history] == [0, 1, 2]
+    # "kill" after iteration 0, then resume from the checkpoint
+    tune(short_space, cfg, checkpoint_dir=tmp_path / "c", stop_after=0, **kw)
+    assert load_checkpoint(tmp_path / "c")[1].iteration == 0
+    c = tune(short_space, cfg, checkpoint_dir=tmp_path / "c", resume=True, **kw)
+    assert c.state.gbest_score == a.state.gbest_score and np.array_equal(c.state.gbest, a.state.gbest)
+    assert c.state.history == a.state.history and np.array_equal(c.state.x, a.state.x)
+    assert stability_violations(a.gains, cfg.vehicle) == []
+    # best score never decreases
+    best = [h["best"] for h in a.state.history]
+    assert best == sorted(best)
+
+
+def test_local_processes_give_the_serial_result(cfg, short_space):
+    kw = dict(particles=4, iterations=2, seed=2)
+    s = tune(short_space, cfg, executor="serial", **kw)
+    p = tune(short_space, cfg, executor="local:2", **kw)
+    assert p.state.history == s.state.history and np.array_equal(p.state.gbest, s.state.gbest)
+
+
+def test_dask_local_cluster_gives_the_local_result(cfg, short_space):
+    distributed = pytest.importorskip("distributed")
+    kw = dict(particles=4, iterations=2, seed=2)
+    ref = tune(short_space, cfg, executor="serial", **kw)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        addr = cluster.scheduler_address.replace("tcp://", "dask://")
+        d = tune(short_space, cfg, executor=addr, **kw)
+    assert d.state.history == ref.state.history and np.array_equal(d.state.gbest, ref.state.gbest)
+
+
+def test_cli_help():
+    r = subprocess.run([sys.executable, "-m", "px4_smc.cli", "tune", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "--controller" in r.stdout and "--resume" in r.stdout
+
+
+@pytest.mark.parametrize("body,key", [
+    ("controller: smc\nbounds: {k2: [0, 1]}\n", "bounds.k2"),
+    ("controller: smc\nbounds: {a1: [2, 1]}\n", "bounds.a1"),
+    ("controller: smc\nbounds: {c_x: [0.0, 1]}\n", "bounds.c_x"),
+    ("controller: smc\nbounds: {nope: [0, 1]}\n", "bounds.nope"),
+    ("controller: smc\nbounds: [1, 2]\n", "bounds"),
+    ("controller: quad\nbounds: {a1: [1, 2]}\n", "controller"),
+    ("controller: smc\nbounds: {a1: [1, 2]}\n", "missing: a2"),
+])
+def test_bad_search_space_is_exit_2_one_line(tmp_path, capsys, body, key):
+    p = tmp_path / "bad.yaml"
+    p.write_text(body)
+    rc = main(["tune", "--controller", "smc", "--space", str(p), "--out", str(tmp_path / "g.yaml"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and key in err and str(p) in err
+
+
+def test_cli_writes_a_loadable_gain_file_plot_and_checkpoint(tmp_path, capsys):
+    sp = tmp_path / "short.yaml"
+    sp.write_text(SHORT)
+    out = tmp_path / "g.yaml"
+    rc = main(["tune", "--controller", "smc", "--space", str(sp), "--iterations", "2", "--particles", "2",
+               "--executor", "serial", "--seed", "3", "--out", str(out)])
+    cap = capsys.readouterr()
+    assert rc == 0 and "best" in cap.err
+    lg = load_gains(out, "smc")
+    assert lg.controller == "smc" and "PSO" in lg.source
+    assert (tmp_path / "g.png").stat().st_size > 1000
+    ck = json.loads((tmp_path / "g.tune" / "checkpoint.json").read_text())
+    assert ck["state"]["iteration"] == 1
+    # resuming a finished run with more iterations continues it
+    rc = main(["tune", "--controller", "smc", "--space", str(sp), "--iterations", "3", "--particles", "2",
+               "--executor", "serial", "--seed", "3", "--out", str(out), "--resume", str(tmp_path / "g.tune"),
+               "--quiet"])
+    assert rc == 0 and json.loads((tmp_path / "g.tune" / "checkpoint.json").read_text())["state"]["iteration"] == 2
+    # resuming with other settings is refused in one line
+    rc = main(["tune", "--controller", "smc", "--space", str(sp), "--iterations", "3", "--particles", "5",
+               "--executor", "serial", "--out", str(out), "--resume", str(tmp_path / "g.tune"), "--quiet"])
+    assert rc == 2 and capsys.readouterr().err.count("\n") == 1
