@@ -577,7 +577,10 @@ class VehicleCore:
                 and self.t_us - prev[1] <= DUPLICATE_WINDOW_US):
             result = prev[2]  # a resent copy: answer again, act once
         else:
-            result = self._execute(int(cmd), params, link)
+            try:
+                result = self._execute(int(cmd), params, link)
+            except (ValueError, OverflowError):  # NaN / out-of-range where a number is needed
+                result = _DENIED
             self.commands_acted += 1
             self._last_cmd[src] = (key, self.t_us, result)
         self._send(self.mav.command_ack_encode(int(cmd), result, 0, 0, src[0], src[1]), link)
@@ -588,7 +591,7 @@ class VehicleCore:
     def _execute(self, cmd: int, p: tuple, link) -> int:
         M = mavlink
         if cmd == M.MAV_CMD_COMPONENT_ARM_DISARM:
-            force = int(round(p[1])) == _FORCE_ARM
+            force = p[1] == _FORCE_ARM
             if p[0] >= 0.5:
                 if self.armed:
                     return _ACC
