@@ -1,0 +1,133 @@
+"""Sensors + estimator as one object the simulation loops step (``estimator: ekf``).
+
+The interface the in-process loop (:func:`px4_smc.simulate.simulate`) and the
+fake vehicle (``sitl``) call::
+
+    chain = make_estimation_chain(cfg, seed=seed, initial_state=state)
+    ...
+    # after each physics step from t - dt to t:
+    chain.step(t, state_prev, state, motors, (wind, force_dist, torque_dist))
+    # when the controller runs:
+    est = chain.estimate(t)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..estimate import StateEstimate, estimate_from_state
+from ..model.dynamics import state_derivative
+from ..model.sensors import TIME_TOL, BaroSample, GpsSample, ImuSample, MagSample, SensorSuite
+from ..params import Config
+from .estimator import Estimator
+from .params import EstimatorParams
+
+__all__ = ["EstimationChain", "make_estimation_chain"]
+
+_ZERO3 = (0.0, 0.0, 0.0)
+_KIND = {ImuSample: "imu", MagSample: "mag", BaroSample: "baro", GpsSample: "gps"}
+
+
+class EstimationChain:
+    """The sensors of Tables 1-2 feeding the :class:`Estimator`.
+
+    Parameters
+    ----------
+    cfg : Config
+        Tables 1, 2, 4 and 5, and ``simulation.seed`` / ``simulation.noise``.
+    seed : int, optional
+        Sensor noise seed; default ``cfg.simulation.seed``.
+    initial_state : numpy.ndarray, shape (12,), optional
+        The true initial state: the estimator starts from it (see :class:`Estimator`),
+        and :meth:`estimate` returns it until the first IMU sample.
+    params : EstimatorParams, optional
+        Default ``EstimatorParams.from_sensors(cfg.sensors, **overrides)``.
+    noise : bool, optional
+        Sensor noise on; default ``cfg.simulation.noise``.
+    ground_z : float or None
+        Height of the ground of :mod:`px4_smc.model.ground` (m, NED): a vehicle
+        resting on it (at ``ground_z``, pressed down) has zero acceleration, so
+        its accelerometer reads the ground's reaction (-g level) rather than the
+        free fall that eq. (1) alone would give. None: no ground.
+    **overrides
+        Fields of :class:`EstimatorParams`, e.g. ``delay_compensation=False``.
+
+    Attributes
+    ----------
+    suite : SensorSuite
+    estimator : Estimator
+    latest : dict
+        The newest sample of each kind (``"imu"``, ``"mag"``, ``"baro"``, ``"gps"``),
+        for telemetry (HIGHRES_IMU, SCALED_PRESSURE, GPS_RAW_INT) consistent with
+        what the estimator fused.
+    """
+
+    def __init__(self, cfg: Config, seed: int | None = None, initial_state: np.ndarray | None = None,
+                 params: EstimatorParams | None = None, noise: bool | None = None,
+                 ground_z: float | None = 0.0, **overrides):
+        self.cfg = cfg
+        self.suite = SensorSuite.from_config(cfg, seed=seed, noise=noise)
+        if params is None:
+            params = EstimatorParams.from_sensors(cfg.sensors, **overrides)
+        self.estimator = Estimator(cfg.sensors, cfg.magnetic_field, cfg.home, params, initial_state)
+        self._initial = None if initial_state is None else np.array(initial_state, dtype=float)
+        self._vehicle, self._g = cfg.vehicle, cfg.home.gravity
+        self._ground_z = ground_z
+        self.latest: dict[str, object] = {}
+
+    def step(self, t: float, state_prev: np.ndarray, state: np.ndarray, motors, env=None) -> None:
+        """Sample the sensors at ``t`` and feed the estimator.
+
+        Parameters
+        ----------
+        t : float
+            Time (s) at the end of the physics step.
+        state_prev : numpy.ndarray, shape (12,)
+            True state at the start of the step (unused; part of the loops' interface).
+        state : numpy.ndarray, shape (12,)
+            True state at ``t`` (after ground contact).
+        motors : array_like, shape (4,)
+            Motor commands held over the step (-); the accelerometer reads the
+            acceleration they give at ``state``.
+        env : tuple, optional
+            ``(wind (m/s NED), force disturbance (m/s^2 NED), torque disturbance
+            (rad/s^2 body))`` over the step; default none.
+        """
+        suite = self.suite
+        if t + TIME_TOL < suite.next_time:
+            return
+        wind, fd, td = env if env is not None else (_ZERO3, _ZERO3, _ZERO3)
+
+        def state_dot() -> np.ndarray:
+            d = state_derivative(state, motors, self._vehicle, self._g, wind, fd, td)
+            gz = self._ground_z
+            if gz is not None and state[2] >= gz - 1e-6 and d[5] > 0.0 and state[5] >= 0.0:
+                d[3:6] = 0.0  # resting on the ground: its reaction cancels the net force
+            return d
+
+        est, latest = self.estimator, self.latest
+        for smp in suite.update(t, state, state_dot):
+            latest[_KIND[type(smp)]] = smp
+            est.update(smp)
+
+    def estimate(self, t: float) -> StateEstimate:
+        """What the controller sees at ``t`` (s).
+
+        Before the first IMU sample: the initial state (or the Table 4 start at rest,
+        level, when none was given).
+        """
+        est = self.estimator
+        if est.initialised:
+            return est.estimate(t)
+        if self._initial is not None:
+            return estimate_from_state(t, self._initial)
+        h = self.cfg.home
+        s = np.zeros(12)
+        s[0:3] = (h.init_north, h.init_east, h.init_down)
+        return estimate_from_state(t, s)
+
+
+def make_estimation_chain(cfg: Config, seed: int | None = None, initial_state: np.ndarray | None = None,
+                          **kwargs) -> EstimationChain:
+    """The sensors + estimator of ``estimator: ekf`` (see :class:`EstimationChain`)."""
+    return EstimationChain(cfg, seed=seed, initial_state=initial_state, **kwargs)
