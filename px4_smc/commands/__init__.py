@@ -5,11 +5,12 @@ A new command is a new module here plus one line in ``REGISTRARS``.
 
 from __future__ import annotations
 
-from . import fly, reproduce, simulate, tune
+from . import fake_vehicle, fly, reproduce, simulate, tune
 
 REGISTRARS: list = [
     simulate.register,
     reproduce.register,
     fly.register,
     tune.register,
+    fake_vehicle.register,
 ]
