@@ -44,7 +44,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     clock.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
                        help="fake vehicle runs as fast as the node answers (default, deterministic)")
     clock.add_argument("--realtime", dest="lockstep", action="store_false", help="fake vehicle in real time")
-    p.add_argument("--inner", default=None, help="fake vehicle inner loop (e.g. px4 or smc)")
+    p.add_argument("--inner", default=None, choices=("px4", "smc"),
+                   help="fake vehicle inner loop: px4 (PX4's attitude + rate PID, default) or smc (eq. 19-36, "
+                        "as px4-smc simulate flies it)")
+    p.add_argument("--estimator", choices=("truth", "ekf"),
+                   help="fake vehicle estimator (overrides simulation.estimator, as for simulate)")
     p.add_argument("--duration", type=float, help="override the scenario's duration (s)")
     p.add_argument("--target", default="1/1", metavar="SYS/COMP", help="autopilot ids (0/0: first heartbeat)")
     p.add_argument("--rate", type=float, default=100.0, help="telemetry rate to request (Hz, default 100)")
@@ -79,7 +83,7 @@ def _cmd(args: argparse.Namespace) -> int:
     from ..offboard.profile import load_profile
     from ..offboard.supervisor import SafetyLimits
 
-    cfg = config_from_args(args)
+    cfg = config_from_args(args, [f"simulation.estimator={args.estimator}"] if args.estimator else [])
     sc = load_scenario(args.scenario)
     if args.duration is not None:
         if not args.duration > 0:

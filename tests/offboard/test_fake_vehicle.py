@@ -1,0 +1,63 @@
+"""End to end against the bundled fake vehicle (sitl.FakeVehicle) over UDP loopback."""
+
+import asyncio
+import dataclasses
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("sitl.vehicle")
+
+from px4_smc.config import load_config  # noqa: E402
+from px4_smc.gains import gain_path, load_gains, make_controller  # noqa: E402
+from px4_smc.offboard import NodeConfig, SafetyLimits, load_profile  # noqa: E402
+from px4_smc.offboard.flight import FlightRequest, run_flight  # noqa: E402
+from px4_smc.scenarios import load_scenario  # noqa: E402
+from px4_smc.scoring import score_flight  # noqa: E402
+from px4_smc.simulate import simulate  # noqa: E402
+
+DURATION = 25.0  # the x/y steps at 15 s settle in about 4-5 s
+
+
+def _req(cfg, lockstep=True, duration=DURATION, inner="smc", controller="smc"):
+    sc = dataclasses.replace(load_scenario("step"), duration=duration)
+    gains = load_gains(gain_path("smc", "paper")) if controller != "px4-position" else None
+    return FlightRequest(scenario=sc, controller=controller, gains=gains, profile=load_profile("paper"),
+                         node=NodeConfig(land_timeout_s=30.0, connect_timeout_s=5.0), limits=SafetyLimits(),
+                         seed=0, fake_vehicle=True, lockstep=lockstep, inner=inner)
+
+
+def test_lockstep_fly_matches_in_process_ekf_within_10pct():
+    cfg = load_config(sets=["simulation.estimator=ekf"])
+    result, scored = asyncio.run(asyncio.wait_for(run_flight(_req(cfg), cfg), 60))
+    assert result.completed, result.reason
+    assert result.final_mode == "AUTO.LAND" and not result.armed
+    sc = dataclasses.replace(load_scenario("step"), duration=DURATION)
+    ctl = make_controller(load_gains(gain_path("smc", "paper")), cfg)
+    res = simulate(sc, ctl, cfg, estimator="ekf", seed=0)
+    ref = score_flight(sc, res.t, res.state[:, 0:3], res.state[:, 8], res.setpoint, controller="smc", seed=0)
+    for ax in ("x", "y"):
+        a, b = scored["axes"][ax], ref["axes"][ax]
+        assert a["settling_time_s"] == pytest.approx(b["settling_time_s"], rel=0.10), ax
+        # Mp is a fraction of a percent in both: compare it absolutely (10 % of a 0 % overshoot is 0)
+        assert abs(a["overshoot_pct"] - b["overshoot_pct"]) <= 1.0, ax
+
+
+def test_realtime_fake_vehicle_short_flight():
+    cfg = load_config()
+    result, scored = asyncio.run(asyncio.wait_for(run_flight(_req(cfg, lockstep=False, duration=3.0), cfg), 30))
+    assert result.completed, result.reason
+    assert 2.0 < scored["extras"]["wall_time_s"] < 20.0
+    assert len(result.record.t) > 150  # ~100 Hz telemetry in real time
+
+
+def test_fly_cli_json_schema(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "px4_smc.cli", "fly", "--duration", "2", "--gains", "paper",
+                          "--json", "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert {"scenario", "controller", "seed", "axes", "extras"} <= set(d)
+    assert d["extras"]["reason"] == "completed"
+    assert (tmp_path / "step_smc_node.ulg").stat().st_size > 1000
