@@ -113,6 +113,10 @@ def _cmd(args: argparse.Namespace) -> int:
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
                         allow_unstable=args.allow_unstable_gains)
+    import gc
+
+    gc.freeze()  # start-up objects out of the collector's way: fewer ms-long pauses in the control callback
+    gc.set_threshold(20000, 20, 20)
     try:
         result, scored = asyncio.run(run_flight(req, cfg))
     except RuntimeError as exc:

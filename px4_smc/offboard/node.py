@@ -121,6 +121,7 @@ class FlightRecord:
     sent: list = field(default_factory=list)
     outputs: dict = field(default_factory=dict)
     latency_ns: list = field(default_factory=list)
+    arrival_ns: list = field(default_factory=list)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The record as numpy arrays (t (N,), position (N,3), euler (N,3), setpoint (N,4), sent (N,5))."""
@@ -133,6 +134,7 @@ class FlightRecord:
             "setpoint": np.asarray(self.setpoint, dtype=float).reshape(n, 4),
             "sent": np.asarray(self.sent, dtype=float).reshape(n, -1) if n else np.zeros((0, 5)),
             "latency_ns": np.asarray(self.latency_ns, dtype=float),
+            "arrival_ns": np.asarray(self.arrival_ns, dtype=np.int64),
         }
         return out
 
@@ -674,7 +676,7 @@ class OffboardNode:
         lat = time.perf_counter_ns() - t_arr
         if att.flags:
             self.stats["supervisor_flags"] += 1
-        self._record(est, sp, ts, (*att.euler, att.thrust, res.tau_thrust), res.outputs, lat, t)
+        self._record(est, sp, ts, (*att.euler, att.thrust, res.tau_thrust), res.outputs, lat, t, t_arr)
         if self._log is not None:
             tu = int(t * 1e6)
             self._topics["att"].write(tu, (*att.q, att.thrust, *att.euler, res.tau_thrust, res.thrust_raw, att.flags))
@@ -684,10 +686,11 @@ class OffboardNode:
                                   fallback_position=tuple(est.position), fallback_yaw=float(est.euler[2]))
         self._send_pos(int(t * 1000), safe.position, safe.velocity, safe.yaw)
         lat = time.perf_counter_ns() - t_arr
-        self._record(est, sp, ts, (math.nan, math.nan, safe.yaw, math.nan, math.nan), {}, lat, t)
+        self._record(est, sp, ts, (math.nan, math.nan, safe.yaw, math.nan, math.nan), {}, lat, t, t_arr)
 
-    def _record(self, est, sp, ts, sent, outputs, lat, t) -> None:
+    def _record(self, est, sp, ts, sent, outputs, lat, t, t_arr) -> None:
         r = self.record
+        r.arrival_ns.append(t_arr)
         r.t.append(ts)
         r.position.append(tuple(est.position))
         r.velocity.append(tuple(est.velocity))

@@ -1,0 +1,132 @@
+#!/usr/bin/env python
+"""Benchmark the offboard node: latency, setpoint rate/jitter, CPU share, lockstep speed.
+
+Runs (all loopback, free ports):
+
+1. real time: the fake vehicle as a separate process (``px4-smc fake-vehicle --speed 1``),
+   telemetry requested at 100 Hz, the node in this process. Reports
+   telemetry-arrival-to-setpoint-sent latency p50/p99 (measured inside the node: from the
+   position message's receive callback to ``send`` returning), setpoint rate and jitter
+   (std of the intervals between sends, wall clock), and the node's CPU share of one core
+   (this process's CPU time / wall time over the flight).
+2. lockstep: the same flight with the fake vehicle in lockstep, (a) as a separate process and
+   (b) as a task in this process (what ``px4-smc fly`` does): simulated seconds per wall second.
+
+Usage: ``python scripts/bench_node.py [--duration 10] [--rate 100]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc  # noqa: F401
+import asyncio
+import dataclasses
+import os
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from px4_smc.config import load_config
+from px4_smc.gains import gain_path, load_gains
+from px4_smc.offboard import NodeConfig, OffboardNode, SafetyLimits, build_position_law, load_profile
+from px4_smc.offboard.flight import FlightRequest, run_flight
+from px4_smc.scenarios import load_scenario
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+async def _fly_subprocess_vehicle(speed: str, duration: float, rate: float, period: float) -> dict:
+    cfg = load_config()
+    prof = load_profile("paper")
+    law = build_position_law("smc", load_gains(gain_path("smc", "paper")), cfg, prof)
+    sc = dataclasses.replace(load_scenario("step"), duration=duration)
+    port = _free_port()
+    cmd = [sys.executable, "-m", "px4_smc.cli", "fake-vehicle", "--mavlink", f"udpout://127.0.0.1:{port}",
+           "--speed", speed, "--lockstep-period", str(period)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        nc = NodeConfig(url=f"udpin://127.0.0.1:{port}", telemetry_rate_hz=rate, land=False,
+                        lockstep_answer=speed == "lockstep", connect_timeout_s=15.0)
+        node = OffboardNode(nc, sc, prof, SafetyLimits(), law)
+        task = asyncio.create_task(node.run())
+        # CPU share over the flying phase only
+        while not node.record.t and not task.done():
+            await asyncio.sleep(0.001)
+        cpu0, w0 = time.process_time(), time.perf_counter()
+        n0 = len(node.record.t)
+        while not node._finished.is_set() and not task.done():
+            await asyncio.sleep(0.01)
+        cpu1, w1 = time.process_time(), time.perf_counter()
+        n1 = len(node.record.t)
+        result = await task
+    finally:
+        proc.terminate()
+        proc.wait(10)
+    a = result.record.arrays()
+    lat_us = a["latency_ns"] / 1e3
+    sent_ns = a["arrival_ns"] + a["latency_ns"].astype(np.int64)
+    iv = np.diff(sent_ns) / 1e6  # ms
+    return {"reason": result.reason, "steps": n1 - n0, "wall_s": w1 - w0, "cpu_s": cpu1 - cpu0,
+            "lat_p50_us": float(np.percentile(lat_us, 50)), "lat_p99_us": float(np.percentile(lat_us, 99)),
+            "lat_max_us": float(lat_us.max()), "rate_hz": (n1 - n0) / (w1 - w0),
+            "interval_ms_mean": float(iv.mean()), "interval_ms_std": float(iv.std()),
+            "interval_ms_p99": float(np.percentile(iv, 99)), "sim_s": float(a["t"][-1] - a["t"][0]),
+            "node_step_us_mean": float(lat_us.mean())}
+
+
+async def _fly_inprocess_lockstep(duration: float, rate: float) -> dict:
+    cfg = load_config()
+    sc = dataclasses.replace(load_scenario("step"), duration=duration)
+    req = FlightRequest(scenario=sc, controller="smc", gains=load_gains(gain_path("smc", "paper")),
+                        profile=load_profile("paper"), node=NodeConfig(telemetry_rate_hz=rate, land=False),
+                        limits=SafetyLimits(), fake_vehicle=True, lockstep=True)
+    result, scored = await run_flight(req, cfg)
+    a = result.record.arrays()
+    wall = (a["arrival_ns"][-1] - a["arrival_ns"][0]) / 1e9
+    return {"reason": result.reason, "sim_s": float(a["t"][-1] - a["t"][0]), "wall_s": wall,
+            "lat_p99_us": float(np.percentile(a["latency_ns"] / 1e3, 99))}
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--duration", type=float, default=10.0, help="flight length (s, simulated)")
+    p.add_argument("--rate", type=float, default=100.0, help="telemetry rate (Hz)")
+    p.add_argument("--no-gc-tuning", action="store_true",
+                   help="keep CPython's default GC (px4-smc fly freezes start-up objects and raises gen0)")
+    args = p.parse_args()
+    if not args.no_gc_tuning:
+        import gc
+
+        gc.freeze()
+        gc.set_threshold(20000, 20, 20)
+    print(f"# bench_node: step scenario, SMC, paper profile, telemetry {args.rate:g} Hz, "
+          f"{args.duration:g} s flights, python {sys.version.split()[0]}, {os.cpu_count()} CPUs")
+    rt = asyncio.run(_fly_subprocess_vehicle("1", args.duration, args.rate, 0.02))
+    print("\n## real time, fake vehicle in its own process")
+    print(f"  flight: {rt['reason']}, {rt['steps']} setpoints in {rt['wall_s']:.2f} s wall")
+    print(f"  telemetry->setpoint latency: p50 {rt['lat_p50_us']:.1f} us, p99 {rt['lat_p99_us']:.1f} us, "
+          f"max {rt['lat_max_us']:.1f} us   (goal p99 <= 1000 us)")
+    print(f"  setpoint rate {rt['rate_hz']:.1f} Hz; interval mean {rt['interval_ms_mean']:.2f} ms, "
+          f"std (jitter) {rt['interval_ms_std']:.2f} ms, p99 {rt['interval_ms_p99']:.2f} ms")
+    print(f"  node CPU share of one core: {100 * rt['cpu_s'] / rt['wall_s']:.1f} %   (goal <= 10 %)")
+    ls = asyncio.run(_fly_subprocess_vehicle("lockstep", args.duration, args.rate, 1.0 / args.rate))
+    print("\n## lockstep, fake vehicle in its own process (frame = one telemetry period)")
+    print(f"  {ls['sim_s']:.2f} s simulated in {ls['wall_s']:.2f} s wall: {ls['sim_s'] / ls['wall_s']:.1f}x real time"
+          f"   (goal >= 20x)")
+    print(f"  node step (callback -> send) mean {ls['node_step_us_mean']:.1f} us -> node-limited ceiling "
+          f"{1e6 / args.rate / ls['node_step_us_mean']:.0f}x at {args.rate:g} Hz")
+    ip = asyncio.run(_fly_inprocess_lockstep(args.duration, args.rate))
+    print("\n## lockstep, fake vehicle as a task in the node's process (px4-smc fly)")
+    print(f"  {ip['sim_s']:.2f} s simulated in {ip['wall_s']:.2f} s wall: {ip['sim_s'] / ip['wall_s']:.1f}x real time")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
