@@ -7,6 +7,9 @@ scenario: tuning        # section 2.4.2: 0 -> (4, 4, -20) m, yaw 0 -> 90 deg at 
 duration: 30.0          # s; the 20 s of the scenario file cannot hold the ITAE window
                         # [2 Ts, 2 Ts + 10] for Ts > 5 s; 30 s holds it for every Ts <= 10 s,
                         # beyond which the Ts score is < 5 % of its maximum anyway
+score: normalized        # eq. (45) per criterion without its 1/(sigma sqrt(2 pi)) factor (0..100 each);
+                        # `literal` sums eq. (45) as printed, where OsUs_z alone (max 79.8) outweighs
+                        # the whole x+y part (max 6.5) and the PSO trades x/y away for z
 fixed:                  # section 2.4.2
   epsilon: 0.5
   k1: 0.001

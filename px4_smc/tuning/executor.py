@@ -34,6 +34,7 @@ class FlightJob:
     duration: float
     noise: NoiseSpec | None = None
     seed: int = 0
+    weighting: str = "literal"
 
 
 def evaluate_chunk(job: FlightJob, gains: Sequence[tuple]) -> list[dict[str, Any]]:
@@ -42,7 +43,8 @@ def evaluate_chunk(job: FlightJob, gains: Sequence[tuple]) -> list[dict[str, Any
     for gk in gains:
         try:
             r = fly(job.prep, job.controller, tuple(gk), job.noise, job.seed)
-            b = score_flight(r.t, r.state, r.setpoint, job.prep.scenario, r.diverged, job.duration)
+            b = score_flight(r.t, r.state, r.setpoint, job.prep.scenario, r.diverged, job.duration,
+                             job.weighting)
         except (ArithmeticError, ValueError):
             b = worst_score()
         out.append(breakdown_to_dict(b))
@@ -125,7 +127,7 @@ def warm_up(job: FlightJob, gains: tuple) -> None:
     from dataclasses import replace
 
     short = replace(job.prep, n_phys=min(job.prep.n_phys, job.prep.ratio))
-    evaluate_chunk(FlightJob(job.controller, short, 0.0, job.noise, job.seed), [gains])
+    evaluate_chunk(FlightJob(job.controller, short, 0.0, job.noise, job.seed, job.weighting), [gains])
 
 
 class DaskExecutor:

@@ -60,7 +60,7 @@ def write_json_atomic(path: Path, data: Any) -> None:
 def _space_id(space: SearchSpace) -> dict[str, Any]:
     return {"controller": space.controller, "names": list(space.names), "low": space.low.tolist(),
             "high": space.high.tolist(), "fixed": space.fixed, "scenario": space.scenario,
-            "duration": space.duration}
+            "duration": space.duration, "weighting": space.weighting}
 
 
 def _meta(space: SearchSpace, cfg: Config, particles: int, seed: int, params: PsoParams,
@@ -126,7 +126,7 @@ def tune(
     scenario = load_scenario(space.scenario)
     duration = space.duration if space.duration is not None else scenario.duration
     prep = prepare_flight(scenario, cfg, duration)
-    job = FlightJob(space.controller, prep, duration, noise, seed)
+    job = FlightJob(space.controller, prep, duration, noise, seed, space.weighting)
     meta = _meta(space, cfg, particles, seed, params, noise, duration)
     ckpt = Path(checkpoint_dir) if checkpoint_dir is not None else None
 

@@ -20,10 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from ..metrics import CRITERIA, PARTS, ScoreBreakdown, axis_metrics, pso_score, score_criteria
+from ..metrics import (CRITERIA, PARTS, ScoreBreakdown, ScoreSigmas, axis_metrics, normal_score, pso_score,
+                       score_criteria)
 from ..scenarios import Scenario
 
-__all__ = ["step_times", "flight_axis_metrics", "score_flight", "worst_score", "breakdown_to_dict"]
+__all__ = ["WEIGHTINGS", "weighted_score", "step_times", "flight_axis_metrics", "score_flight", "worst_score", "breakdown_to_dict"]
 
 
 def step_times(scenario: Scenario) -> dict[str, float]:
@@ -53,13 +54,40 @@ def flight_axis_metrics(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, 
     }
 
 
+#: ``literal``: eq. (45) as printed, summed (:func:`px4_smc.metrics.pso_score`); each criterion's
+#: maximum is 100 / (sigma sqrt(2 pi)), so OsUs_z (sigma 0.5, max 79.8) outweighs the whole x+y part
+#: (max 6.5). ``normalized``: the same normal curves with the 1 / (sigma sqrt(2 pi)) factor dropped,
+#: every criterion 0..100, total 0..900 (see docs/paper-deviations.md, "PSO tuning").
+WEIGHTINGS = ("literal", "normalized")
+
+
+def weighted_score(criteria: dict, weighting: str = "literal") -> ScoreBreakdown:
+    """Eq. (45) of per-part criteria with the chosen weighting (:data:`WEIGHTINGS`)."""
+    if weighting == "literal":
+        return pso_score(criteria)
+    if weighting != "normalized":
+        raise ValueError(f"weighting: expected one of {', '.join(WEIGHTINGS)}, got {weighting!r}")
+    sig = ScoreSigmas()
+    scores, totals, crit = {}, {}, {}
+    for part in PARTS:
+        scores[part], crit[part] = {}, {}
+        for c in CRITERIA:
+            v = criteria.get(part, {}).get(c, math.nan)
+            v = math.nan if v is None else float(v)
+            sigma = sig.sigma(part, c)
+            crit[part][c] = v
+            scores[part][c] = float(normal_score(v, sigma)) * sigma * math.sqrt(2.0 * math.pi)
+        totals[part] = float(sum(scores[part].values()))
+    return ScoreBreakdown(scores=scores, part_totals=totals, total=float(sum(totals.values())), criteria=crit)
+
+
 def worst_score() -> ScoreBreakdown:
     """The score of a failed flight: every criterion NaN, every score 0."""
     return pso_score({p: {c: math.nan for c in CRITERIA} for p in PARTS})
 
 
 def score_flight(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, scenario: Scenario,
-                 diverged: bool, duration: float | None = None) -> ScoreBreakdown:
+                 diverged: bool, duration: float | None = None, weighting: str = "literal") -> ScoreBreakdown:
     """Eq. (45) of one flight; the worst score when it diverged or stopped early.
 
     Parameters
@@ -72,6 +100,8 @@ def score_flight(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, scenari
         The rollout's verdict.
     duration : float, optional
         Expected length (s); a shorter record counts as failed.
+    weighting : str
+        ``literal`` or ``normalized`` (:data:`WEIGHTINGS`).
     """
     if diverged or t.size < 2 or not np.all(np.isfinite(state)):
         return worst_score()
@@ -82,7 +112,7 @@ def score_flight(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, scenari
         for axis in m.values():
             if axis.get("rise_time_s") is None:  # never reached 90 %: no over- or undershoot to speak of
                 axis["overshoot_pct"] = axis["undershoot_pct"] = None
-        b = pso_score(score_criteria(m["x"], m["y"], m["z"], m["yaw"]))
+        b = weighted_score(score_criteria(m["x"], m["y"], m["z"], m["yaw"]), weighting)
     except (ValueError, FloatingPointError, ZeroDivisionError):
         return worst_score()
     if not math.isfinite(b.total):

@@ -50,6 +50,7 @@ class SearchSpace:
     scenario: str
     duration: float | None
     path: str
+    weighting: str = "literal"
 
     @property
     def dim(self) -> int:
@@ -84,7 +85,7 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
     data = read_yaml(path)
     if not isinstance(data, dict):
         raise ConfigError(f, "", "a mapping with keys controller, bounds", data)
-    known = ("controller", "scenario", "duration", "fixed", "bounds")
+    known = ("controller", "scenario", "duration", "score", "fixed", "bounds")
     for k in data:
         if k not in known:
             raise ConfigError(f, str(k), "a known key (one of: " + ", ".join(known) + ")", "unknown key")
@@ -138,8 +139,11 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
     if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
                                  or not duration > 0):
         raise ConfigError(f, "duration", "a positive number of seconds", duration)
+    weighting = data.get("score", "literal")
+    if weighting not in ("literal", "normalized"):
+        raise ConfigError(f, "score", "literal or normalized (how eq. 45 weights the criteria)", weighting)
     space = SearchSpace(controller, tuple(names), np.array(lo), np.array(hi), fixed, scenario,
-                        None if duration is None else float(duration), f)
+                        None if duration is None else float(duration), f, weighting)
     # the bounds must respect each gain's own limits (e.g. c_x > 0 of section 2.2)
     for name, a, c in zip(names, lo, hi):
         meta = gain_fields[name].metadata
