@@ -5,6 +5,6 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/_venv.sh"
 cd "$here"
 if [ "$#" -eq 0 ]; then
-  set -- simulate step
+  set -- fly --scenario step --controller smc
 fi
 exec px4-smc "$@"
