@@ -26,7 +26,9 @@ bounds:                 # Table 7 lies inside every range
   c_y: [0.01, 5.0]
   b3: [0.0, 10.0]       # eq. (17)
   b4: [0.0, 5.0]
-  a3: [1.0, 30.0]       # 1/s, roll/pitch surfaces (eq. 21, 26)
-  k5: [0.001, 0.5]      # eq. (22), (27); > 0
-  a4: [0.5, 15.0]       # 1/s, yaw surface (eq. 31)
-  k7: [0.01, 2.0]       # eq. (32); > 0
+  a3: [4.0, 12.0]       # 1/s, roll/pitch surfaces (eq. 21, 26)
+  k5: [0.02, 0.08]      # eq. (22), (27); > 0
+  a4: [1.5, 4.0]        # 1/s, yaw surface (eq. 31)
+  k7: [0.2, 0.5]        # eq. (32); > 0
+# The attitude ranges are kept near Table 7 on purpose: with a3 up to 30 and k7 up to 2 the PSO
+# found gains that fly the simultaneous steps of 2.4.2 well but tumble in yaw on step.yaml.

@@ -72,8 +72,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             raise
         raise UserError(str(exc)) from None
     source = (f"PSO (px4-smc tune): {args.iterations} iterations x {args.particles} particles, seed "
-              f"{args.seed}, on {space.scenario} ({res.state.history[-1]['best_breakdown'] and ''}"
-              f"{space.duration or ''} s), score {res.state.gbest_score:.4f}")
+              f"{args.seed}, on {space.scenario} ({space.duration or 'scenario'} s), {space.weighting} eq. (45) "
+              f"score {res.state.gbest_score:.4f}")
     write_gain_file(out, args.controller, res.values, source, res.breakdown)
     plot = Path(args.plot) if args.plot else out.with_suffix(".png")
     plot_convergence(res.state.history, plot, title=f"PSO convergence, {args.controller}")
