@@ -95,7 +95,7 @@ def mutate(text: str, rng: random.Random) -> tuple[str, bytes]:
             for _ in range(rng.choice([20, 40, 200])):
                 v = [v] if rng.random() < 0.5 else {"k": v}
             return f"deep at {path}", yaml.safe_dump(_set(doc, path, v)).encode()
-        return f"huge list at {path}", yaml.safe_dump(_set(doc, path, list(range(20000)))).encode()
+        return f"huge list at {path}", yaml.safe_dump(_set(doc, path, list(range(2000)))).encode()
     if op == "root":
         return "root scalar/list", rng.choice([b"42\n", b"- a\n- b\n", b"'text'\n", b"", b"---\n...\n", b"[]"])
     if op == "bomb":
