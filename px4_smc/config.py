@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import reprlib
 import types
 import typing
 from pathlib import Path
@@ -63,6 +64,10 @@ MAX_FILE_BYTES = 1 << 20
 MAX_DEPTH = 32
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring, _REPR.maxother = 2, 4, 4, 40, 40
+
+
 class ConfigError(ValueError):
     """A configuration value is wrong; ``str(err)`` is one line.
 
@@ -82,7 +87,7 @@ class ConfigError(ValueError):
         self.file, self.key, self.expected = str(file), key, expected
         text = f"{self.file}: {key or '<top>'}: expected {expected}"
         if got is not dataclasses.MISSING:
-            r = repr(got)
+            r = _REPR.repr(got)  # bounded: an alias bomb must not be expanded to print it
             text += f", got {r if len(r) <= 60 else r[:57] + '...'}"
         super().__init__(text.replace("\n", " "))
 
@@ -121,6 +126,8 @@ def read_yaml(path: str | os.PathLike[str]) -> Any:
         raise ConfigError(str(p), where, f"valid YAML ({problem})") from None
     except RecursionError:
         raise ConfigError(str(p), "", "YAML nested less deeply") from None
+    except (ValueError, TypeError, OverflowError) as exc:  # e.g. !!float 'x' raises ValueError
+        raise ConfigError(str(p), "document", f"valid YAML values ({exc.__class__.__name__})") from None
     return {} if data is None else data
 
 
@@ -141,6 +148,8 @@ def _check_number(value: Any, meta: Mapping[str, Any], file: str, key: str, kind
         if meta.get(name) is not None:
             bounds.append(f"{sym} {meta[name]:g}")
     expected = word + (" " + " and ".join(bounds) if bounds else "") + _unit(meta)
+    if ok and isinstance(value, int) and abs(value) > 2**1023:  # math.isfinite would overflow
+        raise ConfigError(file, key, "a finite " + expected.removeprefix("a ").removeprefix("an "), value)
     if not ok or not math.isfinite(value):
         raise ConfigError(file, key, "a finite " + expected.removeprefix("a ").removeprefix("an "), value)
     if kind is int and abs(value) > 2**53:

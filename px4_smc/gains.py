@@ -82,7 +82,7 @@ def load_gains(path: str | os.PathLike[str], controller: str | None = None) -> L
         if k not in ("controller", "source", "gains"):
             raise ConfigError(f, str(k), "a known key (one of: controller, source, gains)", "unknown key")
     name = data.get("controller")
-    if name not in _REGISTRY:
+    if not isinstance(name, str) or name not in _REGISTRY:
         raise ConfigError(f, "controller", "one of " + ", ".join(_REGISTRY), name)
     if controller is not None and name != controller:
         raise ConfigError(f, "controller", f"gains for {controller}", name)

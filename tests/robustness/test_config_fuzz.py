@@ -127,10 +127,8 @@ def mutate(text: str, rng: random.Random) -> tuple[str, bytes]:
     return "NUL bytes", text.encode().replace(b"\n", b"\x00\n", 3)
 
 
-#: Failure signatures of the defects reported to the lead, each pinned by a strict xfail below; random
-#: mutants that hit them are tallied, not failed, so the rest of the fuzz keeps its meaning.
-KNOWN = ("OverflowError: int too large to convert to float", "TypeError: unhashable type",
-         "ValueError: could not convert string to float")
+#: Failure signatures of known, unfixed defects (random mutants that hit them are tallied, not failed).
+KNOWN: tuple[str, ...] = ()  # all fixed: huge ints, unhashable controller, !!float 'x', alias-bomb repr
 
 
 def _known(failure: str) -> bool:
@@ -245,8 +243,6 @@ def test_console_behaviour_20_mutants(tmp_path):
 HUGE = "1" + "0" * 400
 
 
-@pytest.mark.xfail(strict=True, raises=OverflowError,
-                   reason="defect reported: config._check_number calls math.isfinite on an int > 1e308")
 def test_huge_integer_is_a_config_error(tmp_path):
     p = tmp_path / "home.yaml"
     p.write_text((CONFIG_DIR / "home.yaml").read_text().replace("gravity: 9.81", f"gravity: {HUGE}"))
@@ -254,7 +250,6 @@ def test_huge_integer_is_a_config_error(tmp_path):
     assert rc == 2 and str(p) in err
 
 
-@pytest.mark.xfail(strict=True, raises=OverflowError, reason="same defect, through load_gains")
 def test_huge_integer_gain_is_a_config_error(tmp_path):
     p = tmp_path / "g.yaml"
     p.write_text((CONFIG_DIR / "gains" / "smc_paper.yaml").read_text().replace("a1: 3.5524", f"a1: {HUGE}"))
@@ -263,8 +258,6 @@ def test_huge_integer_gain_is_a_config_error(tmp_path):
 
 
 @pytest.mark.parametrize("value", ["{a: 1}", "[smc]"])
-@pytest.mark.xfail(strict=True, raises=TypeError,
-                   reason="defect reported: load_gains tests `name not in _REGISTRY` on an unhashable value")
 def test_non_scalar_controller_is_a_config_error(tmp_path, value):
     p = tmp_path / "g.yaml"
     p.write_text(f"controller: {value}\ngains: {{}}\n")
@@ -272,9 +265,6 @@ def test_non_scalar_controller_is_a_config_error(tmp_path, value):
         load_gains(p)
 
 
-@pytest.mark.xfail(strict=True, reason="defect reported: ConfigError runs repr() on the whole value before "
-                   "truncating it, so an alias bomb under a key is expanded (8**8 leaves: ~2 s here, "
-                   "9**9: minutes and GBs)")
 def test_alias_bomb_under_a_key_is_refused_quickly(tmp_path):
     import time
 
@@ -287,9 +277,6 @@ def test_alias_bomb_under_a_key_is_refused_quickly(tmp_path):
     assert time.perf_counter() - t0 < 0.5
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="defect reported: read_yaml turns yaml.YAMLError into ConfigError, but PyYAML's "
-                   "float constructor raises a plain ValueError for !!float 'x'")
 def test_bad_float_tag_is_a_config_error(tmp_path):
     p = tmp_path / "home.yaml"
     p.write_text((CONFIG_DIR / "home.yaml").read_text().replace("gravity: 9.81", "gravity: !!float 'x'"))
