@@ -36,6 +36,8 @@ __all__ = [
     "AttitudeLaw",
     "CascadeController",
     "CascadeState",
+    "NonFiniteInput",
+    "require_finite",
     "tau_thrust_to_normalized",
     "normalized_to_tau_thrust",
     "sat",
@@ -123,6 +125,26 @@ class Command:
 S = TypeVar("S")
 
 
+class NonFiniteInput(ValueError):
+    """A law was given a non-finite estimate, setpoint or dt; it refuses to step.
+
+    Refusing (instead of letting NaN through ``min``/``max`` clips, which turn it
+    into finite extremes such as zero thrust or 90 deg tilt) leaves the law's
+    internal state untouched, so one bad sample cannot poison the observers; the
+    caller (the node's supervisor) holds.
+    """
+
+
+def require_finite(est: StateEstimate, sp: Setpoint, dt: float) -> None:
+    """Raise :class:`NonFiniteInput` unless ``est``, ``sp`` and ``dt`` are finite (dt > 0)."""
+    if not est.is_finite():
+        raise NonFiniteInput("state estimate is not finite")
+    if not sp.is_finite():
+        raise NonFiniteInput("setpoint is not finite")
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise NonFiniteInput(f"dt must be finite and positive, got {dt!r}")
+
+
 class PositionLaw(Protocol[S]):
     """Outer loop: Setpoint -> AttitudeTarget."""
 
@@ -166,7 +188,14 @@ class CascadeController(Generic[S]):
 
     def step(self, state: CascadeState, est: StateEstimate, sp: Setpoint, dt: float,
              ) -> tuple[Command, CascadeState]:
-        """One control step (dt in s) -> (Command, next state)."""
+        """One control step (dt in s) -> (Command, next state).
+
+        Raises
+        ------
+        NonFiniteInput
+            For a non-finite estimate, setpoint or dt (the state is not advanced).
+        """
+        require_finite(est, sp, dt)
         target, outer, out1 = self.outer.step(state.outer, est, sp, dt)
         (tau_p, tau_r, tau_y), inner, out2 = self.inner.step(state.inner, est, target, dt)
         tau = np.array([target.tau_thrust, tau_p, tau_r, tau_y])

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any
 
-from ..control.base import Setpoint
+from ..control.base import Setpoint, require_finite
 from ..estimate import StateEstimate
 from ..params import Config, VehicleParams
 from .profile import VehicleProfile, force_to_thrust, smc_gains_for, tau_to_force
@@ -110,11 +110,17 @@ def control_step(law, state, est: StateEstimate, sp: Setpoint, dt: float, *, veh
     -------
     StepResult
     """
-    target, nstate, outputs = law.step(state, est, sp, dt)
+    hover_u = vehicle.mass * 9.81 / full_thrust
+    try:
+        require_finite(est, sp, dt)
+        target, nstate, outputs = law.step(state, est, sp, dt)
+    except (ValueError, ArithmeticError):  # the law refuses: hold level at hover thrust, state untouched
+        yaw = float(est.euler[2]) if math.isfinite(float(est.euler[2])) else 0.0
+        att = supervise_attitude(0.0, 0.0, yaw, hover_u, limits, fallback_yaw=0.0, fallback_thrust=hover_u)
+        return StepResult(att, state, {"refused": 1.0}, math.nan, hover_u)
     force = tau_to_force(target.tau_thrust, vehicle)
     u = force_to_thrust(force, full_thrust)
     psi_now = float(est.euler[2])
-    hover_u = vehicle.mass * 9.81 / full_thrust
     phi, theta, psi = target.euler
     att = supervise_attitude(phi, theta, psi, u, limits, fallback_yaw=psi_now,
                              fallback_thrust=hover_u if math.isfinite(hover_u) else 0.0)

@@ -3,10 +3,9 @@
 Finite input in range: tau finite and inside the section 2.1 ranges, target tilt <= the configured limit,
 thrust_normalized in [0, 1], observer state finite, over single steps and multi-step sequences.
 
-Non-finite input: the required behaviour is "the law refuses and the supervisor holds". What the law does
-today is pinned by the xfail(strict=True) tests below (they flip to XPASS -> failure once the law is fixed,
-so the marker must then be removed); what the node sends is checked through
-px4_smc.offboard.laws.control_step, which runs the supervisor.
+Non-finite input: the required behaviour is "the law refuses and the supervisor holds". The law raises
+NonFiniteInput without advancing its state; what the node sends is checked through
+px4_smc.offboard.laws.control_step, which holds level at hover thrust when the law refuses.
 """
 
 from __future__ import annotations
@@ -105,9 +104,6 @@ def _law_refuses(est, sp, dt=0.01):
 
 
 @pytest.mark.parametrize("case", sorted(set(NONFINITE_CASES) - {"yaw inf"}))
-@pytest.mark.xfail(strict=True, reason="defect reported to the lead: the SMC law has no non-finite guard; "
-                   "min/max clips turn NaN into finite extremes (tau_T = 1.0 = motors off, des roll/pitch = "
-                   "90 deg), math.asin/wrap_pi raise on inf yaw, and the observers keep NaN forever")
 def test_law_refuses_nonfinite_input(case):
     est, sp = NONFINITE_CASES[case]
     ok, detail = _law_refuses(est, sp)
@@ -120,16 +116,16 @@ def test_law_raises_on_infinite_yaw():
     assert ok
 
 
-def test_what_the_law_does_today_with_nan():
-    """Pinned current behaviour (the reproducers of the report)."""
-    cmd, _ = CTRL.step(CTRL.initial_state(), *NONFINITE_CASES["z nan"], 0.01)
-    assert cmd.target.tau_thrust == 1.0  # NaN altitude -> zero thrust, finite, invisible downstream
-    cmd, _ = CTRL.step(CTRL.initial_state(), *NONFINITE_CASES["x nan"], 0.01)
-    assert cmd.target.euler[:2] == (math.pi / 2, math.pi / 2)  # NaN x -> 90 deg roll and pitch demanded
-    _, state = CTRL.step(CTRL.initial_state(), *NONFINITE_CASES["roll nan"], 0.01)
-    assert not all(math.isfinite(v) for v in state.outer.z_in)  # observer poisoned for every later step
-    with pytest.raises(ValueError):
-        CTRL.step(CTRL.initial_state(), *NONFINITE_CASES["yaw inf"], 0.01)
+def test_refusal_leaves_the_observers_untouched():
+    """A refused step does not advance the state, so one NaN cannot poison the observers."""
+    from px4_smc.control.base import NonFiniteInput
+
+    state = CTRL.initial_state()
+    with pytest.raises(NonFiniteInput):
+        CTRL.step(state, *NONFINITE_CASES["roll nan"], 0.01)
+    good = StateEstimate(0.0, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    cmd, nstate = CTRL.step(state, good, Setpoint(), 0.01)
+    assert _state_finite(nstate) and np.all(np.isfinite(cmd.tau))
 
 
 # ------------------------------------------------------------------ the node's step: law + supervisor
@@ -164,15 +160,11 @@ def test_node_step_output_is_safe_even_for_nonfinite_input(case):
     _sent_is_safe(_node_step(*NONFINITE_CASES[case]).attitude)
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="defect reported: control_step does not catch the law's ValueError (inf yaw)")
 def test_node_step_survives_infinite_yaw():
     _sent_is_safe(_node_step(*NONFINITE_CASES["yaw inf"]).attitude)
 
 
 @pytest.mark.parametrize("case", ["z nan", "sp z nan", "vz inf"])
-@pytest.mark.xfail(strict=True, reason="defect reported: NaN altitude/velocity/setpoint gives a finite "
-                   "tau_T = 1.0 (zero thrust); the supervisor cannot see it, so it does not hold hover thrust")
 def test_supervisor_holds_hover_thrust_on_nonfinite_altitude(case):
     res = _node_step(*NONFINITE_CASES[case])
     hover = CFG.vehicle.mass * 9.81 / FULL_THRUST
