@@ -35,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="fly a running vehicle, e.g. udpin://0.0.0.0:14540 (PX4 SITL's offboard port)")
     p.add_argument("--scenario", default="step", help="scenario name or YAML path (default step)")
     p.add_argument("--controller", default="smc", choices=CONTROLLER_CHOICES)
-    p.add_argument("--gains", default="tuned", help="paper | tuned | FILE (default tuned, else paper)")
+    p.add_argument("--gains", default="paper", help="paper | tuned | FILE (default paper: see README, Gains)")
     p.add_argument("--vehicle", default=None, metavar="PROFILE",
                    help="vehicle profile (configs/vehicles): paper, px4_sih_quadx, jmavsim_iris or a YAML path "
                         "(default: paper with the fake vehicle, px4_sih_quadx with --connect)")
