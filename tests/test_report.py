@@ -1,0 +1,37 @@
+"""The reproduce report: a short run (step scenario only) as CI's version of `px4-smc reproduce`."""
+
+import json
+
+import pytest
+
+from px4_smc.report import PAPER_TABLE10, min_time_climb, reproduce
+
+
+def test_min_time_climb_is_above_table10_z(cfg):
+    """Full thrust then motors off: the physical bound on a 20 m climb (DESIGN.md: about 2.55 s)."""
+    t = min_time_climb(cfg)
+    assert 2.50 < t < 2.60
+    assert t > PAPER_TABLE10["z"]["smc"][1]  # Table 10's 2.4962 s is below what the vehicle can do
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    return out, reproduce(out, estimator="truth", quick=True, workers=2)
+
+
+def test_quick_reproduce_writes_report_with_table10_beside_ours(quick):
+    out, summary = quick
+    text = (out / "report.md").read_text()
+    assert "## Table 10" in text and "paper's Table 10" in text
+    assert "4.504" in text and "2.224" in text  # the paper's SMC x row, printed beside ours
+    flown = [r for r in summary["results"] if not r.get("missing")]
+    assert {r["controller"] for r in flown} == {"smc", "pid-position", "pid-rate"}
+    smc = next(r for r in flown if r["controller"] == "smc" and r["gains"] == "paper")
+    # Table 7 on the true state: x Ts about 4.1 s (DESIGN.md), shown with its ratio to the paper's 2.224 s
+    assert 3.6 < smc["axes"]["x"]["settling_time_s"] < 4.6
+    assert f"({smc['axes']['x']['settling_time_s'] / 2.224:.2f}x)" in text
+    for r in flown:
+        assert (out / r["figure"]).stat().st_size > 10_000
+    json.loads((out / "results.json").read_text())
+    assert "## The paper's claims" in text and ("holds" in text)
