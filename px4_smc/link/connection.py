@@ -224,6 +224,15 @@ class MavlinkConnection:
         """True once `close` was called or the transport was lost."""
         return self._closed
 
+    def accept_only(self, source: tuple[int, int] | None) -> None:
+        """From now on, accept messages only from ``source = (sysid, compid)``.
+
+        ``None`` or ``(0, 0)`` accepts every source again; rejected messages are
+        counted in ``stats.rx_rejected_source``. A node that discovers its
+        autopilot from the first HEARTBEAT narrows the link with this.
+        """
+        self._accept_from = None if source is None or tuple(source) == (0, 0) else (source[0], source[1])
+
     # ------------------------------------------------------------------ send
     def send(self, msg: Any) -> bool:
         """Encode and send one message without blocking.

@@ -270,7 +270,7 @@ class OffboardNode:
             hb = await wait_heartbeat(conn, timeout=cfg.connect_timeout_s,
                                       from_system=self._target[0] or None, from_component=self._target[1] or None)
             self._target = (hb.get_srcSystem(), hb.get_srcComponent())
-            conn._accept_from = self._target  # from now on: only the autopilot
+            conn.accept_only(self._target)  # from now on: only the autopilot
             self._event(f"autopilot {self._target[0]}/{self._target[1]} found ({px4.mode_name(hb.custom_mode)})")
             self._on_heartbeat(hb)
             removers += [conn.add_listener(self._on_heartbeat, "HEARTBEAT"),

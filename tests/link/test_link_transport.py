@@ -343,3 +343,34 @@ def test_fuzz_stream_reassembly(junk, cuts):
         del buf[:consumed]
     assert [m.time_boot_ms for m in got] == [0, 1, 2, 3]
     assert conn.stats.rx_garbage_bytes == sum(map(len, junk[:4]))
+
+
+def test_accept_only_narrows_and_widens_the_source_filter():
+    import asyncio
+
+    from px4_smc.link import open_connection
+
+    async def main():
+        rx = await open_connection("udpin://127.0.0.1:0", source_system=255, source_component=190)
+        port = rx.local_address[1]
+        a = await open_connection(f"udpout://127.0.0.1:{port}", source_system=1, source_component=1)
+        b = await open_connection(f"udpout://127.0.0.1:{port}", source_system=2, source_component=1)
+        q = rx.subscribe("HEARTBEAT")
+
+        async def beat(c):
+            c.send(c.mav.heartbeat_encode(2, 12, 0, 0, 4))
+            return await asyncio.wait_for(q.get(), 1.0)
+
+        rx.accept_only((1, 1))
+        b.send(b.mav.heartbeat_encode(2, 12, 0, 0, 4))
+        got = await beat(a)
+        assert got.get_srcSystem() == 1
+        await asyncio.sleep(0.05)
+        assert q.empty() and rx.stats.rx_rejected_source == 1
+        rx.accept_only(None)
+        got = await beat(b)
+        assert got.get_srcSystem() == 2
+        for c in (a, b, rx):
+            c.close()
+
+    asyncio.run(main())
