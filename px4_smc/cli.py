@@ -11,37 +11,10 @@ import json
 import sys
 from typing import Callable, Sequence
 
-from .config import ConfigError, load_config, to_plain
+from .commands.common import UserError, add_config_args, config_from_args
+from .config import ConfigError, to_plain
 
 __all__ = ["main", "UserError", "add_config_args", "config_from_args"]
-
-
-class UserError(Exception):
-    """A problem with the user's input that is not a config key (one line, exit 2)."""
-
-
-def add_config_args(p: argparse.ArgumentParser) -> None:
-    """The options every command that loads the configuration takes."""
-    p.add_argument("--config-dir", metavar="DIR", help="folder of section YAML files (default: configs/)")
-    p.add_argument(
-        "--config", metavar="SECTION=FILE", action="append", default=[],
-        help="replace one section's file, e.g. --config vehicle=my_vehicle.yaml (repeatable)",
-    )
-    p.add_argument(
-        "--set", metavar="KEY=VALUE", action="append", default=[], dest="sets",
-        help="override one key, e.g. --set vehicle.mass=1.0 (repeatable)",
-    )
-
-
-def config_from_args(args: argparse.Namespace, extra_sets: Sequence[str] = ()):
-    """Load the configuration named by :func:`add_config_args` options."""
-    files = {}
-    for item in args.config:
-        name, sep, path = item.partition("=")
-        if not sep or not name or not path:
-            raise ConfigError("--config", item, "SECTION=FILE, e.g. vehicle=my_vehicle.yaml")
-        files[name] = path
-    return load_config(args.config_dir, files, list(args.sets) + list(extra_sets))
 
 
 def _cmd_config_show(args: argparse.Namespace) -> int:

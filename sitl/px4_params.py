@@ -118,7 +118,7 @@ async def set_params(url: str, values: dict[str, float], *, target=(1, 1), timeo
 
 def main(argv=None) -> int:
     """``python -m sitl.px4_params``: print, or set and verify, the SIH parameters."""
-    from px4_smc.cli import add_config_args, config_from_args
+    from px4_smc.commands.common import add_config_args, config_from_args
 
     p = argparse.ArgumentParser(prog="python -m sitl.px4_params", description=__doc__.split("\n\n")[0])
     p.add_argument("--connect", default="udpin://0.0.0.0:14540", help="PX4 SITL MAVLink URL")

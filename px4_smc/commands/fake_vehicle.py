@@ -11,7 +11,7 @@ import argparse
 import asyncio
 import signal
 
-from ..cli import UserError, add_config_args, config_from_args
+from .common import UserError, add_config_args, config_from_args
 
 __all__ = ["register"]
 

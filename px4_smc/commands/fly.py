@@ -15,7 +15,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from ..cli import UserError, add_config_args, config_from_args
+from .common import UserError, add_config_args, config_from_args
 from ..scenarios import list_scenarios, load_scenario
 from ..scoring import format_table
 
@@ -93,7 +93,7 @@ def _cmd(args: argparse.Namespace) -> int:
     profile = load_profile(args.vehicle or ("paper" if fake else "px4_sih_quadx"))
     gains = None
     if args.controller != "px4-position":
-        from .simulate import resolve_gains
+        from .common import resolve_gains
 
         gains = resolve_gains(args.controller, args.gains)
     try:

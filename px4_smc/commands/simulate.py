@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
-from ..cli import UserError, add_config_args, config_from_args
-from ..gains import CONTROLLERS, gain_path, load_gains, make_controller
+from ..gains import CONTROLLERS, make_controller
 from ..scenarios import list_scenarios, load_scenario
 from ..scoring import format_table, score_flight
 from ..simulate import SimResult, simulate
+from .common import add_config_args, config_from_args, resolve_gains
 
-__all__ = ["register", "resolve_gains", "run_one", "write_outputs"]
+__all__ = ["register", "run_one", "write_outputs"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -36,17 +35,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="write time series (CSV) and plots (PNG) here")
     add_config_args(p)
     p.set_defaults(func=_cmd)
-
-
-def resolve_gains(controller: str, which: str):
-    """Load ``paper``/``tuned``/path gains; ``tuned`` falls back to ``paper`` if none ship."""
-    path = gain_path(controller, which)
-    if which == "tuned" and not path.exists():
-        print(f"px4-smc: note: no tuned gains ship for {controller}; using the paper's", file=sys.stderr)
-        path = gain_path(controller, "paper")
-    if not path.exists():
-        raise UserError(f"{path}: expected a gain file for {controller}")
-    return load_gains(path, controller)
 
 
 def run_one(args: argparse.Namespace, cfg, sc, controller: str) -> tuple[dict, SimResult]:

@@ -17,7 +17,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "gains and the dependent ones are derived from the stability conditions of section 2.2. Writes a "
         "gain file loadable with --gains PATH, a convergence plot like Figure 12 and a checkpoint after "
         "every iteration.")
-    from ..cli import add_config_args
+    from .common import add_config_args
 
     p.add_argument("--controller", required=True, choices=("smc", "pid-position", "pid-rate"))
     p.add_argument("--iterations", type=int, default=100, help="PSO iterations K, the initial swarm included "
@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from ..cli import UserError, config_from_args
+    from .common import UserError, config_from_args
     from ..config import ConfigError
     from ..tuning.pso import PsoParams
     from ..tuning.rollout import NoiseSpec
