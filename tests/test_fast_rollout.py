@@ -32,6 +32,34 @@ def test_fast_rollout_matches_reference_loop(cfg, paper_gains, scenario, duratio
     assert np.allclose(fast.setpoint, ref.setpoint, atol=1e-12)
 
 
+@pytest.mark.parametrize("controller,scenario,duration", [("pid-position", "tuning", 4.0),
+                                                         ("pid-rate", "tuning", 4.0),
+                                                         ("pid-rate", "force_x", 21.0)])
+def test_fast_pid_rollout_matches_reference_loop(cfg, controller, scenario, duration):
+    """The PID baselines' kernels (the same functions the laws call) give the reference trajectory
+    within 1e-9 for a noise-free flight (tuning: every axis steps at once; force_x: the disturbance)."""
+    from px4_smc.gains import make_controller
+
+    loaded = load_gains(gain_path(controller, "paper"), controller)
+    sc = load_scenario(scenario)
+    ref = simulate(sc, make_controller(loaded, cfg), cfg, estimator="truth", duration=duration)
+    fast = R.fly(R.prepare_flight(sc, cfg, duration), controller, loaded.gains)
+    assert fast.state.shape == ref.state.shape and not fast.diverged
+    assert np.max(np.abs(fast.state - ref.state)) < 1e-9
+    assert np.max(np.abs(fast.tau - ref.tau)) < 1e-9
+
+
+def test_pid_laws_and_rollout_share_the_kernels():
+    """No second copy of the PID laws: the rollout registers the very functions pid.py's laws call."""
+    from px4_smc.control import pid as pid_mod
+
+    assert R.CONTROLLER_KERNELS["pid-position"][0] is pid_mod._pid_position_controller_kernel
+    assert R.CONTROLLER_KERNELS["pid-rate"][0] is pid_mod._pid_rate_controller_kernel
+    for fn in (pid_mod._pid_axis, pid_mod._pid_attitude_kernel, pid_mod._pid_position_kernel,
+               pid_mod._pid_rate_kernel, pid_mod.thrust_and_attitude):
+        assert fn in R._SHARED_KERNELS
+
+
 def test_plain_python_loop_is_the_same_loop(cfg, paper_gains):
     """Without numba the same loop runs uncompiled and gives the same numbers."""
     prep = R.prepare_flight(load_scenario("tuning"), cfg, 0.5)

@@ -35,10 +35,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from functools import cached_property
 from typing import Sequence
 
 from ..estimate import StateEstimate
 from ..frames import wrap_pi
+from ..model.dynamics import VP_G, VP_M, VP_TMAX, pack_vehicle
+from ..model.mixer import _TAU_P_HI, _TAU_P_LO, _TAU_R_HI, _TAU_R_LO, _TAU_T_HI, _TAU_T_LO, _TAU_Y_HI, _TAU_Y_LO
 from ..params import VehicleParams, quantity
 from .base import AttitudeTarget, CascadeController, Setpoint, attitude_from_u
 
@@ -60,6 +63,7 @@ __all__ = [
     "PidRateLaw",
     "pid_position_controller",
     "pid_rate_controller",
+    "pack_pid_gains",
 ]
 
 SQRT2 = math.sqrt(2.0)
@@ -185,15 +189,31 @@ def pid_step(pid: Pid, state: PidState, e: float, dt: float, measurement: float 
     -------
     (u, PidState)
     """
-    if rate is None:
-        rate = (measurement - state.last) / dt if state.started and dt > 0.0 else 0.0
+    has_rate = rate is not None
+    u, integral, d = _pid_axis(pid.kp, pid.ki, pid.kd, pid.u_min, pid.u_max, pid.d_cutoff_hz,
+                               state.integral, state.last, state.d, state.started,
+                               e, dt, measurement, rate if has_rate else 0.0, has_rate, rate_ff)
+    return u, PidState(integral=integral, last=measurement, d=d, started=True)
+
+
+def _pid_axis(kp, ki, kd, u_min, u_max, cutoff_hz, integral, last, d_prev, started,
+              e, dt, measurement, rate, has_rate, rate_ff):
+    """:func:`pid_step` in plain floats -> (u, next integral, next filtered derivative input).
+
+    The scalar form that :func:`pid_step` and the laws' kernels below call, so the
+    compiled fast rollout (:mod:`px4_smc.tuning.rollout`) runs this same function.
+    ``has_rate`` False: ``rate`` is ignored and the measurement is differenced
+    against ``last``. The next ``last`` is ``measurement``.
+    """
+    if not has_rate:
+        rate = (measurement - last) / dt if started and dt > 0.0 else 0.0
     d_raw = rate_ff - rate
-    if state.started:
-        d = state.d + lowpass_alpha(dt, pid.d_cutoff_hz) * (d_raw - state.d)
+    if started:
+        d = d_prev + lowpass_alpha(dt, cutoff_hz) * (d_raw - d_prev)
     else:
         d = d_raw
-    u, integral = pid_update(pid.kp, pid.ki, pid.kd, pid.u_min, pid.u_max, state.integral, e, d, dt)
-    return u, PidState(integral=integral, last=measurement, d=d, started=True)
+    u, integral = pid_update(kp, ki, kd, u_min, u_max, integral, e, d, dt)
+    return u, integral, d
 
 
 # --------------------------------------------------------------------------- gains
@@ -290,6 +310,28 @@ class PidRateGains(_GainVector):
 PID_POSITION_GAIN_NAMES = PidPositionGains.free_names()
 PID_RATE_GAIN_NAMES = PidRateGains.free_names()
 
+#: Field order of the packed gain tuples the scalar kernels take (:func:`pack_pid_gains`).
+_PP_FIELDS = tuple(f.name for f in fields(PidPositionGains))
+_PR_FIELDS = tuple(f.name for f in fields(PidRateGains))
+PP_TILT = _PP_FIELDS.index("tilt_max_deg")
+PR_TILT, PR_VXY, PR_VZ, PR_FC = (_PR_FIELDS.index(n) for n in
+                                 ("tilt_max_deg", "vel_max_xy", "vel_max_z", "vel_d_cutoff_hz"))
+#: Index of kp_yaw, kp_pitch, kp_roll (each followed by its ki, kd) in the packed tuples.
+PP_ATT = (_PP_FIELDS.index("kp_roll"), _PP_FIELDS.index("kp_pitch"), _PP_FIELDS.index("kp_yaw"))
+PR_ATT = (_PR_FIELDS.index("kp_roll"), _PR_FIELDS.index("kp_pitch"), _PR_FIELDS.index("kp_yaw"))
+
+
+def pack_pid_gains(g: PidPositionGains | PidRateGains) -> tuple[float, ...]:
+    """The gains as the plain tuple of floats the scalar kernels take (dataclass field order)."""
+    return tuple(float(getattr(g, f.name)) for f in fields(g))
+
+
+def _attitude_params(gk, i_roll, i_pitch, i_yaw):
+    """(kp, ki, kd, u_min, u_max, d_cutoff_hz) of roll, pitch, yaw from a packed gain tuple: 18 floats."""
+    return (gk[i_roll], gk[i_roll + 1], gk[i_roll + 2], -TAU_PR_MAX, TAU_PR_MAX, 0.0,
+            gk[i_pitch], gk[i_pitch + 1], gk[i_pitch + 2], -TAU_PR_MAX, TAU_PR_MAX, 0.0,
+            gk[i_yaw], gk[i_yaw + 1], gk[i_yaw + 2], -TAU_Y_MAX, TAU_Y_MAX, 0.0)
+
 
 # --------------------------------------------------------------------------- inner loop
 
@@ -328,12 +370,13 @@ class PidAttitudeLaw:
 
     @classmethod
     def from_gains(cls, g: PidPositionGains | PidRateGains, name: str = "pid") -> "PidAttitudeLaw":
-        return cls(
-            roll=Pid(g.kp_roll, g.ki_roll, g.kd_roll, -TAU_PR_MAX, TAU_PR_MAX),
-            pitch=Pid(g.kp_pitch, g.ki_pitch, g.kd_pitch, -TAU_PR_MAX, TAU_PR_MAX),
-            yaw=Pid(g.kp_yaw, g.ki_yaw, g.kd_yaw, -TAU_Y_MAX, TAU_Y_MAX),
-            name=name,
-        )
+        a = _attitude_params(pack_pid_gains(g), *(PP_ATT if isinstance(g, PidPositionGains) else PR_ATT))
+        return cls(roll=Pid(*a[0:6]), pitch=Pid(*a[6:12]), yaw=Pid(*a[12:18]), name=name)
+
+    @cached_property
+    def _params(self) -> tuple[float, ...]:
+        return tuple(float(v) for pid in (self.roll, self.pitch, self.yaw)
+                     for v in (pid.kp, pid.ki, pid.kd, pid.u_min, pid.u_max, pid.d_cutoff_hz))
 
     def initial_state(self) -> PidAttitudeState:
         return PidAttitudeState()
@@ -343,19 +386,41 @@ class PidAttitudeLaw:
         """One inner-loop step -> ((tau_P, tau_R, tau_Y), next state, logged signals)."""
         phi, theta, psi = float(est.euler[0]), float(est.euler[1]), float(est.euler[2])
         p, q, r = float(est.rates[0]), float(est.rates[1]), float(est.rates[2])
-        phid, thetad, psid = euler_rates(phi, theta, p, q, r)
-        des_phi, des_theta, des_psi = target.euler
-        ff_phi, ff_theta, ff_psi = target.euler_rate
-
-        u_roll, s_roll = pid_step(self.roll, state.roll, des_phi - phi, dt, phi, phid, ff_phi)
-        u_pitch, s_pitch = pid_step(self.pitch, state.pitch, des_theta - theta, dt, theta, thetad, ff_theta)
-        u_yaw, s_yaw = pid_step(self.yaw, state.yaw, wrap_pi(des_psi - psi), dt, psi, psid, ff_psi)
-
-        tau_r = -u_roll  # eq. (5): positive tau_R rolls negatively
-        tau_p = -u_pitch  # eq. (5): positive tau_P pitches negatively
-        tau_y = u_yaw  # eq. (5): positive tau_Y yaws positively
+        des_phi, des_theta, des_psi = (float(v) for v in target.euler)
+        ff_phi, ff_theta, ff_psi = (float(v) for v in target.euler_rate)
+        sr, sp_, sy = state.roll, state.pitch, state.yaw
+        o = _pid_attitude_kernel(self._params, (sr.integral, sr.last, sr.d, sp_.integral, sp_.last, sp_.d,
+                                                sy.integral, sy.last, sy.d),
+                                 (sr.started, sp_.started, sy.started), phi, theta, psi, p, q, r,
+                                 des_phi, des_theta, des_psi, ff_phi, ff_theta, ff_psi, float(dt))
+        s_roll, s_pitch, s_yaw = (PidState(o[3 + 3 * i], o[4 + 3 * i], o[5 + 3 * i], True) for i in range(3))
         outputs = {"i_roll": s_roll.integral, "i_pitch": s_pitch.integral, "i_yaw": s_yaw.integral}
-        return (tau_p, tau_r, tau_y), PidAttitudeState(s_roll, s_pitch, s_yaw), outputs
+        return (o[0], o[1], o[2]), PidAttitudeState(s_roll, s_pitch, s_yaw), outputs
+
+
+def _pid_attitude_kernel(att, s, started, phi, theta, psi, p, q, r, des_phi, des_theta, des_psi,
+                         ff_phi, ff_theta, ff_psi, dt):
+    """The attitude PIDs in scalar form (:class:`PidAttitudeLaw` and the fast rollout run this).
+
+    ``att``: 18 floats, (kp, ki, kd, u_min, u_max, d_cutoff_hz) of roll, pitch, yaw;
+    ``s``: 9 floats, (integral, last, d) of roll, pitch, yaw; ``started``: 3 bools.
+
+    Returns
+    -------
+    tuple of 12 floats
+        (tau_P, tau_R, tau_Y, then (integral, last, d) of roll, pitch, yaw at the next step).
+    """
+    phid, thetad, psid = euler_rates(phi, theta, p, q, r)
+    u_roll, i_r, d_r = _pid_axis(att[0], att[1], att[2], att[3], att[4], att[5], s[0], s[1], s[2], started[0],
+                                 des_phi - phi, dt, phi, phid, True, ff_phi)
+    u_pitch, i_p, d_p = _pid_axis(att[6], att[7], att[8], att[9], att[10], att[11], s[3], s[4], s[5],
+                                  started[1], des_theta - theta, dt, theta, thetad, True, ff_theta)
+    u_yaw, i_y, d_y = _pid_axis(att[12], att[13], att[14], att[15], att[16], att[17], s[6], s[7], s[8],
+                                started[2], wrap_pi(des_psi - psi), dt, psi, psid, True, ff_psi)
+    tau_r = -u_roll  # eq. (5): positive tau_R rolls negatively
+    tau_p = -u_pitch  # eq. (5): positive tau_P pitches negatively
+    tau_y = u_yaw  # eq. (5): positive tau_Y yaws positively
+    return (tau_p, tau_r, tau_y, i_r, phi, d_r, i_p, theta, d_p, i_y, psi, d_y)
 
 
 # --------------------------------------------------------------------------- outer loops
@@ -385,8 +450,13 @@ def thrust_and_attitude(a_x: float, a_y: float, a_z: float, phi: float, theta: f
 
 def _acc_limits(vehicle: VehicleParams, gravity: float, tilt_max_deg: float) -> tuple[float, float, float]:
     """PID output limits (m/s^2): |a_xy| <= g tan(tilt); a_z in [g - 4 Tmax / m, g] (level, tau_T in [1, 2])."""
+    return _acc_limits_f(vehicle.mass, vehicle.T_max, gravity, tilt_max_deg)
+
+
+def _acc_limits_f(mass, t_max, gravity, tilt_max_deg):
+    """:func:`_acc_limits` in plain floats."""
     a_xy = gravity * math.tan(math.radians(tilt_max_deg))
-    return a_xy, gravity - 4.0 * vehicle.T_max / vehicle.mass, gravity
+    return a_xy, gravity - 4.0 * t_max / mass, gravity
 
 
 @dataclass(frozen=True)
@@ -418,30 +488,69 @@ class PidPositionLaw:
     def initial_state(self) -> PidPositionState:
         return PidPositionState()
 
+    @cached_property
+    def _packed(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        return pack_pid_gains(self.gains), pack_vehicle(self.vehicle, self.gravity)
+
     def step(self, state: PidPositionState, est: StateEstimate, sp: Setpoint, dt: float,
              ) -> tuple[AttitudeTarget, PidPositionState, dict[str, float]]:
         """One outer-loop step -> (AttitudeTarget, next state, logged signals)."""
-        v = self.vehicle
-        x, y, z = float(est.position[0]), float(est.position[1]), float(est.position[2])
-        vx, vy, vz = float(est.velocity[0]), float(est.velocity[1]), float(est.velocity[2])
-        phi, theta, psi = float(est.euler[0]), float(est.euler[1]), float(est.euler[2])
-        pid_x, pid_y, pid_z = self.pids
-
-        # position PIDs, derivative on the measured velocity -> desired acceleration (m/s^2, NED)
-        a_x, s_x = pid_step(pid_x, state.x, sp.position[0] - x, dt, x, vx, sp.velocity[0])
-        a_y, s_y = pid_step(pid_y, state.y, sp.position[1] - y, dt, y, vy, sp.velocity[1])
-        a_z, s_z = pid_step(pid_z, state.z, sp.position[2] - z, dt, z, vz, sp.velocity[2])
-        a_x += sp.acceleration[0]  # trajectory feed-forward (zero for steps)
-        a_y += sp.acceleration[1]
-        a_z += sp.acceleration[2]
-
-        tau_t, des_phi, des_theta = thrust_and_attitude(
-            a_x, a_y, a_z, phi, theta, psi, v.mass, v.T_max, self.gravity, self.gains.tilt_max_deg)
+        gk, vp = self._packed
+        sx, sy, sz = state.x, state.y, state.z
+        o = _pid_position_kernel(
+            gk, vp, (sx.integral, sx.last, sx.d, sy.integral, sy.last, sy.d, sz.integral, sz.last, sz.d),
+            (sx.started, sy.started, sz.started), *_est_floats(est), *_sp_floats(sp), float(dt))
+        tau_t, des_phi, des_theta, a_x, a_y, a_z = o[0:6]
+        s_x, s_y, s_z = (PidState(o[6 + 3 * i], o[7 + 3 * i], o[8 + 3 * i], True) for i in range(3))
         target = AttitudeTarget(euler=(des_phi, des_theta, sp.yaw), tau_thrust=tau_t,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         outputs = {"a_x": a_x, "a_y": a_y, "a_z": a_z,
                    "i_x": s_x.integral, "i_y": s_y.integral, "i_z": s_z.integral}
         return target, PidPositionState(s_x, s_y, s_z), outputs
+
+
+def _est_floats(est: StateEstimate) -> tuple[float, ...]:
+    """x, y, z, vx, vy, vz, phi, theta, psi of an estimate as floats."""
+    return (float(est.position[0]), float(est.position[1]), float(est.position[2]),
+            float(est.velocity[0]), float(est.velocity[1]), float(est.velocity[2]),
+            float(est.euler[0]), float(est.euler[1]), float(est.euler[2]))
+
+
+def _sp_floats(sp: Setpoint) -> tuple[float, ...]:
+    """Position, velocity, acceleration of a setpoint as 9 floats."""
+    return (float(sp.position[0]), float(sp.position[1]), float(sp.position[2]),
+            float(sp.velocity[0]), float(sp.velocity[1]), float(sp.velocity[2]),
+            float(sp.acceleration[0]), float(sp.acceleration[1]), float(sp.acceleration[2]))
+
+
+def _pid_position_kernel(gk, vp, s, started, x, y, z, vx, vy, vz, phi, theta, psi,
+                         px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt):
+    """Figure 2's outer loop in scalar form (:class:`PidPositionLaw` and the fast rollout run this).
+
+    ``gk`` = :func:`pack_pid_gains` of :class:`PidPositionGains`, ``vp`` =
+    :func:`px4_smc.model.dynamics.pack_vehicle`; ``s``: 9 floats, (integral, last, d)
+    of x, y, z; ``started``: 3 bools.
+
+    Returns
+    -------
+    tuple of 15 floats
+        (tau_T, des_phi, des_theta, a_x, a_y, a_z, then (integral, last, d) of x, y, z).
+    """
+    m, t_max, gravity = vp[VP_M], vp[VP_TMAX], vp[VP_G]
+    tilt = gk[PP_TILT]
+    a_xy, az_min, az_max = _acc_limits_f(m, t_max, gravity, tilt)
+    # position PIDs, derivative on the measured velocity -> desired acceleration (m/s^2, NED)
+    a_x, i_x, d_x = _pid_axis(gk[0], gk[1], gk[2], -a_xy, a_xy, 0.0, s[0], s[1], s[2], started[0],
+                              px - x, dt, x, vx, True, pvx)
+    a_y, i_y, d_y = _pid_axis(gk[3], gk[4], gk[5], -a_xy, a_xy, 0.0, s[3], s[4], s[5], started[1],
+                              py - y, dt, y, vy, True, pvy)
+    a_z, i_z, d_z = _pid_axis(gk[6], gk[7], gk[8], az_min, az_max, 0.0, s[6], s[7], s[8], started[2],
+                              pz - z, dt, z, vz, True, pvz)
+    a_x += pax  # trajectory feed-forward (zero for steps)
+    a_y += pay
+    a_z += paz
+    tau_t, des_phi, des_theta = thrust_and_attitude(a_x, a_y, a_z, phi, theta, psi, m, t_max, gravity, tilt)
+    return (tau_t, des_phi, des_theta, a_x, a_y, a_z, i_x, x, d_x, i_y, y, d_y, i_z, z, d_z)
 
 
 @dataclass(frozen=True)
@@ -480,43 +589,127 @@ class PidRateLaw:
     def initial_state(self) -> PidRateState:
         return PidRateState()
 
+    @cached_property
+    def _packed(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        return pack_pid_gains(self.gains), pack_vehicle(self.vehicle, self.gravity)
+
     def step(self, state: PidRateState, est: StateEstimate, sp: Setpoint, dt: float,
              ) -> tuple[AttitudeTarget, PidRateState, dict[str, float]]:
         """One outer-loop step -> (AttitudeTarget, next state, logged signals)."""
-        g, v = self.gains, self.vehicle
-        x, y, z = float(est.position[0]), float(est.position[1]), float(est.position[2])
-        vx, vy, vz = float(est.velocity[0]), float(est.velocity[1]), float(est.velocity[2])
-        phi, theta, psi = float(est.euler[0]), float(est.euler[1]), float(est.euler[2])
-        pid_x, pid_y, pid_z, pid_vx, pid_vy, pid_vz = self.pids
-
-        # position PIDs -> velocity setpoint (m/s, NED), plus the trajectory's velocity
-        vs_x, s_x = pid_step(pid_x, state.x, sp.position[0] - x, dt, x, vx, sp.velocity[0])
-        vs_y, s_y = pid_step(pid_y, state.y, sp.position[1] - y, dt, y, vy, sp.velocity[1])
-        vs_z, s_z = pid_step(pid_z, state.z, sp.position[2] - z, dt, z, vz, sp.velocity[2])
-        vs_x += sp.velocity[0]
-        vs_y += sp.velocity[1]
-        vs_z += sp.velocity[2]
-        # section 2.1 limits: horizontal speed (norm) 20 m/s, vertical 10 m/s
-        h = math.hypot(vs_x, vs_y)
-        if h > g.vel_max_xy:
-            vs_x, vs_y = vs_x * g.vel_max_xy / h, vs_y * g.vel_max_xy / h
-        vs_z = min(g.vel_max_z, max(-g.vel_max_z, vs_z))
-
-        # velocity PIDs, derivative on the differenced (low-passed) measured velocity -> m/s^2
-        a_x, s_vx = pid_step(pid_vx, state.vx, vs_x - vx, dt, vx)
-        a_y, s_vy = pid_step(pid_vy, state.vy, vs_y - vy, dt, vy)
-        a_z, s_vz = pid_step(pid_vz, state.vz, vs_z - vz, dt, vz)
-        a_x += sp.acceleration[0]  # trajectory feed-forward (zero for steps)
-        a_y += sp.acceleration[1]
-        a_z += sp.acceleration[2]
-
-        tau_t, des_phi, des_theta = thrust_and_attitude(
-            a_x, a_y, a_z, phi, theta, psi, v.mass, v.T_max, self.gravity, g.tilt_max_deg)
+        gk, vp = self._packed
+        ps = (state.x, state.y, state.z, state.vx, state.vy, state.vz)
+        o = _pid_rate_kernel(gk, vp, tuple(v for st in ps for v in (st.integral, st.last, st.d)),
+                             tuple(st.started for st in ps), *_est_floats(est), *_sp_floats(sp), float(dt))
+        tau_t, des_phi, des_theta, vs_x, vs_y, vs_z, a_x, a_y, a_z = o[0:9]
+        s_x, s_y, s_z, s_vx, s_vy, s_vz = (PidState(o[9 + 3 * i], o[10 + 3 * i], o[11 + 3 * i], True)
+                                           for i in range(6))
         target = AttitudeTarget(euler=(des_phi, des_theta, sp.yaw), tau_thrust=tau_t,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         outputs = {"vsp_x": vs_x, "vsp_y": vs_y, "vsp_z": vs_z, "a_x": a_x, "a_y": a_y, "a_z": a_z,
                    "i_vx": s_vx.integral, "i_vy": s_vy.integral, "i_vz": s_vz.integral, "i_z": s_z.integral}
         return target, PidRateState(s_x, s_y, s_z, s_vx, s_vy, s_vz), outputs
+
+
+def _pid_rate_kernel(gk, vp, s, started, x, y, z, vx, vy, vz, phi, theta, psi,
+                     px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt):
+    """Figure 3's outer loop in scalar form (:class:`PidRateLaw` and the fast rollout run this).
+
+    ``gk`` = :func:`pack_pid_gains` of :class:`PidRateGains`; ``s``: 18 floats,
+    (integral, last, d) of x, y, z, vx, vy, vz; ``started``: 6 bools.
+
+    Returns
+    -------
+    tuple of 27 floats
+        (tau_T, des_phi, des_theta, vsp_x, vsp_y, vsp_z, a_x, a_y, a_z, then (integral, last, d)
+        of x, y, z, vx, vy, vz).
+    """
+    m, t_max, gravity = vp[VP_M], vp[VP_TMAX], vp[VP_G]
+    tilt, v_xy, v_z, fc = gk[PR_TILT], gk[PR_VXY], gk[PR_VZ], gk[PR_FC]
+    a_xy, az_min, az_max = _acc_limits_f(m, t_max, gravity, tilt)
+    # position PIDs -> velocity setpoint (m/s, NED), plus the trajectory's velocity
+    vs_x, i_x, d_x = _pid_axis(gk[0], gk[1], gk[2], -v_xy, v_xy, 0.0, s[0], s[1], s[2], started[0],
+                               px - x, dt, x, vx, True, pvx)
+    vs_y, i_y, d_y = _pid_axis(gk[3], gk[4], gk[5], -v_xy, v_xy, 0.0, s[3], s[4], s[5], started[1],
+                               py - y, dt, y, vy, True, pvy)
+    vs_z, i_z, d_z = _pid_axis(gk[6], gk[7], gk[8], -v_z, v_z, 0.0, s[6], s[7], s[8], started[2],
+                               pz - z, dt, z, vz, True, pvz)
+    vs_x += pvx
+    vs_y += pvy
+    vs_z += pvz
+    # section 2.1 limits: horizontal speed (norm) 20 m/s, vertical 10 m/s
+    h = math.hypot(vs_x, vs_y)
+    if h > v_xy:
+        vs_x, vs_y = vs_x * v_xy / h, vs_y * v_xy / h
+    vs_z = min(v_z, max(-v_z, vs_z))
+    # velocity PIDs, derivative on the differenced (low-passed) measured velocity -> m/s^2
+    a_x, i_vx, d_vx = _pid_axis(gk[9], gk[10], gk[11], -a_xy, a_xy, fc, s[9], s[10], s[11], started[3],
+                                vs_x - vx, dt, vx, 0.0, False, 0.0)
+    a_y, i_vy, d_vy = _pid_axis(gk[12], gk[13], gk[14], -a_xy, a_xy, fc, s[12], s[13], s[14], started[4],
+                                vs_y - vy, dt, vy, 0.0, False, 0.0)
+    a_z, i_vz, d_vz = _pid_axis(gk[15], gk[16], gk[17], az_min, az_max, fc, s[15], s[16], s[17], started[5],
+                                vs_z - vz, dt, vz, 0.0, False, 0.0)
+    a_x += pax  # trajectory feed-forward (zero for steps)
+    a_y += pay
+    a_z += paz
+    tau_t, des_phi, des_theta = thrust_and_attitude(a_x, a_y, a_z, phi, theta, psi, m, t_max, gravity, tilt)
+    return (tau_t, des_phi, des_theta, vs_x, vs_y, vs_z, a_x, a_y, a_z,
+            i_x, x, d_x, i_y, y, d_y, i_z, z, d_z, i_vx, vx, d_vx, i_vy, vy, d_vy, i_vz, vz, d_vz)
+
+
+def _clip_tau(tau_t, tau_p, tau_r, tau_y):
+    """The clip :class:`~px4_smc.control.base.CascadeController` applies to the assembled command."""
+    return (min(max(tau_t, _TAU_T_LO), _TAU_T_HI), min(max(tau_p, _TAU_P_LO), _TAU_P_HI),
+            min(max(tau_r, _TAU_R_LO), _TAU_R_HI), min(max(tau_y, _TAU_Y_LO), _TAU_Y_HI))
+
+
+def _pid_position_controller_kernel(gk, vp, cs, est, sp, dt):
+    """Figure 2 in scalar form for the compiled rollout: outer kernel then attitude kernel.
+
+    ``cs`` (20 floats, updated in place): (integral, last, d) of x, y, z, started,
+    then of roll, pitch, yaw, started; ``est`` the 12-state seen; ``sp`` (x, y, z,
+    vx, vy, vz, ax, ay, az, yaw, yaw_rate, yaw_accel). Returns the clipped
+    (tau_T, tau_P, tau_R, tau_Y), as :class:`~px4_smc.control.base.CascadeController`.
+    """
+    so = cs[9] != 0.0
+    o = _pid_position_kernel(gk, vp, (cs[0], cs[1], cs[2], cs[3], cs[4], cs[5], cs[6], cs[7], cs[8]),
+                             (so, so, so), est[0], est[1], est[2], est[3], est[4], est[5], est[6], est[7],
+                             est[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
+    si = cs[19] != 0.0
+    i = _pid_attitude_kernel(_attitude_params(gk, PP_ATT[0], PP_ATT[1], PP_ATT[2]),
+                             (cs[10], cs[11], cs[12], cs[13], cs[14], cs[15], cs[16], cs[17], cs[18]),
+                             (si, si, si), est[6], est[7], est[8], est[9], est[10], est[11],
+                             o[1], o[2], sp[9], 0.0, 0.0, sp[10], dt)
+    for k in range(9):
+        cs[k] = o[6 + k]
+        cs[10 + k] = i[3 + k]
+    cs[9] = 1.0
+    cs[19] = 1.0
+    return _clip_tau(o[0], i[0], i[1], i[2])
+
+
+def _pid_rate_controller_kernel(gk, vp, cs, est, sp, dt):
+    """Figure 3 in scalar form for the compiled rollout (as :func:`_pid_position_controller_kernel`).
+
+    ``cs`` (29 floats): (integral, last, d) of x, y, z, vx, vy, vz, started, then of
+    roll, pitch, yaw, started.
+    """
+    so = cs[18] != 0.0
+    o = _pid_rate_kernel(gk, vp, (cs[0], cs[1], cs[2], cs[3], cs[4], cs[5], cs[6], cs[7], cs[8], cs[9], cs[10],
+                                  cs[11], cs[12], cs[13], cs[14], cs[15], cs[16], cs[17]),
+                         (so, so, so, so, so, so), est[0], est[1], est[2], est[3], est[4], est[5], est[6],
+                         est[7], est[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
+    si = cs[28] != 0.0
+    i = _pid_attitude_kernel(_attitude_params(gk, PR_ATT[0], PR_ATT[1], PR_ATT[2]),
+                             (cs[19], cs[20], cs[21], cs[22], cs[23], cs[24], cs[25], cs[26], cs[27]),
+                             (si, si, si), est[6], est[7], est[8], est[9], est[10], est[11],
+                             o[1], o[2], sp[9], 0.0, 0.0, sp[10], dt)
+    for k in range(18):
+        cs[k] = o[9 + k]
+    for k in range(9):
+        cs[19 + k] = i[3 + k]
+    cs[18] = 1.0
+    cs[28] = 1.0
+    return _clip_tau(o[0], i[0], i[1], i[2])
 
 
 # --------------------------------------------------------------------------- factories

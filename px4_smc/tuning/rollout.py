@@ -3,7 +3,9 @@
 Nothing here re-states a law or the plant. The loop below calls the scalar
 kernels that the readable API itself runs (:func:`px4_smc.model.dynamics._rk4_kernel`,
 :func:`px4_smc.model.mixer._mixer_kernel`, :func:`px4_smc.model.ground.apply_ground`,
-:func:`px4_smc.control.smc._smc_kernel` and what they call); with numba
+:func:`px4_smc.control.smc._smc_kernel`, the PID baselines'
+:func:`px4_smc.control.pid._pid_position_controller_kernel` and
+:func:`~px4_smc.control.pid._pid_rate_controller_kernel`, and what they call); with numba
 installed those very function objects are registered as jit-able and the loop
 is compiled with ``numba.njit``; without numba the same loop runs as plain
 Python (slow, but the same numbers). ``tests/test_fast_rollout.py`` holds the
@@ -30,6 +32,7 @@ import numpy as np
 
 from ..control import base as _base
 from ..control import observer as _observer
+from ..control import pid as _pid
 from ..control import smc as _smc
 from ..frames import wrap_pi
 from ..model import dynamics as _dyn
@@ -81,6 +84,20 @@ _SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _smc._smc_position_kernel,
     _smc._smc_attitude_kernel,
     _smc._smc_kernel,
+    _base.attitude_from_u,
+    _pid.pid_update,
+    _pid.lowpass_alpha,
+    _pid._pid_axis,
+    _pid.euler_rates,
+    _pid._attitude_params,
+    _pid._pid_attitude_kernel,
+    _pid._acc_limits_f,
+    _pid.thrust_and_attitude,
+    _pid._pid_position_kernel,
+    _pid._pid_rate_kernel,
+    _pid._clip_tau,
+    _pid._pid_position_controller_kernel,
+    _pid._pid_rate_controller_kernel,
 )
 
 if _numba is not None:
@@ -236,6 +253,8 @@ class _Kernel:
 #: controller name -> (scalar controller kernel, its state size, gains -> tuple)
 CONTROLLER_KERNELS: dict[str, tuple[Callable[..., Any], int, Callable[[Any], tuple]]] = {
     "smc": (_smc._smc_kernel, 8, _smc.pack_smc_gains),
+    "pid-position": (_pid._pid_position_controller_kernel, 20, _pid.pack_pid_gains),
+    "pid-rate": (_pid._pid_rate_controller_kernel, 29, _pid.pack_pid_gains),
 }
 
 _COMPILED: dict[str, _Kernel] = {}
@@ -272,7 +291,7 @@ def fly(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | No
     prep : PreparedFlight
         From :func:`prepare_flight`.
     controller : str
-        A key of :data:`CONTROLLER_KERNELS` ("smc").
+        A key of :data:`CONTROLLER_KERNELS` ("smc", "pid-position", "pid-rate").
     gains : dataclass or tuple
         The controller's gains (e.g. :class:`~px4_smc.control.smc.SmcGains`) or its packed tuple.
     noise : NoiseSpec, optional
