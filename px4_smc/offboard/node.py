@@ -582,7 +582,11 @@ class OffboardNode:
         if not all(math.isfinite(v) for v in rates):
             self.stats["telemetry_dropped"] += 1
             return
-        self._att = (msg.time_boot_ms * 1e-3, quat_to_euler(q), rates)
+        t = msg.time_boot_ms * 1e-3
+        if self._att is not None and t < self._att[0]:
+            self.stats["telemetry_dropped"] += 1  # reordered: an older attitude never replaces a newer one
+            return
+        self._att = (t, quat_to_euler(q), rates)
 
     def _on_attitude(self, msg) -> None:
         if self._att is not None and self._att[0] >= msg.time_boot_ms * 1e-3:
@@ -599,9 +603,11 @@ class OffboardNode:
     def _on_odometry(self, msg) -> None:
         t0 = time.perf_counter_ns()
         q = msg.q
-        if all(math.isfinite(v) for v in q) and 0.5 < sum(v * v for v in q) < 1.5:
+        t_att = msg.time_usec * 1e-6
+        if (all(math.isfinite(v) for v in q) and 0.5 < sum(v * v for v in q) < 1.5
+                and (self._att is None or t_att >= self._att[0])):
             rates = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
-            self._att = (msg.time_usec * 1e-6, quat_to_euler(q), rates)
+            self._att = (t_att, quat_to_euler(q), rates)
         vel = (msg.vx, msg.vy, msg.vz)
         if msg.child_frame_id in (mavlink.MAV_FRAME_BODY_FRD, mavlink.MAV_FRAME_BODY_NED) and self._att:
             vel = tuple(float(v) for v in quat_to_rotation(np.asarray(q)) @ np.asarray(vel))
@@ -680,6 +686,11 @@ class OffboardNode:
         if self._log is not None:
             tu = int(t * 1e6)
             self._topics["att"].write(tu, (*att.q, att.thrust, *att.euler, res.tau_thrust, res.thrust_raw, att.flags))
+            # the law's inputs and outputs as double: `px4-smc replay --rerun` reproduces them bit for bit
+            self._topics["io"].write(tu, (t, dt, *est.position, *est.velocity, *est.euler, *est.rates,
+                                          *sp.position, *sp.velocity, *sp.acceleration, sp.yaw, sp.yaw_rate,
+                                          sp.yaw_accel, *att.q, *att.euler, att.thrust, res.tau_thrust,
+                                          res.thrust_raw, att.flags))
 
     def _step_position(self, est: StateEstimate, sp: Setpoint, t: float, ts: float, t_arr: int) -> None:
         safe = supervise_position(sp.position, sp.velocity, sp.yaw, self.limits,
@@ -742,6 +753,9 @@ class OffboardNode:
             "ctl": w.add_topic("offboard_controller", [(k, f) for k in _CTL_KEYS]),
             "lat": w.add_topic("offboard_latency", [("telemetry_to_setpoint_us", "uint32_t")]),
         }
+        if self.mode == "attitude":
+            self._topics["io"] = w.add_topic("offboard_law_io", _IO_FIELDS)
+            w.add_info("replay_setup", _replay_setup(self))
         self._log = w
         for tw, text in self.events:
             self._log_text("INFO", text)
@@ -766,6 +780,35 @@ class OffboardNode:
 
 
 _CTL_KEYS = ("s_x", "s_y", "s_z", "d_x", "d_y", "d_z")
+#: ``offboard_law_io``: control_step's inputs (t, dt [s], estimate, setpoint), then what was sent; double
+#: (float32 would round the Euler angles computed from the quaternion and the scenario's reference).
+_IO_FIELDS = ([(n, "double") for n in ("t", "dt", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
+                                        "rollspeed", "pitchspeed", "yawspeed", "sp_x", "sp_y", "sp_z", "sp_vx",
+                                        "sp_vy", "sp_vz", "sp_ax", "sp_ay", "sp_az", "sp_yaw", "sp_yawspeed",
+                                        "sp_yawaccel")]
+              + [("q_d", "double[4]")]
+              + [(n, "double") for n in ("roll_d", "pitch_d", "yaw_d", "thrust", "tau_thrust", "thrust_raw")]
+              + [("supervisor_flags", "uint8_t")])
+
+
+def _replay_setup(node: OffboardNode) -> str:
+    """JSON of what rebuilds the node's law and step exactly (info ``replay_setup`` of its ULog)."""
+    import dataclasses
+    import json
+
+    from ..config import to_plain
+
+    law = node.law
+    return json.dumps({
+        "controller": node.controller_name,
+        "law": f"{type(law).__module__}.{type(law).__qualname__}",
+        "law_fields": to_plain(law),
+        "profile": to_plain(node.profile),
+        "full_thrust": node._full_thrust,
+        "gravity": node.gravity,
+        "limits": to_plain(node.limits),
+        "dt_max_s": node.config.dt_max_s,
+    }, default=lambda o: dataclasses.asdict(o) if dataclasses.is_dataclass(o) else str(o))
 
 
 async def fly(config: NodeConfig, scenario: Scenario, profile: VehicleProfile, limits: SafetyLimits, law=None,
