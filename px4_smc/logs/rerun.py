@@ -232,10 +232,10 @@ def rerun_inputs(flight: Flight, t_from: float | None = None, t_to: float | None
                              "px4-position mode): nothing to re-run exactly")
         lp, att, psp, asp = flight.local_position, flight.attitude, flight.position_setpoint, flight.attitude_setpoint
         missing = [n for n, v in (("vehicle_local_position", lp), ("vehicle_attitude", att),
-                                  ("a position setpoint (vehicle_local_position_setpoint or trajectory_setpoint)",
+                                  ("a position setpoint (vehicle_local_position_setpoint, trajectory_setpoint)",
                                    psp), ("vehicle_attitude_setpoint", asp)) if v is None]
         if missing:
-            raise RerunError("cannot re-run the law: the log has no " + ", no ".join(missing))
+            raise RerunError("cannot re-run the law: not in the log: " + "; ".join(missing))
         t_log = np.asarray(lp.t, dtype=np.float64)
         ok = np.isfinite(t_log)
         order = np.argsort(t_log[ok], kind="stable")

@@ -1,0 +1,97 @@
+"""Figures of a replayed log, in the style of :func:`px4_smc.plots.plot_flight` (matplotlib, Agg)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..plots import _plt, save_figure
+from .rerun import RerunResult
+from .score import FlightSeries
+
+__all__ = ["plot_log", "plot_rerun"]
+
+
+def plot_log(s: FlightSeries, scored: dict, path: str | os.PathLike[str]) -> None:
+    """x, y, altitude, yaw against the position setpoint; roll, pitch against the attitude setpoint.
+
+    Steps found are marked with vertical dotted lines, the scored window is shaded.
+
+    Parameters
+    ----------
+    s : FlightSeries
+    scored : dict
+        :func:`~px4_smc.logs.score.score_log` of ``s``.
+    path : path-like
+        PNG to write.
+    """
+    plt = _plt()
+    fig, axs = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
+    panels = (("x (m)", 0, 1.0), ("y (m)", 1, 1.0), ("altitude (m)", 2, -1.0), ("yaw (deg)", 3, 1.0))
+    for ax, (lab, i, sign) in zip(axs.flat[:4], panels):
+        if s.psp is not None:
+            ref = s.psp[:, i] if i < 3 else np.degrees(s.psp[:, 3])
+            ax.step(s.psp_t, sign * ref, "k--", lw=1, where="post", label="setpoint")
+        if s.pos is not None:
+            t, y = s.pos_t, (s.pos[:, i] if i < 3 else s.yaw)
+            ok = np.isfinite(y)
+            t, y = t[ok], y[ok]
+            if i == 3:
+                y = np.degrees(np.unwrap(y))
+            ax.plot(t, sign * y, lw=1.2, label="flown")
+        ax.set_ylabel(lab)
+    for k, (lab, i) in enumerate((("roll (deg)", 0), ("pitch (deg)", 1))):
+        ax = axs[2, k]
+        if s.asp is not None:
+            ax.step(s.asp_t, np.degrees(s.asp[:, i]), "k--", lw=1, where="post", label="setpoint")
+        if s.att is not None:
+            ax.plot(s.att_t, np.degrees(s.att[:, i]), lw=1.0, label="attitude")
+        ax.set_ylabel(lab)
+        ax.set_xlabel("time (s)")
+    for ax in axs.flat:
+        for t0, t1 in scored["extras"].get("scored_window", []):
+            ax.axvspan(t0, t1, color="0.92", zorder=0)
+        for st in scored["extras"].get("steps", []):
+            ax.axvline(st["t_s"], color="0.5", ls=":", lw=0.8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize=8)
+    fig.suptitle(f"{s.name}: {scored['controller']} ({s.source} log; t in {s.time_base})", fontsize=10)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def plot_rerun(result: RerunResult, path: str | os.PathLike[str]) -> None:
+    """Logged vs re-run command per channel (roll, pitch, yaw in deg; thrust) and their difference.
+
+    Parameters
+    ----------
+    result : RerunResult
+    path : path-like
+        PNG to write.
+    """
+    plt = _plt()
+    inp = result.inputs
+    chans = [c for c in inp.channels if c[0] in ("roll_d", "pitch_d", "yaw_d", "thrust")]
+    fig, axs = plt.subplots(len(chans), 2, figsize=(11, 2.4 * len(chans)), sharex=True, squeeze=False)
+    names = [c[0] for c in inp.channels]
+    t = inp.t_base
+    for row, (name, unit) in enumerate(chans):
+        j = names.index(name)
+        a, b = result.rerun[:, j], inp.logged[:, j]
+        scale, u = (np.degrees(1.0), "deg") if unit == "rad" else (1.0, unit)
+        axs[row, 0].plot(t, scale * b, "k--", lw=1, label="logged")
+        axs[row, 0].plot(t, scale * a, lw=1, label="re-run")
+        axs[row, 0].set_ylabel(f"{name} ({u})")
+        d = a - b
+        if unit == "rad":
+            d = (d + np.pi) % (2 * np.pi) - np.pi
+        axs[row, 1].plot(t, scale * d, lw=1)
+        axs[row, 1].set_ylabel(f"re-run - logged ({u})")
+    axs[0, 0].legend(loc="best", fontsize=8)
+    for ax in axs[-1]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle(f"re-run of {result.setup.controller} ({result.setup.gains_source}): "
+                 + ("bit for bit identical" if result.bit_exact else "differs"))
+    fig.tight_layout()
+    save_figure(fig, path)
