@@ -14,7 +14,7 @@ import math
 import sys
 from pathlib import Path
 
-from ..cli import UserError, add_config_args, config_from_args
+from .common import UserError, add_config_args, config_from_args, resolve_gains
 from ..scoring import format_table
 
 __all__ = ["register"]
@@ -163,7 +163,6 @@ def _rerun(args, flight, opts):
 def _setup_from_args(args, flight, logged):
     from ..logs.rerun import setup_for_gains
     from ..offboard.profile import load_profile
-    from .simulate import resolve_gains
 
     controller = args.controller or (logged.controller if logged is not None else None) or str(
         flight.info.get("controller") or "smc")
