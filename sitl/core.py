@@ -7,6 +7,17 @@
 * :attr:`VehicleCore.outbox` - ``(message, link or None)`` pairs to send, ``None``
   meaning every link; the asyncio endpoint (:mod:`sitl.vehicle`) sends and clears it.
 
+Two physics paths give the same flight (``tests/sitl/test_physics.py``: within 1e-9
+noise-free): ``physics="compiled"`` (default) advances the plant in chunks of held
+motors between events (control steps, sensor samples, stream and log times) with
+the numba-compiled kernels of :mod:`sitl.physics`, and runs the inner loop on its
+compiled kernel; ``physics="reference"`` steps the readable API
+(:func:`~px4_smc.model.dynamics.rk4_step`, the laws' ``step``) once per physics step.
+
+One sensor suite: the estimator's (:mod:`sitl.estimation`). HIGHRES_IMU,
+SCALED_PRESSURE, GPS_RAW_INT and the log's sensor_combined carry the newest
+samples it produced (``EstimationChain.latest``), i.e. what the estimator fused.
+
 Time is simulation time only: ``t_us = k * dt_us`` after ``k`` physics steps; every
 MAVLink timestamp is taken from it. Nothing here reads a clock, so tests drive it
 step by step and a lockstep run is deterministic.
@@ -37,9 +48,10 @@ from px4_smc.control.base import AttitudeTarget
 from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeState
 from px4_smc.control.px4_position import Px4PositionLaw, Px4PositionParams, Px4Trajectory
 from px4_smc.frames import euler_to_quat, quat_to_euler
-from px4_smc.model.dynamics import initial_state, rk4_step, state_derivative
+from px4_smc.model.dynamics import initial_state, pack_vehicle, rk4_step
 from px4_smc.model.ground import apply_ground
 from px4_smc.model.mixer import hover_tau_thrust, motors_from_virtual, pwm_from_virtual
+from px4_smc.model.sensors import TIME_TOL, SensorSuite
 from px4_smc.model.wind import WindModel, gust_step
 
 from . import modes
@@ -170,11 +182,23 @@ class VehicleCore:
         Write one ULog per flight there.
     links : dict, optional
         Link name -> stream-rate table; default one link ``"onboard"``.
+    physics : {"compiled", "reference"}
+        The compiled path of :mod:`sitl.physics` (default) or the readable reference
+        path (see the module docstring); the same flight either way.
     """
 
     def __init__(self, cfg=None, *, inner: str = "px4", scenario=None, seed: int | None = None,
                  smc_gains=None, log_dir=None, links: dict[str, dict[str, float]] | None = None,
-                 log_rate: float = 50.0):
+                 log_rate: float = 50.0, physics: str = "compiled"):
+        if physics not in ("compiled", "reference"):
+            raise ValueError(f"physics: expected compiled or reference, got {physics!r}")
+        self.physics = physics
+        self._fast = physics == "compiled"
+        if self._fast:
+            from . import physics as _phys
+
+            _phys.warm_up()
+            self._phys = _phys
         self.cfg = cfg = cfg if cfg is not None else load_config()
         sim = cfg.simulation
         self.seed = sim.seed if seed is None else int(seed)
@@ -225,6 +249,8 @@ class VehicleCore:
             from px4_smc.control.smc import SmcAttitudeLaw
 
             self._inner = SmcAttitudeLaw(smc_gains if smc_gains is not None else _paper_smc_gains(), self.vehicle)
+            if self._fast:
+                self._inner = self._phys.compiled_inner(self._inner)
         else:
             self._inner = self._px4_att
         self._rebuild_position_law()
@@ -244,10 +270,13 @@ class VehicleCore:
         self.extra_torque = np.zeros(3)
         self.extra_wind = np.zeros(3)
 
-        # sensors and estimator
-        self.sensors = _make_sensors(cfg, self.seed)
-        self.imu = self.mag = self.baro = self.gps = None
+        # sensors and estimator: one sensor suite, the estimator's
         self.estimator = make_estimator(cfg, self.seed, self.state)
+        self._work = np.zeros(12)
+        self._prev = np.zeros(12)
+        self._vp_src = None
+        self._vp = np.zeros(12)
+        self._env = np.zeros(9)
         self.est = self.estimator.estimate(0.0)
 
         # commands
@@ -322,8 +351,45 @@ class VehicleCore:
     # -------------------------------------------------------------- physics
     def advance(self, n: int = 1) -> None:
         """Run ``n`` physics steps (each ``dt`` s), with control, streams and log."""
+        if self._fast:
+            self._advance_compiled(n)
+        else:
+            self._advance_reference(n)
+
+    # sensor samples the estimator took last (what telemetry and the log report)
+    @property
+    def imu(self):
+        """The newest IMU sample of the estimator's sensor suite (None before the first)."""
+        return self.estimator.latest.get("imu")
+
+    @property
+    def mag(self):
+        return self.estimator.latest.get("mag")
+
+    @property
+    def baro(self):
+        return self.estimator.latest.get("baro")
+
+    @property
+    def gps(self):
+        return self.estimator.latest.get("gps")
+
+    def _after_step(self) -> None:
+        t_us = self.k * self.dt_us
+        if t_us >= self._next_due:
+            self._streams(t_us)
+        if self._log is not None and t_us >= self._next_log_us:
+            self._log_sample(t_us)
+
+    def _reset_nonfinite(self, state) -> np.ndarray:
+        """A non-finite step: restart at rest where the vehicle was (or at the origin)."""
+        return apply_ground(initial_state(tuple(state[0:3]) if np.all(np.isfinite(state[0:3]))
+                                          else tuple(self.origin)))
+
+    def _advance_reference(self, n: int) -> None:
+        """The readable path: one rk4_step of eq. (1) per physics step."""
         v, g, dt, ratio = self.vehicle, self.g, self.dt, self.ratio
-        sensors = self.sensors
+        estimator = self.estimator
         for _ in range(n):
             k = self.k
             t = k * dt
@@ -332,35 +398,74 @@ class VehicleCore:
                 self._supervise()
                 self._control(t)
             state = self.state
-            if sensors is not None and t + 1e-9 >= sensors.next_time:
-                motors, wind, fd, td = self.motors, self.wind, self.force_dist, self.torque_dist
-                for smp in sensors.update(t, state, lambda: state_derivative(state, motors, v, g, wind, fd, td)):
-                    self._take_sample(smp)
             new = apply_ground(rk4_step(state, self.motors, dt, v, g, self.wind, self.force_dist, self.torque_dist))
             if k % ratio == 0 and not math.isfinite(float(new.sum())):
-                new = apply_ground(initial_state(tuple(state[0:3]) if np.all(np.isfinite(state[0:3]))
-                                                 else tuple(self.origin)))
+                new = self._reset_nonfinite(state)
             if self._has_gust:
                 self.gust = gust_step(self.gust, dt, self.wind_model, self._rng)
             self.state = new
             self.k = k + 1
-            self.estimator.step(self.k * dt, state, new, self.motors, (self.wind, self.force_dist, self.torque_dist))
-            t_us = self.k * self.dt_us
-            if t_us >= self._next_due:
-                self._streams(t_us)
-            if self._log is not None and t_us >= self._next_log_us:
-                self._log_sample(t_us)
+            estimator.step(self.k * dt, state, new, self.motors, (self.wind, self.force_dist, self.torque_dist))
+            self._after_step()
 
-    def _take_sample(self, smp) -> None:
-        kind = type(smp).__name__
-        if kind == "ImuSample":
-            self.imu = smp
-        elif kind == "MagSample":
-            self.mag = smp
-        elif kind == "BaroSample":
-            self.baro = smp
-        elif kind == "GpsSample":
-            self.gps = smp
+    def _steps_until(self, t_next: float) -> int:
+        """The first step count k' > k at which ``k' dt + TIME_TOL >= t_next`` (a sensor is due)."""
+        dt, k = self.dt, self.k
+        if not math.isfinite(t_next):
+            return 1 << 62
+        kd = max(k + 1, int(math.ceil((t_next - TIME_TOL) / dt)))
+        while kd * dt + TIME_TOL < t_next:
+            kd += 1
+        while kd - 1 > k and (kd - 1) * dt + TIME_TOL >= t_next:
+            kd -= 1
+        return kd
+
+    def _advance_compiled(self, n: int) -> None:
+        """The compiled path: the plant in chunks of held motors between events (same flight)."""
+        dt, ratio, dt_us = self.dt, self.ratio, self.dt_us
+        estimator = self.estimator
+        advance_physics = self._phys.advance_physics
+        work, prev = self._work, self._prev
+        end = self.k + n
+        while self.k < end:
+            k = self.k
+            at_control = k % ratio == 0
+            if at_control:
+                t = k * dt
+                self._update_env(t)
+                self._supervise()
+                self._control(t)
+            # what the last control step, a command or the control API set (held over the chunk)
+            if self._vp_src is not self.vehicle:
+                self._vp = np.array(pack_vehicle(self.vehicle, self.g))
+                self._vp_src = self.vehicle
+            env = self._env
+            env[0:3] = self.wind
+            env[3:6] = self.force_dist
+            env[6:9] = self.torque_dist
+            motors = self.motors = np.asarray(self.motors, dtype=float)
+            # the chunk ends at the next event: control step, sensor sample, stream, log sample
+            k_end = min(end, (k // ratio + 1) * ratio, self._steps_until(estimator.suite.next_time))
+            nd = self._next_due
+            if nd < (1 << 62):
+                k_end = min(k_end, max(k + 1, -(-nd // dt_us)))
+            if self._log is not None:
+                k_end = min(k_end, max(k + 1, -(-self._next_log_us // dt_us)))
+            m = k_end - k
+            work[:] = self.state
+            took = advance_physics(work, prev, motors, dt, self._vp, self._env, m, at_control)
+            if took < m or (at_control and m == 1 and not math.isfinite(float(work.sum()))):
+                work[:] = self._reset_nonfinite(self.state)
+                prev[:] = self.state
+                if m > 1:
+                    advance_physics(work, prev, motors, dt, self._vp, self._env, m - 1, False)
+            if self._has_gust:
+                for _ in range(m):
+                    self.gust = gust_step(self.gust, dt, self.wind_model, self._rng)
+            self.state = work.copy()
+            self.k = k_end
+            estimator.step(k_end * dt, prev, self.state, motors, (self.wind, self.force_dist, self.torque_dist))
+            self._after_step()
 
     def _update_env(self, t: float) -> None:
         sc = self.scenario
@@ -384,7 +489,7 @@ class VehicleCore:
         att = Px4AttitudeLaw().params
         self._px4_att = Px4AttitudeLaw(replace(att, **{n: P[n] for n in att.__dataclass_fields__ if n in P}))
         if self.inner_name == "px4":
-            self._inner = self._px4_att
+            self._inner = self._phys.compiled_inner(self._px4_att) if self._fast else self._px4_att
 
     def _reset_laws(self) -> None:
         self._pos_state = self._pos_law.initial_state()
@@ -472,7 +577,12 @@ class VehicleCore:
             tau[1:] = 0.0
         self.target, self.rate_sp = target, rate_sp
         self.tau = tau
-        self.motors = motors_from_virtual(tau, self.vehicle)
+        if self._fast:  # the same mixer kernel, compiled
+            motors = np.empty(4)
+            self._phys.mix(tau, float(self.vehicle.pwm_min), float(self.vehicle.pwm_max), motors)
+            self.motors = motors
+        else:
+            self.motors = motors_from_virtual(tau, self.vehicle)
 
     def _auto_target(self, est, dt):
         """HOLD, POSCTL, ALTCTL, TAKEOFF, LAND, RTL: PX4's position controller on a fixed target."""
@@ -783,7 +893,8 @@ class VehicleCore:
             s = replace(self.cfg.sensors, accel_noise=P["SIM_ACC_N"], gyro_noise=P["SIM_GYO_N"],
                         mag_noise=P["SIM_MAG_N"], baro_noise=P["SIM_PRS_N"])
             self.cfg = replace(self.cfg, sensors=s)
-            self.sensors = _make_sensors(self.cfg, self.seed, start=self.t)
+            # the one sensor suite (the estimator's) takes the new noise from now on
+            self.estimator.suite = SensorSuite.from_config(self.cfg, seed=self.seed)
         elif name.startswith(("MPC_", "MC_")):
             self._rebuild_position_law()
 
@@ -887,14 +998,6 @@ def _paper_smc_gains():
 
     path = gain_path("smc", "paper")
     return build(SmcGains, read_yaml(path)["gains"], str(path), "gains")
-
-
-def _make_sensors(cfg, seed: int, start: float = 0.0):
-    try:
-        from px4_smc.model.sensors import SensorSuite
-    except ImportError:  # pragma: no cover - sensors not there
-        return None
-    return SensorSuite.from_config(cfg, seed=seed)
 
 
 from .flightlog import FlightLog as FlightLogCls  # noqa: E402

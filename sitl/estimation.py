@@ -3,11 +3,16 @@
 ``make_estimator(cfg, seed, initial_state)`` returns an object with
 ``step(t, state_prev, state, motors, env)`` (after each physics step) and
 ``estimate(t) -> StateEstimate``, the interface of
-``px4_smc.estimation.make_estimation_chain``. With
-``simulation.estimator: ekf`` and ``px4_smc.estimation`` importable, that chain
-is used; otherwise (``truth``, or the chain not there yet) the true state is
-passed through, optionally with white noise (``SIM_EST_NOISE``-style std, off by
-default), which is what the paper's Simulink stage sees.
+``px4_smc.estimation.make_estimation_chain``, plus its ``suite`` (the sensors)
+and ``latest`` (the newest sample of each kind). With
+``simulation.estimator: ekf`` that chain is used; with ``truth`` the true state
+is passed through, optionally with white noise (``SIM_EST_NOISE``-style std, off
+by default), which is what the paper's Simulink stage sees.
+
+Either way there is one sensor suite, sampled by the chain's own code
+(:meth:`px4_smc.estimation.EstimationChain.step`): with ``ekf`` its samples are
+fused, with ``truth`` they only feed the telemetry (HIGHRES_IMU, SCALED_PRESSURE,
+GPS_RAW_INT) and the log, so those always carry what the vehicle's sensors read.
 """
 
 from __future__ import annotations
@@ -15,8 +20,24 @@ from __future__ import annotations
 import numpy as np
 
 from px4_smc.estimate import StateEstimate, estimate_from_state
+from px4_smc.estimation import EstimationChain, make_estimation_chain
 
-__all__ = ["TruthEstimator", "make_estimator"]
+__all__ = ["TruthEstimator", "SensorsOnly", "make_estimator"]
+
+
+class _NoFusion:
+    """An estimator that fuses nothing (the samples are for telemetry only)."""
+
+    def update(self, sample) -> None:
+        pass
+
+
+class SensorsOnly(EstimationChain):
+    """The estimation chain's sensors (same sampling code, same ground reaction), nothing fused."""
+
+    def __init__(self, cfg, seed=None, initial_state=None):
+        super().__init__(cfg, seed=seed, initial_state=initial_state)
+        self.estimator = _NoFusion()
 
 
 class TruthEstimator:
@@ -28,19 +49,36 @@ class TruthEstimator:
     noise_std : tuple of float
         Std of the noise on position (m), velocity (m/s), angles (rad), rates (rad/s).
     seed : int
+    cfg : Config, optional
+        When given, the sensors of Tables 1-2 are sampled (:class:`SensorsOnly`) for
+        telemetry; ``latest`` holds their newest samples.
     """
 
     name = "truth"
 
-    def __init__(self, initial_state: np.ndarray, noise_std=(0.0, 0.0, 0.0, 0.0), seed: int = 0):
+    def __init__(self, initial_state: np.ndarray, noise_std=(0.0, 0.0, 0.0, 0.0), seed: int = 0, cfg=None):
         self._state = np.array(initial_state, dtype=float)
         self._std = tuple(float(s) for s in noise_std)
         self._noisy = any(s > 0 for s in self._std)
         self._rng = np.random.default_rng(seed)
+        self._sensors = SensorsOnly(cfg, seed=seed, initial_state=initial_state) if cfg is not None else None
+        self.latest: dict = self._sensors.latest if self._sensors is not None else {}
+
+    @property
+    def suite(self):
+        """The sensor suite (None without ``cfg``)."""
+        return self._sensors.suite if self._sensors is not None else _NEVER
+
+    @suite.setter
+    def suite(self, value) -> None:
+        if self._sensors is not None:
+            self._sensors.suite = value
 
     def step(self, t: float, state_prev: np.ndarray, state: np.ndarray, motors, env) -> None:
-        """Remember the state after a physics step (t in s)."""
+        """Remember the state after a physics step (t in s); sample the sensors when due."""
         self._state = state
+        if self._sensors is not None:
+            self._sensors.step(t, state_prev, state, motors, env)
 
     def estimate(self, t: float) -> StateEstimate:
         """The estimate at time ``t`` (s)."""
@@ -53,12 +91,15 @@ class TruthEstimator:
         return estimate_from_state(t, s)
 
 
+class _Never:
+    next_time = float("inf")
+
+
+_NEVER = _Never()
+
+
 def make_estimator(cfg, seed: int, initial_state: np.ndarray):
     """The estimator the configuration asks for (see the module docstring)."""
     if cfg.simulation.estimator == "ekf":
-        try:
-            from px4_smc.estimation import make_estimation_chain  # type: ignore[attr-defined]
-        except ImportError:
-            return TruthEstimator(initial_state, seed=seed)
         return make_estimation_chain(cfg, seed=seed, initial_state=initial_state)
-    return TruthEstimator(initial_state, seed=seed)
+    return TruthEstimator(initial_state, seed=seed, cfg=cfg)

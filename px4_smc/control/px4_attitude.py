@@ -8,6 +8,12 @@ with PX4's default parameters. It implements the
 :class:`~px4_smc.control.base.AttitudeLaw` protocol, so the in-process
 simulation, the fake vehicle (``--inner px4``) and a replay run the same code.
 
+The law is written as scalar kernels (:func:`_px4_attitude_kernel`,
+:func:`_px4_rate_sp_kernel`, :func:`_px4_rate_pid_kernel`: plain floats in and
+out, as :mod:`px4_smc.control.smc`), so the fake vehicle's compiled path
+(``sitl.physics``) jit-compiles these very functions; :class:`Px4AttitudeLaw`
+is the readable API around them.
+
 PX4 produces a normalised torque ``u`` in [-1, 1] per axis; the paper's mixer
 takes the virtual controls ``tau_R, tau_P, tau_Y`` (eq. 4-5). With eq. (5)'s
 signs a positive ``tau_R`` gives a negative p-dot and a positive ``tau_P`` a
@@ -26,14 +32,15 @@ paper's vehicle has little torque authority, which this law respects.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from ..estimate import StateEstimate
 from ..frames import euler_to_quat
-from ..model.mixer import TAU_MAX, TAU_MIN
+from ..model.mixer import _TAU_P_HI, _TAU_P_LO, _TAU_R_HI, _TAU_R_LO, _TAU_Y_HI, _TAU_Y_LO
 from .base import AttitudeTarget
 
-__all__ = ["Px4AttitudeParams", "Px4AttitudeState", "Px4AttitudeLaw", "quat_mul", "quat_conj"]
+__all__ = ["Px4AttitudeParams", "Px4AttitudeState", "Px4AttitudeLaw", "quat_mul", "quat_conj",
+           "pack_px4_attitude_params", "PX4_ATT_PARAM_NAMES"]
 
 
 @dataclass(frozen=True)
@@ -93,14 +100,31 @@ class Px4AttitudeState:
     prev_rates: tuple[float, float, float] | None = None
 
 
-def quat_mul(a, b) -> tuple[float, float, float, float]:
-    """Hamilton product a * b of (w, x, y, z) quaternions."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
+PX4_ATT_PARAM_NAMES = tuple(f.name for f in fields(Px4AttitudeParams))
+(A_ROLL_P, A_PITCH_P, A_YAW_P, A_YAW_WEIGHT, A_ROLLRATE_MAX, A_PITCHRATE_MAX, A_YAWRATE_MAX,
+ A_RR_P, A_RR_I, A_RR_D, A_RR_FF, A_RR_K, A_PR_P, A_PR_I, A_PR_D, A_PR_FF, A_PR_K,
+ A_YR_P, A_YR_I, A_YR_D, A_YR_FF, A_YR_K, A_RR_ILIM, A_PR_ILIM, A_YR_ILIM, A_TORQUE_SCALE) = range(len(PX4_ATT_PARAM_NAMES))
+
+#: PX4 RateControl attenuates the integration for rate errors near 400 deg/s.
+_I_ATTEN_RATE = math.radians(400.0)
+
+
+def pack_px4_attitude_params(p: Px4AttitudeParams) -> tuple[float, ...]:
+    """The parameters as the plain tuple the scalar kernels take (order of the fields; ``A_*`` index it)."""
+    return tuple(float(getattr(p, n)) for n in PX4_ATT_PARAM_NAMES)
+
+
+def _qmul(aw, ax, ay, az, bw, bx, by, bz):
+    """Hamilton product of two (w, x, y, z) quaternions given as 8 floats -> 4-tuple."""
     return (aw * bw - ax * bx - ay * by - az * bz,
             aw * bx + ax * bw + ay * bz - az * by,
             aw * by - ax * bz + ay * bw + az * bx,
             aw * bz + ax * by - ay * bx + az * bw)
+
+
+def quat_mul(a, b) -> tuple[float, float, float, float]:
+    """Hamilton product a * b of (w, x, y, z) quaternions."""
+    return _qmul(a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3])
 
 
 def quat_conj(q) -> tuple[float, float, float, float]:
@@ -108,35 +132,116 @@ def quat_conj(q) -> tuple[float, float, float, float]:
     return (q[0], -q[1], -q[2], -q[3])
 
 
-def _dcm_z(q) -> tuple[float, float, float]:
+def _dcm_z(w, x, y, z):
     """Third column of the rotation body -> NED (the body z axis in NED)."""
-    w, x, y, z = q
     return (2 * (w * y + x * z), 2 * (y * z - w * x), w * w - x * x - y * y + z * z)
 
 
-def _quat_between(u, v) -> tuple[float, float, float, float]:
+def _quat_between(u0, u1, u2, v0, v1, v2):
     """Shortest rotation taking unit vector u to unit vector v (PX4 ``Quatf(src, dst)``)."""
-    cx = u[1] * v[2] - u[2] * v[1]
-    cy = u[2] * v[0] - u[0] * v[2]
-    cz = u[0] * v[1] - u[1] * v[0]
-    d = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+    cx = u1 * v2 - u2 * v1
+    cy = u2 * v0 - u0 * v2
+    cz = u0 * v1 - u1 * v0
+    d = u0 * v0 + u1 * v1 + u2 * v2
     if d < -1.0 + 1e-6:  # opposite: rotate 180 deg about an axis orthogonal to u
-        if abs(u[0]) < abs(u[2]):
-            q = (0.0, 0.0, u[2], -u[1])
+        if abs(u0) < abs(u2):
+            qw, qx, qy, qz = 0.0, 0.0, u2, -u1
         else:
-            q = (0.0, u[1], -u[0], 0.0)
+            qw, qx, qy, qz = 0.0, u1, -u0, 0.0
     else:
-        q = (d + math.sqrt(d * d + cx * cx + cy * cy + cz * cz), cx, cy, cz)
-    n = math.sqrt(sum(c * c for c in q))
-    return tuple(c / n for c in q)  # type: ignore[return-value]
+        qw, qx, qy, qz = d + math.sqrt(d * d + cx * cx + cy * cy + cz * cz), cx, cy, cz
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    return (qw / n, qx / n, qy / n, qz / n)
 
 
-def _canonical(q):
-    return q if q[0] >= 0.0 else tuple(-c for c in q)
+def _canonical(w, x, y, z):
+    return (w, x, y, z) if w >= 0.0 else (-w, -x, -y, -z)
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else (hi if x > hi else x)
+
+
+def _px4_rate_sp_kernel(pk, qw, qx, qy, qz, dw, dx, dy, dz):
+    """PX4 ``AttitudeControl::update`` in scalar form: attitude q, setpoint qd -> body rate setpoint (rad/s)."""
+    ez0, ez1, ez2 = _dcm_z(qw, qx, qy, qz)
+    ed0, ed1, ed2 = _dcm_z(dw, dx, dy, dz)
+    r = _quat_between(ez0, ez1, ez2, ed0, ed1, ed2)
+    if abs(r[1]) > 1.0 - 1e-5 or abs(r[2]) > 1.0 - 1e-5:
+        r = (dw, dx, dy, dz)  # 180 deg tilt error: use the full setpoint
+    else:
+        r = _qmul(r[0], r[1], r[2], r[3], qw, qx, qy, qz)
+    m = _qmul(r[0], -r[1], -r[2], -r[3], dw, dx, dy, dz)
+    m = _canonical(m[0], m[1], m[2], m[3])
+    w0 = _clip(m[0], -1.0, 1.0)
+    w3 = _clip(m[3], -1.0, 1.0)
+    yw = pk[A_YAW_WEIGHT]
+    d2 = _qmul(r[0], r[1], r[2], r[3], math.cos(yw * math.acos(w0)), 0.0, 0.0, math.sin(yw * math.asin(w3)))
+    e = _qmul(qw, -qx, -qy, -qz, d2[0], d2[1], d2[2], d2[3])
+    e = _canonical(e[0], e[1], e[2], e[3])
+    # PX4: the yaw gain is divided by the yaw weight so that it is MC_YAW_P overall
+    gy = pk[A_YAW_P] / yw if yw > 0 else 0.0
+    return (2.0 * e[1] * pk[A_ROLL_P], 2.0 * e[2] * pk[A_PITCH_P], 2.0 * e[3] * gy)
+
+
+def _rate_axis(kp, ki, kd, kff, kk, ilim, sat_lim, rs, rate, prev, integral, dt):
+    """One axis of PX4 ``RateControl::update`` -> (u, next integral)."""
+    err = rs - rate
+    accel = (rate - prev) / dt if dt > 0 else 0.0
+    out = kk * (kp * err + integral - kd * accel + kff * rs)
+    u = _clip(out, -1.0, 1.0)
+    # PX4 RateControl: attenuate the integration for large errors (> 400 deg/s)
+    i_factor = max(0.0, 1.0 - (err / _I_ATTEN_RATE) ** 2)
+    # anti-windup: stop integrating towards the saturation of the paper's tau range
+    if abs(out) >= sat_lim and err * out > 0:
+        i_factor = 0.0
+    return u, _clip(integral + i_factor * ki * err * dt, -ilim, ilim)
+
+
+def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev_q, prev_r, dt):
+    """PX4's rate PID in scalar form -> (u_roll, u_pitch, u_yaw, integral roll, pitch, yaw)."""
+    s = pk[A_TORQUE_SCALE]
+    u0, i0 = _rate_axis(pk[A_RR_P], pk[A_RR_I], pk[A_RR_D], pk[A_RR_FF], pk[A_RR_K], pk[A_RR_ILIM],
+                        _TAU_R_HI / s, sp_p, p, prev_p, i0, dt)
+    u1, i1 = _rate_axis(pk[A_PR_P], pk[A_PR_I], pk[A_PR_D], pk[A_PR_FF], pk[A_PR_K], pk[A_PR_ILIM],
+                        _TAU_P_HI / s, sp_q, q, prev_q, i1, dt)
+    u2, i2 = _rate_axis(pk[A_YR_P], pk[A_YR_I], pk[A_YR_D], pk[A_YR_FF], pk[A_YR_K], pk[A_YR_ILIM],
+                        _TAU_Y_HI / s, sp_r, r, prev_r, i2, dt)
+    return (u0, u1, u2, i0, i1, i2)
+
+
+def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0, i1, i2,
+                         prev_p, prev_q, prev_r, dt):
+    """Attitude P + rate PID in scalar form (``pk`` = :func:`pack_px4_attitude_params`).
+
+    Plain floats in and out, so :class:`Px4AttitudeLaw` and the fake vehicle's
+    compiled path run this same function.
+
+    Returns
+    -------
+    tuple of 12 floats
+        (tau_P, tau_R, tau_Y, integral roll, pitch, yaw, rate setpoint p, q, r, u_roll, u_pitch, u_yaw).
+    """
+    rs0, rs1, rs2 = _px4_rate_sp_kernel(pk, qw, qx, qy, qz, dw, dx, dy, dz)
+    # yaw-rate feed-forward, in the body frame (PX4 adds it along the body z seen from NED)
+    if yaw_ff != 0.0:
+        # NED z axis in body coordinates: R^T e_z = third row of R
+        rs0 += 2 * (qx * qz - qw * qy) * yaw_ff
+        rs1 += 2 * (qy * qz + qw * qx) * yaw_ff
+        rs2 += (qw * qw - qx * qx - qy * qy + qz * qz) * yaw_ff
+    l0 = math.radians(pk[A_ROLLRATE_MAX])
+    l1 = math.radians(pk[A_PITCHRATE_MAX])
+    l2 = math.radians(pk[A_YAWRATE_MAX])
+    rs0 = _clip(rs0, -l0, l0)
+    rs1 = _clip(rs1, -l1, l1)
+    rs2 = _clip(rs2, -l2, l2)
+    u0, u1, u2, i0, i1, i2 = _px4_rate_pid_kernel(pk, p, q, r, rs0, rs1, rs2, i0, i1, i2,
+                                                  prev_p, prev_q, prev_r, dt)
+    s = pk[A_TORQUE_SCALE]
+    tau_r = _clip(-s * u0, _TAU_R_LO, _TAU_R_HI)
+    tau_p = _clip(-s * u1, _TAU_P_LO, _TAU_P_HI)
+    tau_y = _clip(s * u2, _TAU_Y_LO, _TAU_Y_HI)
+    return (tau_p, tau_r, tau_y, i0, i1, i2, rs0, rs1, rs2, u0, u1, u2)
 
 
 @dataclass(frozen=True)
@@ -161,83 +266,51 @@ class Px4AttitudeLaw:
     params: Px4AttitudeParams = Px4AttitudeParams()
     name: str = "px4"
 
+    @property
+    def packed(self) -> tuple[float, ...]:
+        """:func:`pack_px4_attitude_params` of ``params`` (computed once)."""
+        pk = self.__dict__.get("_packed")
+        if pk is None:
+            pk = pack_px4_attitude_params(self.params)
+            object.__setattr__(self, "_packed", pk)
+        return pk
+
     def initial_state(self) -> Px4AttitudeState:
         return Px4AttitudeState()
 
     def rate_setpoint(self, est: StateEstimate, q_sp) -> tuple[float, float, float]:
         """PX4 ``AttitudeControl::update``: attitude error -> body rate setpoint (rad/s)."""
-        P = self.params
-        q = tuple(float(c) for c in est.quaternion)
-        qd = tuple(float(c) for c in q_sp)
-        e_z = _dcm_z(q)
-        e_z_d = _dcm_z(qd)
-        qd_red = _quat_between(e_z, e_z_d)
-        if abs(qd_red[1]) > 1.0 - 1e-5 or abs(qd_red[2]) > 1.0 - 1e-5:
-            qd_red = qd  # 180 deg tilt error: use the full setpoint
-        else:
-            qd_red = quat_mul(qd_red, q)
-        q_mix = _canonical(quat_mul(quat_conj(qd_red), qd))
-        w0 = _clip(q_mix[0], -1.0, 1.0)
-        w3 = _clip(q_mix[3], -1.0, 1.0)
-        yw = P.MC_YAW_WEIGHT
-        qd = quat_mul(qd_red, (math.cos(yw * math.acos(w0)), 0.0, 0.0, math.sin(yw * math.asin(w3))))
-        qe = _canonical(quat_mul(quat_conj(q), qd))
-        # PX4: the yaw gain is divided by the yaw weight so that it is MC_YAW_P overall
-        gains = (P.MC_ROLL_P, P.MC_PITCH_P, P.MC_YAW_P / yw if yw > 0 else 0.0)
-        rs = [2.0 * qe[i + 1] * gains[i] for i in range(3)]
-        return (rs[0], rs[1], rs[2])
+        qw, qx, qy, qz = (float(c) for c in est.quaternion)
+        dw, dx, dy, dz = (float(c) for c in q_sp)
+        return _px4_rate_sp_kernel(self.packed, qw, qx, qy, qz, dw, dx, dy, dz)
 
     def step(self, state: Px4AttitudeState, est: StateEstimate, target: AttitudeTarget, dt: float,
              ) -> tuple[tuple[float, float, float], Px4AttitudeState, dict[str, float]]:
         """One attitude + rate step -> ((tau_P, tau_R, tau_Y), next state, logged signals)."""
-        P = self.params
         q_sp = getattr(target, "quaternion", None)
         if q_sp is None:
             q_sp = euler_to_quat(*target.euler)
-        rs = list(self.rate_setpoint(est, q_sp))
-        # yaw-rate feed-forward, in the body frame (PX4 adds it along the body z seen from NED)
-        yaw_ff = target.euler_rate[2]
-        if yaw_ff:
-            q = est.quaternion
-            w, x, y, z = (float(c) for c in q)
-            # NED z axis in body coordinates: R^T e_z = third row of R
-            ez_b = (2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z)
-            for i in range(3):
-                rs[i] += ez_b[i] * yaw_ff
-        lim = (math.radians(P.MC_ROLLRATE_MAX), math.radians(P.MC_PITCHRATE_MAX), math.radians(P.MC_YAWRATE_MAX))
-        rs = [_clip(rs[i], -lim[i], lim[i]) for i in range(3)]
-        u, integral = self._rate_pid(state, est, rs, dt)
-        s = P.torque_scale
-        tau_r = _clip(-s * u[0], TAU_MIN[2], TAU_MAX[2])
-        tau_p = _clip(-s * u[1], TAU_MIN[1], TAU_MAX[1])
-        tau_y = _clip(s * u[2], TAU_MIN[3], TAU_MAX[3])
-        rates = tuple(float(c) for c in est.rates)
-        out = {"rate_sp_p": rs[0], "rate_sp_q": rs[1], "rate_sp_r": rs[2],
-               "u_roll": u[0], "u_pitch": u[1], "u_yaw": u[2]}
-        return (tau_p, tau_r, tau_y), Px4AttitudeState(integral, rates), out
+        qw, qx, qy, qz = (float(c) for c in est.quaternion)
+        dw, dx, dy, dz = (float(c) for c in q_sp)
+        p, q, r = (float(c) for c in est.rates)
+        pp, pq, pr = state.prev_rates if state.prev_rates is not None else (p, q, r)
+        i0, i1, i2 = state.integral
+        (tau_p, tau_r, tau_y, i0, i1, i2, rs0, rs1, rs2, u0, u1, u2) = _px4_attitude_kernel(
+            self.packed, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, float(target.euler_rate[2]),
+            i0, i1, i2, pp, pq, pr, float(dt))
+        out = {"rate_sp_p": rs0, "rate_sp_q": rs1, "rate_sp_r": rs2,
+               "u_roll": u0, "u_pitch": u1, "u_yaw": u2}
+        return (tau_p, tau_r, tau_y), Px4AttitudeState((i0, i1, i2), (p, q, r)), out
 
     def _rate_pid(self, state: Px4AttitudeState, est: StateEstimate, rs, dt: float):
-        P = self.params
-        gains = ((P.MC_ROLLRATE_P, P.MC_ROLLRATE_I, P.MC_ROLLRATE_D, P.MC_ROLLRATE_FF, P.MC_ROLLRATE_K,
-                  P.MC_RR_INT_LIM),
-                 (P.MC_PITCHRATE_P, P.MC_PITCHRATE_I, P.MC_PITCHRATE_D, P.MC_PITCHRATE_FF, P.MC_PITCHRATE_K,
-                  P.MC_PR_INT_LIM),
-                 (P.MC_YAWRATE_P, P.MC_YAWRATE_I, P.MC_YAWRATE_D, P.MC_YAWRATE_FF, P.MC_YAWRATE_K,
-                  P.MC_YR_INT_LIM))
-        rates = [float(c) for c in est.rates]
-        prev = state.prev_rates if state.prev_rates is not None else tuple(rates)
-        u = [0.0, 0.0, 0.0]
-        integral = list(state.integral)
-        for i, (kp, ki, kd, kff, kk, ilim) in enumerate(gains):
-            err = rs[i] - rates[i]
-            accel = (rates[i] - prev[i]) / dt if dt > 0 else 0.0
-            out = kk * (kp * err + integral[i] - kd * accel + kff * rs[i])
-            u[i] = _clip(out, -1.0, 1.0)
-            # PX4 RateControl: attenuate the integration for large errors (> 400 deg/s)
-            i_factor = max(0.0, 1.0 - (err / math.radians(400.0)) ** 2)
-            # anti-windup: stop integrating towards the saturation of the paper's tau range
-            sat_lim = (TAU_MAX[2], TAU_MAX[1], TAU_MAX[3])[i] / P.torque_scale
-            if abs(out) >= sat_lim and err * out > 0:
-                i_factor = 0.0
-            integral[i] = _clip(integral[i] + i_factor * ki * err * dt, -ilim, ilim)
-        return u, (integral[0], integral[1], integral[2])
+        p, q, r = (float(c) for c in est.rates)
+        pp, pq, pr = state.prev_rates if state.prev_rates is not None else (p, q, r)
+        i0, i1, i2 = state.integral
+        u0, u1, u2, i0, i1, i2 = _px4_rate_pid_kernel(self.packed, p, q, r, float(rs[0]), float(rs[1]),
+                                                      float(rs[2]), i0, i1, i2, pp, pq, pr, float(dt))
+        return [u0, u1, u2], (i0, i1, i2)
+
+
+#: Every scalar function of this law, for a caller that compiles them (``sitl.physics``).
+KERNELS = (_qmul, _dcm_z, _quat_between, _canonical, _clip, _px4_rate_sp_kernel, _rate_axis,
+           _px4_rate_pid_kernel, _px4_attitude_kernel)

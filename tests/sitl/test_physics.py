@@ -1,0 +1,83 @@
+"""The fake vehicle's compiled path (sitl.physics) against its readable reference path.
+
+The same scripted flight (arm in OFFBOARD, attitude setpoints with a climb, a tilt
+and a yaw step, a disturbance, then PX4's own position control in HOLD) is flown
+with ``physics="compiled"`` and ``physics="reference"``, noise-free; the true
+trajectories must agree within 1e-9 at every control step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as M
+
+from px4_smc.config import load_config
+from px4_smc.frames import euler_to_quat
+from sitl.core import VehicleCore
+
+
+def _fly(physics: str, inner: str, estimator: str) -> tuple[np.ndarray, list]:
+    cfg = load_config(sets=[f"simulation.estimator={estimator}", "simulation.noise=false"])
+    core = VehicleCore(cfg, inner=inner, physics=physics, seed=3)
+    mav = M.MAVLink(None, srcSystem=255, srcComponent=190)
+    dec = M.MAVLink(None)
+
+    def send(msg):
+        core.handle(dec.decode(bytearray(msg.pack(mav))), "onboard")
+
+    def att(roll, pitch, yaw, thrust):
+        q = [float(c) for c in euler_to_quat(roll, pitch, yaw)]
+        send(mav.set_attitude_target_encode(core.time_boot_ms, 1, 1, 7, q, 0, 0, 0, thrust))
+
+    send(mav.command_long_encode(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0))
+    att(0, 0, 0, 0.3)
+    core.advance(20)
+    send(mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
+    assert core.armed
+    rows, imu = [], []
+    for i in range(300):  # 3 s of 10 ms frames
+        if i < 100:
+            att(0.0, 0.0, 0.0, core.hover + 0.08)
+        elif i < 200:
+            att(0.05, -0.04, 0.5, core.hover + 0.01)
+        else:
+            att(-0.03, 0.02, -0.3, core.hover)
+        if i == 150:
+            core.set_disturbance(force=(0.3, -0.2, 0.1), torque=(0.2, 0.0, -0.1))
+        core.advance(7 if i % 3 else 13)  # frames that do not line up with the control period
+        rows.append(core.state.copy())
+        imu.append(core.imu)
+    send(mav.command_long_encode(1, 1, 176, 0, 1, 4, 3, 0, 0, 0, 0))  # AUTO.LOITER: PX4 position control
+    for _ in range(100):
+        core.advance(10)
+        rows.append(core.state.copy())
+    return np.array(rows), imu
+
+
+@pytest.mark.parametrize("inner,estimator", [("px4", "truth"), ("smc", "ekf")])
+def test_compiled_path_flies_the_reference_trajectory(inner, estimator):
+    ref, imu_ref = _fly("reference", inner, estimator)
+    fast, imu_fast = _fly("compiled", inner, estimator)
+    assert np.all(np.isfinite(ref))
+    assert np.ptp(ref[:, 2]) > 0.1 and np.ptp(ref[:, 8]) > 0.1  # it climbed and turned
+    np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
+    # the same sensor samples at the same times
+    for a, b in zip(imu_ref, imu_fast):
+        assert a.t == b.t
+        assert max(abs(x - y) for x, y in zip(a.accel + a.gyro, b.accel + b.gyro)) <= 1e-9
+
+
+def test_compiled_path_resets_a_non_finite_state_like_the_reference():
+    out = {}
+    for physics in ("reference", "compiled"):
+        core = VehicleCore(load_config(sets=["simulation.noise=false"]), physics=physics)
+        core.advance(4)
+        core.state = core.state.copy()
+        core.state[10] = math.nan  # (math.sin(inf) raises in the reference path; NaN propagates)
+        core.advance(9)
+        out[physics] = core.state.copy()
+        assert np.all(np.isfinite(core.state))
+    np.testing.assert_array_equal(out["compiled"], out["reference"])
