@@ -104,7 +104,9 @@ def _score(path: str, opts):
 
 
 def _dump(obj) -> str:
-    return json.dumps(obj, indent=2, allow_nan=False)
+    from ..logs.score import json_safe
+
+    return json.dumps(json_safe(obj), indent=2, allow_nan=False)
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:

@@ -413,8 +413,9 @@ def _diffs(inputs: RerunInputs, out: np.ndarray) -> tuple[ChannelDiff, ...]:
                 d = np.where(same, 0.0, (d + math.pi) % (2.0 * math.pi) - math.pi)
         both_nan = np.isnan(a) & np.isnan(b)
         if fin.any():
-            k = int(np.argmax(np.where(fin, np.abs(d), -1.0)))
-            rms, mx = float(np.sqrt(np.mean(d[fin] ** 2))), float(abs(d[k]))
+            k = int(np.nanargmax(np.where(fin, np.abs(d), -1.0)))
+            with np.errstate(over="ignore", invalid="ignore"):
+                rms, mx = float(np.sqrt(np.mean(d[fin] ** 2))), float(abs(d[k]))
             tmax = float(inputs.t_base[k]) if mx > 0 else None
         else:
             rms = mx = tmax = None
@@ -426,7 +427,10 @@ def rerun_report(result: RerunResult) -> dict:
     """A re-run as JSON-ready data (the ``rerun`` block of ``px4-smc replay --rerun --json``)."""
     inp = result.inputs
     n = len(inp.t)
-    chans = {d.name: {"unit": d.unit, "rms": d.rms, "max_abs": d.max_abs, "t_max_s": d.t_max,
+    from .. import metrics
+
+    chans = {d.name: {"unit": d.unit, "rms": metrics.json_value(d.rms), "max_abs": metrics.json_value(d.max_abs),
+                      "t_max_s": metrics.json_value(d.t_max),
                       "identical_steps": d.identical, "compared_steps": d.n} for d in result.diffs}
     return {
         "steps": n,

@@ -53,6 +53,7 @@ __all__ = [
     "compare_scored",
     "found_lines",
     "table_view",
+    "json_safe",
 ]
 
 #: The offboard node's own topics (read with ``load_flight(..., extra_topics=NODE_TOPICS)``).
@@ -352,6 +353,11 @@ def score_log(s: FlightSeries, opts: ScoreOptions = ScoreOptions(), *, controlle
         The ``px4-smc simulate --json`` schema; ``extras`` holds what was found
         (armed intervals, modes, steps, the scored window) and ``not_scored``.
     """
+    with np.errstate(all="ignore"):  # a damaged log's huge samples may overflow: they score as None
+        return _score_log(s, opts, controller)
+
+
+def _score_log(s: FlightSeries, opts: ScoreOptions, controller: str | None) -> dict:
     intervals = _scored_intervals(s, opts)
     axes: dict[str, Any] = {}
     steps: list[dict] = []
@@ -530,3 +536,17 @@ def compare_scored(results: list[dict]) -> dict:
             axes[ax] = row
         ratios.append({"log": r["extras"].get("log", r["scenario"]), "axes": axes})
     return {"logs": results, "ratios": ratios}
+
+
+def json_safe(obj: Any) -> Any:
+    """A copy of nested dicts/lists with every non-finite float replaced by None (strict JSON).
+
+    A damaged log can hold huge or non-finite samples whose statistics overflow.
+    """
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return metrics.json_value(obj)
+    return obj
