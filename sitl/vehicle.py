@@ -47,6 +47,8 @@ logger = logging.getLogger(__name__)
 DEFAULT_URLS = ("udpout://127.0.0.1:14540?bind=127.0.0.1:14580", "udpout://127.0.0.1:14550?bind=127.0.0.1:18570")
 
 _SETPOINTS = ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED")
+#: What changes the vehicle: filtered by ``control_from``.
+_CONTROL = frozenset(("COMMAND_LONG", "COMMAND_INT", "SET_MODE", "PARAM_SET", "NAMED_VALUE_FLOAT", *_SETPOINTS))
 
 
 class FakeVehicle:
@@ -75,13 +77,21 @@ class FakeVehicle:
         Wall time (s) to wait for a frame's answer before free-running.
     tick : float
         Wall-time chunk (s) of the real-time clock.
+    signing : SigningConfig, optional
+        MAVLink 2 signing on every link: outgoing frames signed, unsigned or wrongly
+        signed incoming frames rejected and counted in each link's ``stats``.
+    control_from : sequence of (int, int), optional
+        Accept commands, setpoints and parameter / disturbance writes only from these
+        (system, component) ids (component 0 = any); others are dropped and counted in
+        ``rejected_control``. Default: from anyone, as PX4.
     **core_kw
         Passed to :class:`~sitl.core.VehicleCore` (``smc_gains``, ``log_rate``).
     """
 
     def __init__(self, cfg=None, *, urls: Sequence[str] = DEFAULT_URLS, speed: float | str = 1.0,
                  inner: str = "px4", scenario=None, seed: int | None = None, log_dir=None,
-                 lockstep_period: float = 0.02, lockstep_timeout: float = 1.0, tick: float = 0.002, **core_kw):
+                 lockstep_period: float = 0.02, lockstep_timeout: float = 1.0, tick: float = 0.002,
+                 signing=None, control_from: Sequence[tuple[int, int]] | None = None, **core_kw):
         if speed == "lockstep":
             self.lockstep = True
             self.speed = 1.0
@@ -103,6 +113,9 @@ class FakeVehicle:
         self.lockstep_timeout = float(lockstep_timeout)
         self.tick = float(tick)
         self.conns: dict[str, Any] = {}
+        self.signing = signing
+        self.control_from = None if control_from is None else frozenset((int(s), int(c)) for s, c in control_from)
+        self.rejected_control = 0
         self._task: asyncio.Task | None = None
         self._answer = asyncio.Event()
         self._await_ms = -1
@@ -115,7 +128,7 @@ class FakeVehicle:
     async def start(self) -> "FakeVehicle":
         """Open the links and start the clock."""
         for name, ep in zip(self._names, self.endpoints):
-            conn = await open_connection(ep, source_system=1, source_component=1)
+            conn = await open_connection(ep, source_system=1, source_component=1, signing=self.signing)
             self.conns[name] = conn
             conn.add_listener(lambda msg, _n=name: self._on_message(msg, _n))
         self._flush()
@@ -159,6 +172,11 @@ class FakeVehicle:
     # ----------------------------------------------------------------- I/O
     def _on_message(self, msg, name: str) -> None:
         core = self.core
+        if self.control_from is not None and msg.get_type() in _CONTROL:
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            if src not in self.control_from and (src[0], 0) not in self.control_from:
+                self.rejected_control += 1
+                return
         core.handle(msg, name)
         if self.lockstep and msg.get_type() in _SETPOINTS:
             self._free_run = False

@@ -46,6 +46,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--log", metavar="DIR", help="write one ULog per flight here")
     p.add_argument("--lockstep-period", type=float, default=0.02, help="lockstep frame (s, default 0.02)")
     p.add_argument("--duration", type=float, help="stop after this much simulation time (s)")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing key file (32 raw bytes or 64 hex characters; never on the command "
+                        "line): sign every link, reject unsigned or wrongly signed frames")
+    p.add_argument("--control-from", metavar="SYS/COMP", action="append", default=None,
+                   help="accept commands, setpoints and parameter writes only from these ids (repeatable; "
+                        "COMP 0 = any component of SYS; default: from anyone, as PX4)")
+    p.add_argument("--allow-remote", action="store_true",
+                   help="allow --mavlink URLs that bind beyond loopback (e.g. udpin://0.0.0.0:14560)")
     add_config_args(p)
     p.set_defaults(func=_run)
 
@@ -70,11 +78,20 @@ def _run(args: argparse.Namespace) -> int:
             path = gain_path("smc", "paper")
         data = read_yaml(path)
         gains = build(SmcGains, data.get("gains") if isinstance(data, dict) else None, str(path), "gains")
+    from .fly import _target, check_bind, signing_from_args
+
     urls = args.mavlink or list(DEFAULT_URLS)
+    for url in urls:
+        check_bind(url, args.allow_remote, "--mavlink")
+    signing = signing_from_args(args)
+    try:
+        control_from = None if args.control_from is None else [_target(t) for t in args.control_from]
+    except UserError as exc:
+        raise UserError(str(exc).replace("--target", "--control-from", 1)) from None
     try:
         vehicle = FakeVehicle(cfg, urls=urls, speed=args.speed, inner=args.inner, scenario=scenario,
                               seed=args.seed, log_dir=args.log, lockstep_period=args.lockstep_period,
-                              smc_gains=gains)
+                              smc_gains=gains, signing=signing, control_from=control_from)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     return asyncio.run(_serve(vehicle, args.duration))

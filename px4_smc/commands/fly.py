@@ -32,7 +32,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "bundled fake vehicle is started and flown. Scenarios: " + ", ".join(list_scenarios()),
     )
     p.add_argument("--connect", metavar="URL",
-                   help="fly a running vehicle, e.g. udpin://0.0.0.0:14540 (PX4 SITL's offboard port)")
+                   help="fly a running vehicle, e.g. udpin://127.0.0.1:14540 (PX4 SITL's offboard port)")
+    p.add_argument("--allow-remote", action="store_true",
+                   help="allow a --connect URL that binds beyond loopback (e.g. udpin://0.0.0.0:14540)")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing key file (32 raw bytes or 64 hex characters; never on the command "
+                        "line): sign what is sent, reject unsigned or wrongly signed telemetry")
     p.add_argument("--scenario", default="step", help="scenario name or YAML path (default step)")
     p.add_argument("--controller", default="smc", choices=CONTROLLER_CHOICES)
     p.add_argument("--gains", default="paper", help="paper | tuned | FILE (default paper: see README, Gains)")
@@ -77,6 +82,30 @@ def _target(text: str) -> tuple[int, int]:
     return ids
 
 
+def signing_from_args(args: argparse.Namespace):
+    """``--signing-key FILE`` -> SigningConfig (or None); a bad file is a one-line UserError."""
+    if not getattr(args, "signing_key", None):
+        return None
+    from ..link import SigningConfig, load_signing_key
+
+    try:
+        return SigningConfig(load_signing_key(args.signing_key))
+    except (OSError, ValueError) as exc:
+        raise UserError(f"--signing-key: {exc}") from None
+
+
+def check_bind(url: str, allow_remote: bool, what: str) -> None:
+    """Refuse a URL that binds beyond loopback unless ``--allow-remote``."""
+    from ..link import non_loopback_bind, parse_url
+
+    try:
+        host = non_loopback_bind(parse_url(url))
+    except ValueError as exc:
+        raise UserError(f"{what}: {exc}") from None
+    if host is not None and not allow_remote:
+        raise UserError(f"{what} {url}: binds {host}, beyond loopback; pass --allow-remote to mean it")
+
+
 def _cmd(args: argparse.Namespace) -> int:
     from ..offboard.flight import FlightRequest, run_flight
     from ..offboard.node import NodeConfig
@@ -84,6 +113,9 @@ def _cmd(args: argparse.Namespace) -> int:
     from ..offboard.supervisor import SafetyLimits
 
     cfg = config_from_args(args, [f"simulation.estimator={args.estimator}"] if args.estimator else [])
+    signing = signing_from_args(args)
+    if args.connect is not None:
+        check_bind(args.connect, args.allow_remote, "--connect")
     sc = load_scenario(args.scenario)
     if args.duration is not None:
         if not args.duration > 0:
@@ -109,7 +141,7 @@ def _cmd(args: argparse.Namespace) -> int:
         log_path = str(out / f"{sc.name}_{args.controller}_node.ulg")
     node = NodeConfig(url=args.connect or "", target=_target(args.target), telemetry_rate_hz=args.rate,
                       position_source="odometry" if args.odometry else "local_position",
-                      log_path=log_path, land=not args.no_land)
+                      log_path=log_path, land=not args.no_land, signing=signing)
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
                         allow_unstable=args.allow_unstable_gains)

@@ -25,7 +25,7 @@ from .connection import (
 )
 from .helpers import command_long, heartbeat_loop, set_message_interval, wait_heartbeat
 from .signing import SigningConfig, load_signing_key
-from .url import Endpoint, parse_url
+from .url import Endpoint, non_loopback_bind, parse_url
 
 __all__ = [
     "Endpoint",
@@ -37,6 +37,7 @@ __all__ = [
     "heartbeat_loop",
     "load_signing_key",
     "message_is_finite",
+    "non_loopback_bind",
     "open_connection",
     "parse_url",
     "set_message_interval",

@@ -28,7 +28,7 @@ import ipaddress
 import re
 from dataclasses import dataclass
 
-__all__ = ["Endpoint", "parse_url", "LOOPBACK"]
+__all__ = ["Endpoint", "parse_url", "LOOPBACK", "non_loopback_bind"]
 
 LOOPBACK = "127.0.0.1"
 _DEFAULT_BAUD = 57600
@@ -140,6 +140,30 @@ def _parse(url: str) -> Endpoint:
             bind_host = bhost or None
         return Endpoint("udpout", host, port, bind_host=bind_host, bind_port=bind_port)
     raise ValueError(f"unknown scheme {scheme!r}")
+
+
+def _is_loopback_host(host: str) -> bool:
+    if host.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False  # a host name: may resolve to any interface
+
+
+def non_loopback_bind(endpoint: Endpoint) -> str | None:
+    """The local address ``endpoint`` would bind beyond loopback, or None.
+
+    ``udpin`` / ``tcpin`` bind their host; ``udpout`` binds its ``bind=`` host
+    when one is given (otherwise loopback for a loopback remote).  The CLI
+    refuses such URLs unless ``--allow-remote`` is given, so that a vehicle or
+    node is reachable from the network only on purpose.
+    """
+    if endpoint.kind in ("udpin", "tcpin"):
+        return None if _is_loopback_host(endpoint.host) else endpoint.host
+    if endpoint.kind == "udpout" and endpoint.bind_host is not None:
+        return None if _is_loopback_host(endpoint.bind_host) else endpoint.bind_host
+    return None
 
 
 def _parse_serial(rest: str) -> Endpoint:

@@ -67,11 +67,12 @@ class FlightRequest:
 
 
 async def start_fake_vehicle(cfg: Config, scenario: Scenario, *, seed: int, lockstep: bool, inner: str | None,
-                             lockstep_period: float = 0.01) -> tuple[Any, str]:
+                             lockstep_period: float = 0.01, signing: Any = None) -> tuple[Any, str]:
     """Start ``sitl.FakeVehicle`` on a free loopback UDP port (it listens, the node sends first).
 
     ``lockstep_period`` (s) is the vehicle's frame: one frame per telemetry period
-    (100 Hz) keeps one control step per frame.
+    (100 Hz) keeps one control step per frame. ``signing`` (a SigningConfig) signs
+    the vehicle's link with the node's key.
 
     Returns
     -------
@@ -89,7 +90,8 @@ async def start_fake_vehicle(cfg: Config, scenario: Scenario, *, seed: int, lock
         raise RuntimeError("the bundled fake vehicle (sitl.FakeVehicle) is not available: "
                            f"{exc}; pass --connect URL to fly a running PX4 SITL") from None
     vehicle = FakeVehicle(cfg, urls=["udpin://127.0.0.1:0"], speed="lockstep" if lockstep else 1.0,
-                          inner=inner or "px4", scenario=scenario, seed=seed, lockstep_period=lockstep_period)
+                          inner=inner or "px4", scenario=scenario, seed=seed, lockstep_period=lockstep_period,
+                          signing=signing)
     await vehicle.start()
     port = vehicle.local_addresses[0][1]
     return vehicle, f"udpout://127.0.0.1:{port}"
@@ -116,7 +118,8 @@ async def run_flight(req: FlightRequest, cfg: Config) -> tuple[FlightResult, dic
     node_cfg = req.node
     if req.fake_vehicle:
         vehicle, url = await start_fake_vehicle(cfg, req.scenario, seed=req.seed, lockstep=req.lockstep,
-                                                inner=req.inner, lockstep_period=1.0 / node_cfg.telemetry_rate_hz)
+                                                inner=req.inner, lockstep_period=1.0 / node_cfg.telemetry_rate_hz,
+                                                signing=node_cfg.signing)
         node_cfg = replace(node_cfg, url=url, lockstep_answer=req.lockstep)
     node = OffboardNode(node_cfg, req.scenario, req.profile, req.limits, law, gravity=cfg.home.gravity,
                         mode=mode, controller_name=req.controller)

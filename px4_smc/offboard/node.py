@@ -69,8 +69,8 @@ class NodeConfig:
     Attributes
     ----------
     url : str
-        MAVLink URL (see :mod:`px4_smc.link.url`), e.g. ``udpin://0.0.0.0:14540``
-        for PX4 SITL's offboard port.
+        MAVLink URL (see :mod:`px4_smc.link.url`), e.g. ``udpin://127.0.0.1:14540``
+        for PX4 SITL's offboard port (loopback by default: ``0.0.0.0`` is a choice).
     target : (int, int)
         Autopilot system and component id; 0 = take them from the first HEARTBEAT.
     source : (int, int)
@@ -92,9 +92,13 @@ class NodeConfig:
         Answer every SYSTEM_TIME frame mark of a lockstep vehicle (the bundled fake
         vehicle) by re-sending the last setpoint stamped with the mark, also while
         landing; never during a failsafe. Off for PX4.
+    signing : SigningConfig or None
+        MAVLink 2 signing of the link (key from :func:`px4_smc.link.load_signing_key`):
+        outgoing frames signed, unsigned or wrongly signed telemetry rejected and counted
+        (``stats["link"]["rx_unsigned_rejected"]``, ``rx_bad_signature``).
     """
 
-    url: str = "udpin://0.0.0.0:14540"
+    url: str = "udpin://127.0.0.1:14540"
     target: tuple[int, int] = (1, 1)
     source: tuple[int, int] = (245, 190)
     telemetry_rate_hz: float = 100.0
@@ -107,6 +111,7 @@ class NodeConfig:
     log_path: str | None = None
     land: bool = True
     lockstep_answer: bool = False
+    signing: Any = None
 
 
 @dataclass
@@ -262,7 +267,8 @@ class OffboardNode:
         self._loop = asyncio.get_running_loop()
         accept = self._target if self._target[0] else None
         self._conn = conn = await open_connection(cfg.url, source_system=cfg.source[0],
-                                                  source_component=cfg.source[1], accept_from=accept)
+                                                  source_component=cfg.source[1], accept_from=accept,
+                                                  signing=cfg.signing)
         hb_task = asyncio.create_task(heartbeat_loop(conn, period=1.0))
         watchdog = None
         removers = []
