@@ -1,4 +1,5 @@
-"""ULog (.ulg) flight logs: writing (:class:`ULogWriter`) and reading (:func:`load_flight`)."""
+"""ULog (.ulg) flight logs: writing (:class:`ULogWriter`), reading (:func:`load_flight`), scoring
+(:func:`score_log`, segmentation in :mod:`.segments`) and re-running the law (:mod:`.rerun`)."""
 
 from .px4_topics import ARMING_STATE_ARMED, ARMING_STATE_DISARMED, NAV_STATE, PX4_TOPIC_SCHEMAS
 from .reader import (
@@ -20,6 +21,9 @@ from .reader import (
     nav_state_name,
     quaternion_to_euler,
 )
+from .rerun import RerunError, RerunInputs, RerunResult, RerunSetup, rerun, rerun_inputs, rerun_report, setup_from_log
+from .score import NODE_TOPICS, FlightSeries, ScoreOptions, compare_scored, flight_series, score_log
+from .segments import Interval, Step, armed_intervals, segment_reference
 from .ulog_writer import LOG_LEVELS, ULOG_TYPES, ULogTopic, ULogWriteError, ULogWriter
 
 __all__ = [
@@ -49,4 +53,22 @@ __all__ = [
     "FLIGHT_TOPICS",
     "quaternion_to_euler",
     "nav_state_name",
+    "NODE_TOPICS",
+    "ScoreOptions",
+    "FlightSeries",
+    "flight_series",
+    "score_log",
+    "compare_scored",
+    "Interval",
+    "Step",
+    "armed_intervals",
+    "segment_reference",
+    "RerunError",
+    "RerunInputs",
+    "RerunSetup",
+    "RerunResult",
+    "rerun_inputs",
+    "setup_from_log",
+    "rerun",
+    "rerun_report",
 ]
