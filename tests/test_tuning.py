@@ -148,3 +148,80 @@ def test_cli_writes_a_loadable_gain_file_plot_and_checkpoint(tmp_path, capsys):
     rc = main(["tune", "--controller", "smc", "--space", str(sp), "--iterations", "3", "--particles", "5",
                "--executor", "serial", "--out", str(out), "--resume", str(tmp_path / "g.tune"), "--quiet"])
     assert rc == 2 and capsys.readouterr().err.count("\n") == 1
+
+
+# --------------------------------------------------------------------------- several flights, PIDs, start
+
+
+def test_shipped_spaces_fly_the_tuning_and_the_step_flight():
+    """Every controller is tuned on the same objective: the 2.4.2 flight plus the 3.1.1 step scenario."""
+    for c, dim in (("smc", 14), ("pid-position", 18), ("pid-rate", 27)):
+        s = load_space(space_path(c))
+        assert s.controller == c and s.dim == dim and s.weighting == "normalized"
+        assert s.flights == (("tuning", 30.0), ("step", None))
+        if c != "smc":  # section 2.4.1: PID start from PX4's defaults, inside the bounds
+            assert s.start is not None and np.all(s.start >= s.low) and np.all(s.start <= s.high)
+
+
+def test_start_is_particle_zero_and_leaves_the_other_draws_alone():
+    low, high = np.zeros(3), np.ones(3)
+    x, v = init_swarm(4, low, high, seed=1)
+    xs, vs = init_swarm(4, low, high, seed=1, start=np.array([0.1, 0.2, 2.0]))
+    assert np.array_equal(xs[0], [0.1, 0.2, 1.0]) and np.array_equal(xs[1:], x[1:]) and np.array_equal(vs, v)
+
+
+@pytest.mark.parametrize("extra,key", [
+    ("flights: []\n", "flights"),
+    ("flights: [{scenario: tuning, duration: -1}]\n", "flights[0].duration"),
+    ("flights: [{scenario: tuning}]\nscenario: step\n", "flights"),
+    ("start: {a1: 1.0}\n", "start"),
+])
+def test_bad_flights_or_start_is_a_config_error(tmp_path, extra, key):
+    from px4_smc.config import ConfigError
+
+    p = tmp_path / "bad.yaml"
+    p.write_text(SHORT.replace("scenario: tuning\nduration: 2.0\n", "") + extra)
+    with pytest.raises(ConfigError, match=key.replace("[", r"\[").replace("]", r"\]")):
+        load_space(p)
+
+
+def test_two_flight_score_is_the_sum_of_each_flights_score(cfg, tmp_path):
+    from px4_smc.scenarios import load_scenario
+    from px4_smc.tuning.executor import FlightJob, evaluate_chunk
+    from px4_smc.tuning.rollout import pack_gains, prepare_flight
+
+    g = pack_gains("smc", load_gains(space_path("smc").parent.parent / "gains" / "smc_paper.yaml").gains)
+    a = prepare_flight(load_scenario("tuning"), cfg, 3.0)
+    b = prepare_flight(load_scenario("step"), cfg, 8.0)
+    one = [evaluate_chunk(FlightJob("smc", p, d, weighting="normalized"), [g])[0] for p, d in ((a, 3.0), (b, 8.0))]
+    both = evaluate_chunk(FlightJob("smc", a, 3.0, weighting="normalized", more=((b, 8.0),)), [g])[0]
+    assert both["total"] == pytest.approx(one[0]["total"] + one[1]["total"], abs=1e-9)
+    assert both["part_totals"]["z"] == pytest.approx(one[0]["part_totals"]["z"] + one[1]["part_totals"]["z"])
+    assert set(both["flights"]) == {"tuning", "step"}
+
+
+PID_SHORT = """controller: pid-rate
+flights: [{scenario: tuning, duration: 2.0}, {scenario: step, duration: 6.0}]
+score: normalized
+fixed: {tilt_max_deg: 50.0, vel_max_xy: 20.0, vel_max_z: 10.0, vel_d_cutoff_hz: 5.0,
+        kp_x: 0.95, ki_x: 0.0, kd_x: 0.0, kp_y: 0.95, ki_y: 0.0, kd_y: 0.0, ki_z: 0.0, kd_z: 0.0,
+        kp_vx: 1.8, ki_vx: 0.4, kd_vx: 0.2, kp_vy: 1.8, ki_vy: 0.4, kd_vy: 0.2, ki_vz: 2.0, kd_vz: 0.0,
+        kp_yaw: 0.56, ki_yaw: 0.28, kd_yaw: 0.2, ki_pitch: 1.3, kd_pitch: 0.15, ki_roll: 1.3, kd_roll: 0.15}
+start: {kp_z: 1.0, kp_vz: 4.0, kp_pitch: 0.975, kp_roll: 0.975}
+bounds: {kp_z: [0.2, 10.0], kp_vz: [0.5, 20.0], kp_pitch: [0.02, 1.5], kp_roll: [0.02, 1.5]}
+"""
+
+
+def test_tiny_pid_pso_runs_and_writes_a_loadable_gain_file(tmp_path, capsys):
+    """PIDs are tuned like the SMC (no stability conditions; a failing particle scores 0, never a crash)."""
+    sp = tmp_path / "pid.yaml"
+    sp.write_text(PID_SHORT)
+    out = tmp_path / "pid_rate.yaml"
+    rc = main(["tune", "--controller", "pid-rate", "--space", str(sp), "--iterations", "1", "--particles", "3",
+               "--executor", "serial", "--out", str(out), "--quiet"])
+    assert rc == 0
+    lg = load_gains(out, "pid-rate")
+    assert lg.controller == "pid-rate" and "tuning (2.0 s) + step (6.0 s)" in lg.source
+    ck = json.loads((tmp_path / "pid_rate.tune" / "checkpoint.json").read_text())
+    assert ck["meta"]["space"]["start"] == [1.0, 4.0, 0.975, 0.975]
+    assert ck["state"]["x"][0] == [1.0, 4.0, 0.975, 0.975]  # particle 0 of iteration 0 at the start

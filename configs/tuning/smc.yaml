@@ -3,10 +3,13 @@
 # (k2 = a1, k4 = a2 m / (4 Tmax), k6 = a3 Jx / (2 sqrt2 Tmax l), k8 = a4 Jz / (4 Qmax)),
 # so every particle is a stabilising SMC. Bounds are [low, high]; positions are clipped to them.
 controller: smc
-scenario: tuning        # section 2.4.2: 0 -> (4, 4, -20) m, yaw 0 -> 90 deg at t = 0
-duration: 30.0          # s; the 20 s of the scenario file cannot hold the ITAE window
+flights:                # a particle flies both; its score is the sum of their eq. (45) scores
+  - scenario: tuning    # section 2.4.2: 0 -> (4, 4, -20) m, yaw 0 -> 90 deg, all at t = 0
+    duration: 30.0      # s; the 20 s of the scenario file cannot hold the ITAE window
                         # [2 Ts, 2 Ts + 10] for Ts > 5 s; 30 s holds it for every Ts <= 10 s,
                         # beyond which the Ts score is < 5 % of its maximum anyway
+  - scenario: step      # section 3.1.1: z at 5 s, x and y from hover at 15 s, yaw at 40 s (60 s);
+                        # the 2.4.2 flight alone never sees an x/y or yaw step from hover
 score: normalized        # eq. (45) per criterion without its 1/(sigma sqrt(2 pi)) factor (0..100 each);
                         # `literal` sums eq. (45) as printed, where OsUs_z alone (max 79.8) outweighs
                         # the whole x+y part (max 6.5) and the PSO trades x/y away for z

@@ -71,9 +71,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         if isinstance(exc, ConfigError):
             raise
         raise UserError(str(exc)) from None
+    from ..scenarios import load_scenario
+
+    on = " + ".join(f"{name} ({dur if dur is not None else load_scenario(name).duration} s)"
+                    for name, dur in space.flights)
     source = (f"PSO (px4-smc tune): {args.iterations} iterations x {args.particles} particles, seed "
-              f"{args.seed}, on {space.scenario} ({space.duration or 'scenario'} s), {space.weighting} eq. (45) "
-              f"score {res.state.gbest_score:.4f}")
+              f"{args.seed}, on {on}, {space.weighting} eq. (45) score "
+              f"{'(sum of the flights) ' if len(space.flights) > 1 else ''}{res.state.gbest_score:.4f}")
     write_gain_file(out, args.controller, res.values, source, res.breakdown)
     plot = Path(args.plot) if args.plot else out.with_suffix(".png")
     plot_convergence(res.state.history, plot, title=f"PSO convergence, {args.controller}")
@@ -94,13 +98,22 @@ def write_gain_file(path: Path, controller: str, values: dict, source: str, brea
 
     import yaml
 
-    order = _ORDER.get(controller, tuple(values))
+    order = _ORDER.get(controller)
+    if order is None and controller in ("pid-position", "pid-rate"):
+        from ..control.pid import PID_POSITION_GAIN_NAMES, PID_RATE_GAIN_NAMES
+
+        order = PID_POSITION_GAIN_NAMES if controller == "pid-position" else PID_RATE_GAIN_NAMES
+    order = order or tuple(values)
     gains = {k: float(values[k]) for k in order if k in values}
     gains.update({k: (float(v) if not isinstance(v, bool) else v) for k, v in values.items() if k not in gains})
-    lines = [f"# {controller} gains tuned by PSO (section 2.4); dependent gains derived from section 2.2.\n"]
+    derived = "; dependent gains derived from section 2.2" if controller == "smc" else ""
+    lines = [f"# {controller} gains tuned by PSO (section 2.4){derived}.\n"]
     if breakdown:
         parts = ", ".join(f"{p} {v:.4f}" for p, v in breakdown.get("part_totals", {}).items())
         lines.append(f"# eq. (45) score {breakdown.get('total', float('nan')):.4f} ({parts})\n")
+        for name, b in (breakdown.get("flights") or {}).items():
+            parts = ", ".join(f"{p} {v:.4f}" for p, v in b.get("part_totals", {}).items())
+            lines.append(f"#   {name}: {b.get('total', float('nan')):.4f} ({parts})\n")
     body = yaml.safe_dump({"controller": controller, "source": source, "gains": gains}, sort_keys=False)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")

@@ -22,12 +22,17 @@ from typing import Any, Sequence
 from .rollout import NoiseSpec, PreparedFlight, fly
 from .score import breakdown_to_dict, score_flight, worst_score
 
-__all__ = ["FlightJob", "evaluate_chunk", "make_executor", "SerialExecutor", "LocalExecutor", "DaskExecutor"]
+__all__ = ["FlightJob", "evaluate_chunk", "sum_breakdowns", "make_executor", "SerialExecutor", "LocalExecutor", "DaskExecutor"]
 
 
 @dataclass(frozen=True)
 class FlightJob:
-    """What every flight of a run shares."""
+    """What every flight of a run shares.
+
+    ``prep`` / ``duration`` is the first flight; ``more`` holds further (prep,
+    duration) flights of the same particle. A particle's score is the sum of the
+    eq. (45) scores of all its flights (:func:`sum_breakdowns`).
+    """
 
     controller: str
     prep: PreparedFlight
@@ -35,20 +40,45 @@ class FlightJob:
     noise: NoiseSpec | None = None
     seed: int = 0
     weighting: str = "literal"
+    more: tuple[tuple[PreparedFlight, float], ...] = ()
+
+    @property
+    def flights(self) -> tuple[tuple[PreparedFlight, float], ...]:
+        return ((self.prep, self.duration), *self.more)
+
+
+def _score_one(job: FlightJob, prep: PreparedFlight, duration: float, gk: tuple) -> dict[str, Any]:
+    try:
+        r = fly(prep, job.controller, tuple(gk), job.noise, job.seed)
+        b = score_flight(r.t, r.state, r.setpoint, prep.scenario, r.diverged, duration, job.weighting)
+    except (ArithmeticError, ValueError):
+        b = worst_score()
+    return breakdown_to_dict(b)
+
+
+def sum_breakdowns(parts: Sequence[dict[str, Any]], names: Sequence[str]) -> dict[str, Any]:
+    """The breakdown of a particle that flew several flights: totals and scores summed.
+
+    ``criteria`` (the measured ITAE, Ts, OsUs) cannot be summed; each flight's
+    full breakdown is kept under ``flights`` (flight name -> breakdown).
+    """
+    if len(parts) == 1:
+        return parts[0]
+    first = parts[0]
+    return {
+        "total": float(sum(p["total"] for p in parts)),
+        "part_totals": {k: float(sum(p["part_totals"][k] for p in parts)) for k in first["part_totals"]},
+        "scores": {k: {c: float(sum(p["scores"][k][c] for p in parts)) for c in first["scores"][k]}
+                   for k in first["scores"]},
+        "criteria": first["criteria"],
+        "flights": dict(zip(names, parts)),
+    }
 
 
 def evaluate_chunk(job: FlightJob, gains: Sequence[tuple]) -> list[dict[str, Any]]:
     """Fly and score each packed gain tuple; a failing flight gets the worst score, never an exception."""
-    out = []
-    for gk in gains:
-        try:
-            r = fly(job.prep, job.controller, tuple(gk), job.noise, job.seed)
-            b = score_flight(r.t, r.state, r.setpoint, job.prep.scenario, r.diverged, job.duration,
-                             job.weighting)
-        except (ArithmeticError, ValueError):
-            b = worst_score()
-        out.append(breakdown_to_dict(b))
-    return out
+    names = [p.scenario.name for p, _ in job.flights]
+    return [sum_breakdowns([_score_one(job, p, d, gk) for p, d in job.flights], names) for gk in gains]
 
 
 def _chunks(items: Sequence[Any], n: int) -> list[list[Any]]:
@@ -126,8 +156,9 @@ def warm_up(job: FlightJob, gains: tuple) -> None:
     """Compile the loop for this job's argument types with one control step of ``gains``."""
     from dataclasses import replace
 
-    short = replace(job.prep, n_phys=min(job.prep.n_phys, job.prep.ratio))
-    evaluate_chunk(FlightJob(job.controller, short, 0.0, job.noise, job.seed, job.weighting), [gains])
+    for prep, _ in job.flights:
+        short = replace(prep, n_phys=min(prep.n_phys, prep.ratio))
+        evaluate_chunk(FlightJob(job.controller, short, 0.0, job.noise, job.seed, job.weighting), [gains])
 
 
 class DaskExecutor:

@@ -7,7 +7,9 @@ with r1, r2 ~ U[0, 1] drawn per particle and dimension. Positions are clipped
 to the search-space bounds after each move (the velocity is kept). Choices the
 paper leaves open: the initial swarm is uniform in the bounds, the initial
 velocity uniform in +-10 % of each range; ties keep the earlier best (lowest
-particle index for Gbest).
+particle index for Gbest). A search space may name a ``start`` point (section
+2.4.1: the PID gains "judiciously selected in view of PX4 documentation"):
+particle 0 of the initial swarm then sits there.
 
 Iteration ``k`` (0 = the initial swarm) draws its random numbers from
 ``numpy.random.SeedSequence([seed, k])``, so a run resumed from the
@@ -78,12 +80,19 @@ def _rng(seed: int, iteration: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed), int(iteration)]))
 
 
-def init_swarm(n: int, low: np.ndarray, high: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Initial positions (uniform in the bounds) and velocities (uniform in +-10 % of the range)."""
+def init_swarm(n: int, low: np.ndarray, high: np.ndarray, seed: int, start: np.ndarray | None = None,
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Initial positions (uniform in the bounds) and velocities (uniform in +-10 % of the range).
+
+    ``start`` (optional): particle 0 is placed there (clipped to the bounds); the
+    random draws are the same with or without it.
+    """
     rng = _rng(seed, 0)
     span = high - low
     x = low + rng.random((n, low.size)) * span
     v = (rng.random((n, low.size)) * 2.0 - 1.0) * 0.1 * span
+    if start is not None:
+        x[0] = np.minimum(np.maximum(np.asarray(start, dtype=float), low), high)
     return x, v
 
 

@@ -60,7 +60,9 @@ def write_json_atomic(path: Path, data: Any) -> None:
 def _space_id(space: SearchSpace) -> dict[str, Any]:
     return {"controller": space.controller, "names": list(space.names), "low": space.low.tolist(),
             "high": space.high.tolist(), "fixed": space.fixed, "scenario": space.scenario,
-            "duration": space.duration, "weighting": space.weighting}
+            "duration": space.duration, "weighting": space.weighting,
+            **({"flights": [list(f) for f in space.flights]} if len(space.flights) > 1 else {}),
+            **({"start": space.start.tolist()} if space.start is not None else {})}
 
 
 def _meta(space: SearchSpace, cfg: Config, particles: int, seed: int, params: PsoParams,
@@ -123,10 +125,13 @@ def tune(
     """
     if particles < 1 or iterations < 1:
         raise ValueError("particles and iterations: expected >= 1")
-    scenario = load_scenario(space.scenario)
-    duration = space.duration if space.duration is not None else scenario.duration
-    prep = prepare_flight(scenario, cfg, duration)
-    job = FlightJob(space.controller, prep, duration, noise, seed, space.weighting)
+    preps = []
+    for name, dur in space.flights:
+        scenario = load_scenario(name)
+        dur = dur if dur is not None else scenario.duration
+        preps.append((prepare_flight(scenario, cfg, dur), dur))
+    (prep, duration), more = preps[0], tuple(preps[1:])
+    job = FlightJob(space.controller, prep, duration, noise, seed, space.weighting, more)
     meta = _meta(space, cfg, particles, seed, params, noise, duration)
     ckpt = Path(checkpoint_dir) if checkpoint_dir is not None else None
 
@@ -156,11 +161,11 @@ def tune(
         k = 0 if state is None else state.iteration + 1
         while k < iterations:
             if state is None:
-                x, v = init_swarm(particles, space.low, space.high, seed)
+                x, v = init_swarm(particles, space.low, space.high, seed, space.start)
             else:
                 x, v = move_swarm(state, params, space.low, space.high, seed)
             results = ex.map(packed(x))
-            flights += len(results)
+            flights += len(results) * len(job.flights)
             scores = np.array([r["total"] for r in results])
             prev_gi = None if state is None else state.gbest_index
             prev_best = -math.inf if state is None else state.gbest_score

@@ -51,6 +51,15 @@ class SearchSpace:
     duration: float | None
     path: str
     weighting: str = "literal"
+    #: (scenario, duration or None) of every flight a particle flies; its score is the sum of their
+    #: eq. (45) scores. ``scenario`` / ``duration`` above are the first flight's.
+    flights: tuple[tuple[str, float | None], ...] = ()
+    #: Particle 0 of the initial swarm (free-gain vector), or None: all uniform in the bounds.
+    start: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if not self.flights:
+            object.__setattr__(self, "flights", ((self.scenario, self.duration),))
 
     @property
     def dim(self) -> int:
@@ -85,7 +94,7 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
     data = read_yaml(path)
     if not isinstance(data, dict):
         raise ConfigError(f, "", "a mapping with keys controller, bounds", data)
-    known = ("controller", "scenario", "duration", "score", "fixed", "bounds")
+    known = ("controller", "scenario", "duration", "flights", "score", "fixed", "bounds", "start")
     for k in data:
         if k not in known:
             raise ConfigError(f, str(k), "a known key (one of: " + ", ".join(known) + ")", "unknown key")
@@ -132,18 +141,46 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
             raise ConfigError(f, f"fixed.{name}", "a gain that is neither free nor derived", name)
         fixed[str(name)] = v
 
-    scenario = data.get("scenario", "tuning")
-    if not isinstance(scenario, str):
-        raise ConfigError(f, "scenario", "a scenario name or path", scenario)
-    duration = data.get("duration")
-    if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
-                                 or not duration > 0):
-        raise ConfigError(f, "duration", "a positive number of seconds", duration)
+    def _duration(key: str, duration: Any) -> float | None:
+        if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
+                                     or not np.isfinite(duration) or not duration > 0):
+            raise ConfigError(f, key, "a positive number of seconds", duration)
+        return None if duration is None else float(duration)
+
+    flights: list[tuple[str, float | None]] = []
+    if "flights" in data:
+        if "scenario" in data or "duration" in data:
+            raise ConfigError(f, "flights", "either flights or scenario/duration, not both", "both given")
+        fl = data["flights"]
+        if not isinstance(fl, list) or not fl:
+            raise ConfigError(f, "flights", "a non-empty list of {scenario: NAME, duration: S}", fl)
+        for i, item in enumerate(fl):
+            if not isinstance(item, dict) or not set(item) <= {"scenario", "duration"} \
+                    or not isinstance(item.get("scenario"), str):
+                raise ConfigError(f, f"flights[{i}]", "a mapping {scenario: NAME, duration: S}", item)
+            flights.append((item["scenario"], _duration(f"flights[{i}].duration", item.get("duration"))))
+        scenario, duration = flights[0]
+    else:
+        scenario = data.get("scenario", "tuning")
+        if not isinstance(scenario, str):
+            raise ConfigError(f, "scenario", "a scenario name or path", scenario)
+        duration = _duration("duration", data.get("duration"))
+        flights.append((scenario, duration))
     weighting = data.get("score", "literal")
     if weighting not in ("literal", "normalized"):
         raise ConfigError(f, "score", "literal or normalized (how eq. 45 weights the criteria)", weighting)
+    start = None
+    if data.get("start") is not None:
+        st = data["start"]
+        if not isinstance(st, dict) or set(st) != set(names) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in st.values()):
+            raise ConfigError(f, "start", "a mapping of every free gain (the keys of bounds) to a number", st)
+        start = np.array([float(st[n]) for n in names])
+        for n, v, a, c in zip(names, start, lo, hi):
+            if not a <= v <= c:
+                raise ConfigError(f, f"start.{n}", f"a value inside its bounds [{a:g}, {c:g}]", v)
     space = SearchSpace(controller, tuple(names), np.array(lo), np.array(hi), fixed, scenario,
-                        None if duration is None else float(duration), f, weighting)
+                        duration, f, weighting, tuple(flights), start)
     # the bounds must respect each gain's own limits (e.g. c_x > 0 of section 2.2)
     for name, a, c in zip(names, lo, hi):
         meta = gain_fields[name].metadata
