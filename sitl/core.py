@@ -444,11 +444,9 @@ class VehicleCore:
             env[3:6] = self.force_dist
             env[6:9] = self.torque_dist
             motors = self.motors = np.asarray(self.motors, dtype=float)
-            # the chunk ends at the next event: control step, sensor sample, stream, log sample
+            # the chunk ends at the next event that reads or changes the state: control step,
+            # sensor sample, log sample (streams read only what those set, see below)
             k_end = min(end, (k // ratio + 1) * ratio, self._steps_until(estimator.suite.next_time))
-            nd = self._next_due
-            if nd < (1 << 62):
-                k_end = min(k_end, max(k + 1, -(-nd // dt_us)))
             if self._log is not None:
                 k_end = min(k_end, max(k + 1, -(-self._next_log_us // dt_us)))
             m = k_end - k
@@ -463,6 +461,13 @@ class VehicleCore:
                 for _ in range(m):
                     self.gust = gust_step(self.gust, dt, self.wind_model, self._rng)
             self.state = work.copy()
+            # streams due inside the chunk, at their own step times: their messages are built from
+            # the estimate, the sensor samples and the modes, none of which changes inside a chunk
+            while True:
+                k_due = max(k + 1, -(-self._next_due // dt_us))  # the step after which it goes out
+                if k_due >= k_end:
+                    break
+                self._streams(k_due * dt_us)
             self.k = k_end
             estimator.step(k_end * dt, prev, self.state, motors, (self.wind, self.force_dist, self.torque_dist))
             self._after_step()

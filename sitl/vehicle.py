@@ -25,7 +25,11 @@ Clock modes (``speed``):
   second); if no answer comes within ``lockstep_timeout`` (1 s of wall time), the
   vehicle free-runs in real time until the next setpoint arrives, so a client
   that stops streaming meets the offboard-loss failsafe after COM_OF_LOSS_T
-  of simulation time, as on PX4.
+  of simulation time, as on PX4. In lockstep the messages of a frame go out
+  packed into as few UDP datagrams as fit (:data:`DATAGRAM_MAX` bytes each;
+  every MAVLink parser reads several frames per datagram), where PX4 sends one
+  message per datagram: per-datagram costs (system calls, one event-loop turn
+  per datagram on the receiving side) were most of a lockstep frame's time.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ from px4_smc.link import open_connection, parse_url
 
 from .core import STREAM_RATES_GCS, STREAM_RATES_ONBOARD, VehicleCore
 
-__all__ = ["FakeVehicle", "DEFAULT_URLS"]
+__all__ = ["FakeVehicle", "DEFAULT_URLS", "DATAGRAM_MAX"]
 
 logger = logging.getLogger(__name__)
 
@@ -47,6 +51,51 @@ logger = logging.getLogger(__name__)
 DEFAULT_URLS = ("udpout://127.0.0.1:14540?bind=127.0.0.1:14580", "udpout://127.0.0.1:14550?bind=127.0.0.1:18570")
 
 _SETPOINTS = ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED")
+#: Largest lockstep datagram (bytes): under a 1500-byte Ethernet MTU with IP and UDP headers.
+DATAGRAM_MAX = 1400
+
+
+def _send_packed(conn, msgs) -> None:
+    """Send ``msgs`` on ``conn`` packed into datagrams of at most DATAGRAM_MAX bytes.
+
+    Uses ``conn.send_many`` when the link offers it; otherwise packs with the
+    connection's own codec exactly as :meth:`MavlinkConnection.send` does (sequence
+    numbers, signing timestamp, counters) and writes whole datagrams.
+    """
+    many = getattr(conn, "send_many", None)
+    if many is not None:
+        many(msgs)
+        return
+    transport = getattr(conn, "_transport", None)
+    if conn._signing is not None or transport is None or conn.closed:
+        for m in msgs:
+            conn.send(m)
+        return
+    mav, stats = conn.mav, conn.stats
+    chunk: list[bytes] = []
+    size = 0
+    n = 0
+
+    def flush() -> None:
+        if chunk:
+            data = b"".join(chunk)
+            if transport.write(data):
+                stats.tx += len(chunk)
+                stats.tx_bytes += len(data)
+            else:
+                stats.tx_dropped += len(chunk)
+            chunk.clear()
+
+    for m in msgs:
+        buf = m.pack(mav)
+        mav.seq = (mav.seq + 1) & 0xFF
+        if size + len(buf) > DATAGRAM_MAX:
+            flush()
+            size = 0
+        chunk.append(buf)
+        size += len(buf)
+        n += 1
+    flush()
 #: What changes the vehicle: filtered by ``control_from``.
 _CONTROL = frozenset(("COMMAND_LONG", "COMMAND_INT", "SET_MODE", "PARAM_SET", "NAMED_VALUE_FLOAT", *_SETPOINTS))
 
@@ -188,6 +237,19 @@ class FakeVehicle:
     def _flush(self) -> None:
         core = self.core
         conns = self.conns
+        if self.lockstep and len(core.outbox) > 1:
+            per: dict[str, list] = {name: [] for name in conns}
+            for msg, link in core.outbox:
+                if link is None:
+                    for lst in per.values():
+                        lst.append(msg)
+                elif link in per:
+                    per[link].append(msg)
+            core.outbox.clear()
+            for name, lst in per.items():
+                if lst:
+                    _send_packed(conns[name], lst)
+            return
         for msg, link in core.outbox:
             if link is None:
                 for c in conns.values():
@@ -248,7 +310,8 @@ class FakeVehicle:
             if core.last_sp_time_boot_ms >= self._await_ms:
                 continue
             try:
-                await asyncio.wait_for(self._answer.wait(), self.lockstep_timeout)
+                async with asyncio.timeout(self.lockstep_timeout):  # no task per frame, as wait_for makes
+                    await self._answer.wait()
             except (asyncio.TimeoutError, TimeoutError):
                 self.lockstep_timeouts += 1
                 self._free_run = True

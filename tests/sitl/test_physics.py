@@ -81,3 +81,37 @@ def test_compiled_path_resets_a_non_finite_state_like_the_reference():
         out[physics] = core.state.copy()
         assert np.all(np.isfinite(core.state))
     np.testing.assert_array_equal(out["compiled"], out["reference"])
+
+
+def test_compiled_path_sends_the_reference_telemetry():
+    """Same messages, same order, same fields (streams are sent inside physics chunks)."""
+    out = {}
+    for physics in ("reference", "compiled"):
+        core = VehicleCore(load_config(sets=["simulation.noise=false"]), physics=physics)
+        mav = M.MAVLink(None, srcSystem=255, srcComponent=190)
+        dec = M.MAVLink(None)
+        core.handle(dec.decode(bytearray(mav.command_long_encode(1, 1, 511, 0, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+                                                                   3333, 0, 0, 0, 0, 0).pack(mav))), "onboard")
+        core.handle(dec.decode(bytearray(mav.command_long_encode(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0).pack(mav))))
+        msgs = []
+        for i in range(150):
+            q = [float(c) for c in euler_to_quat(0.02, 0.0, 0.1)]
+            core.handle(dec.decode(bytearray(mav.set_attitude_target_encode(core.time_boot_ms, 1, 1, 7, q, 0, 0, 0,
+                                                                             0.7).pack(mav))), "onboard")
+            if i == 2:
+                core.handle(dec.decode(bytearray(mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+                                                 .pack(mav))), "onboard")
+            core.advance(9)
+            msgs += [(m.get_type(), sorted((k, v) for k, v in m.to_dict().items() if k != "mavpackettype"))
+                     for m, _ in core.outbox]
+            core.outbox.clear()
+        out[physics] = msgs
+    ref, fast = out["reference"], out["compiled"]
+    assert [m[0] for m in fast] == [m[0] for m in ref] and len(ref) > 500
+    for (name, a), (_, b) in zip(fast, ref):
+        for (ka, va), (kb, vb) in zip(a, b):
+            assert ka == kb
+            if isinstance(va, float):
+                assert va == pytest.approx(vb, abs=1e-9, nan_ok=True), (name, ka)
+            else:
+                assert va == vb, (name, ka)
