@@ -29,6 +29,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--estimator", choices=["truth", "ekf"], help="override simulation.estimator")
     p.add_argument("--seed", type=int, help="noise seed (default simulation.seed)")
     p.add_argument("--duration", type=float, help="override the scenario's duration (s)")
+    p.add_argument("--inner", choices=["smc", "px4"],
+                   help="inner (attitude) loop: the controller's own (default), smc (eq. 19-36 with the paper's "
+                        "gains, or the SMC file's own for --controller smc) or px4 (PX4's attitude P + rate PID "
+                        "with PX4's defaults, as the fake vehicle's --inner px4)")
+    p.add_argument("--outer-rate", type=float, metavar="HZ",
+                   help="step the outer (position) law at HZ and hold its output between, as the offboard "
+                        "node does at its telemetry rate (px4-smc fly: 100); default: every control step")
     p.add_argument("--allow-unstable-gains", action="store_true",
                    help="fly SMC gains that break the section 2.2 stability conditions")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -37,15 +44,48 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd)
 
 
+def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg):
+    """``ctl`` (a CascadeController) with its inner loop replaced and/or its outer loop at ``outer_rate`` Hz."""
+    if inner is None and outer_rate is None:
+        return ctl
+    from ..control.base import CascadeController
+
+    if not isinstance(ctl, CascadeController):
+        raise UserError(f"--inner/--outer-rate: {getattr(ctl, 'name', ctl)!r} is not an outer + inner cascade")
+    outer, law = ctl.outer, ctl.inner
+    if inner == "px4":
+        from ..control.px4_attitude import Px4AttitudeLaw
+
+        law = Px4AttitudeLaw()
+    elif inner == "smc" and getattr(ctl, "name", "") != "smc":
+        from ..control.smc import SmcAttitudeLaw
+
+        law = SmcAttitudeLaw(resolve_gains("smc", "paper").gains, cfg.vehicle)
+    if outer_rate is not None:
+        from ..offboard.laws import OuterAtRate
+
+        try:
+            outer = OuterAtRate(outer, outer_rate)
+        except ValueError as exc:
+            raise UserError(f"--outer-rate: {exc}") from None
+    name = getattr(ctl, "name", "")
+    return CascadeController(outer, law, name=name)
+
+
 def run_one(args: argparse.Namespace, cfg, sc, controller: str) -> tuple[dict, SimResult]:
     loaded = resolve_gains(controller, args.gains)
     ctl = make_controller(loaded, cfg, allow_unstable=args.allow_unstable_gains)
+    ctl = with_inner(ctl, getattr(args, "inner", None), getattr(args, "outer_rate", None), cfg)
     res = simulate(sc, ctl, cfg, estimator=args.estimator, seed=args.seed, duration=args.duration)
     scored = score_flight(sc, res.t, res.state[:, 0:3], res.state[:, 8], res.setpoint,
                           controller=controller, seed=res.seed, observers=res.outputs,
                           force_dist=res.force_dist, torque_dist=res.torque_dist, diverged=res.diverged)
     scored["extras"]["estimator"] = res.estimator
     scored["extras"]["gains"] = loaded.source or loaded.path
+    if getattr(args, "inner", None):
+        scored["extras"]["inner"] = args.inner
+    if getattr(args, "outer_rate", None):
+        scored["extras"]["outer_rate_hz"] = args.outer_rate
     return scored, res
 
 

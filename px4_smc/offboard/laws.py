@@ -19,7 +19,8 @@ from ..params import Config, VehicleParams
 from .profile import VehicleProfile, force_to_thrust, smc_gains_for, tau_to_force
 from .supervisor import SafeAttitude, SafetyLimits, supervise_attitude
 
-__all__ = ["ATTITUDE_CONTROLLERS", "NODE_CONTROLLERS", "StepResult", "build_position_law", "control_step"]
+__all__ = ["ATTITUDE_CONTROLLERS", "NODE_CONTROLLERS", "StepResult", "build_position_law", "control_step",
+           "OuterAtRate", "OuterAtRateState"]
 
 #: Controllers whose outer loop runs in the node and streams SET_ATTITUDE_TARGET.
 ATTITUDE_CONTROLLERS = ("smc", "pid-position", "pid-rate")
@@ -125,3 +126,58 @@ def control_step(law, state, est: StateEstimate, sp: Setpoint, dt: float, *, veh
     att = supervise_attitude(phi, theta, psi, u, limits, fallback_yaw=psi_now,
                              fallback_thrust=hover_u if math.isfinite(hover_u) else 0.0)
     return StepResult(att, nstate, outputs, float(target.tau_thrust), float(u))
+
+
+@dataclass(frozen=True)
+class OuterAtRateState:
+    """Internal state of :class:`OuterAtRate`: the law's state, its held output, the clocks (s)."""
+
+    law: Any
+    target: Any = None
+    outputs: Any = None
+    clock: float = 0.0
+    last: float = 0.0
+    next_due: float = 0.0
+
+
+@dataclass(frozen=True)
+class OuterAtRate:
+    """A position law stepped at ``rate_hz`` (the node's telemetry rate), its AttitudeTarget held between.
+
+    For the in-process simulation: inside a :class:`~px4_smc.control.base.CascadeController`
+    stepped at ``simulation.control_rate`` (250 Hz), the outer law runs at the first control
+    step at or after each multiple of ``1 / rate_hz`` of the controller's own clock (the sum
+    of the ``dt`` it is given), with ``dt`` = the time since its previous step, and the inner
+    law runs every step on the held target. That is what the fake vehicle does with the
+    node's setpoints: the node steps the law on each 100 Hz telemetry update and the
+    vehicle's 250 Hz inner loop applies it at its next step. No law is re-stated: ``law``
+    is called as is.
+
+    Parameters
+    ----------
+    law : PositionLaw
+    rate_hz : float
+    """
+
+    law: Any
+    rate_hz: float
+    name: str = ""
+
+    def __post_init__(self):
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise ValueError(f"rate_hz: expected a rate > 0, got {self.rate_hz!r}")
+        if not self.name:
+            object.__setattr__(self, "name", getattr(self.law, "name", ""))
+
+    def initial_state(self) -> OuterAtRateState:
+        return OuterAtRateState(self.law.initial_state())
+
+    def step(self, state: OuterAtRateState, est: StateEstimate, sp: Setpoint, dt: float):
+        period = 1.0 / self.rate_hz
+        clock = state.clock + dt if state.target is not None else 0.0
+        if state.target is not None and clock + 1e-9 < state.next_due:
+            return state.target, replace(state, clock=clock), state.outputs
+        law_dt = clock - state.last if state.target is not None else dt
+        target, inner, outputs = self.law.step(state.law, est, sp, law_dt)
+        next_due = (math.floor(clock / period + 1e-6) + 1) * period
+        return target, OuterAtRateState(inner, target, outputs, clock, clock, next_due), outputs

@@ -29,20 +29,46 @@ def _req(cfg, lockstep=True, duration=DURATION, inner="smc", controller="smc"):
                          seed=0, fake_vehicle=True, lockstep=lockstep, inner=inner)
 
 
+#: Long enough for the yaw step at 40 s to settle (about 4.6 s with PX4's inner loop).
+COMPARE_DURATION = 50.0
+
+
 def test_lockstep_fly_matches_in_process_ekf_within_10pct():
+    """px4-smc fly (fake vehicle --inner px4) against px4-smc simulate --inner px4 --outer-rate 100, ekf, seed 0.
+
+    Both sides are scored on what their controller saw (the node: telemetry; simulate:
+    the EKF estimate). Mp of x, y and z is a fraction of a percent on both sides, so it
+    is compared absolutely (1 point); z does not settle within the run on either side
+    (Table 7's z takes about 60 s), so its Ts is None on both.
+    """
+    from px4_smc.commands.simulate import with_inner
+
     cfg = load_config(sets=["simulation.estimator=ekf"])
-    result, scored = asyncio.run(asyncio.wait_for(run_flight(_req(cfg), cfg), 60))
+    result, scored = asyncio.run(asyncio.wait_for(
+        run_flight(_req(cfg, duration=COMPARE_DURATION, inner="px4"), cfg), 90))
     assert result.completed, result.reason
     assert result.final_mode == "AUTO.LAND" and not result.armed
-    sc = dataclasses.replace(load_scenario("step"), duration=DURATION)
-    ctl = make_controller(load_gains(gain_path("smc", "paper")), cfg)
+    sc = dataclasses.replace(load_scenario("step"), duration=COMPARE_DURATION)
+    ctl = with_inner(make_controller(load_gains(gain_path("smc", "paper")), cfg), "px4", 100.0, cfg)
     res = simulate(sc, ctl, cfg, estimator="ekf", seed=0)
-    ref = score_flight(sc, res.t, res.state[:, 0:3], res.state[:, 8], res.setpoint, controller="smc", seed=0)
-    for ax in ("x", "y"):
+    ref = score_flight(sc, res.t, res.estimate[:, 0:3], res.estimate[:, 8], res.setpoint, controller="smc", seed=0)
+    rows = []
+    for ax in ("x", "y", "z", "yaw"):
         a, b = scored["axes"][ax], ref["axes"][ax]
-        assert a["settling_time_s"] == pytest.approx(b["settling_time_s"], rel=0.10), ax
-        # Mp is a fraction of a percent in both: compare it absolutely (10 % of a 0 % overshoot is 0)
-        assert abs(a["overshoot_pct"] - b["overshoot_pct"]) <= 1.0, ax
+        rows.append(f"{ax:4s} Mp fly {a['overshoot_pct']:6.2f} % sim {b['overshoot_pct']:6.2f} % | "
+                    f"Ts fly {a['settling_time_s']} s sim {b['settling_time_s']} s")
+    print("\n".join(rows))
+    for ax in ("x", "y", "z", "yaw"):
+        a, b = scored["axes"][ax], ref["axes"][ax]
+        if b["settling_time_s"] is None:
+            assert a["settling_time_s"] is None, ax
+        else:
+            assert a["settling_time_s"] == pytest.approx(b["settling_time_s"], rel=0.10), ax
+        if ax == "yaw":  # PX4's default yaw gains overshoot about 21 % on this airframe
+            assert b["overshoot_pct"] > 5.0
+            assert a["overshoot_pct"] == pytest.approx(b["overshoot_pct"], rel=0.10), ax
+        else:
+            assert abs(a["overshoot_pct"] - b["overshoot_pct"]) <= 1.0, ax
 
 
 def test_realtime_fake_vehicle_short_flight():
