@@ -120,10 +120,11 @@ def node_log(tmp_path_factory) -> Path:
 def test_mutated_node_log_through_rerun(node_log, tmp_path, capsys):
     raw = node_log.read_bytes()
     path = tmp_path / "node_mutant.ulg"
-    for what, data, must_be_partial in mutants(raw, 3, 30, 30, 10):
+    for i, (what, data, must_be_partial) in enumerate(mutants(raw, 3, 30, 30, 10)):
         path.write_bytes(data)
+        figures = ["--out", str(tmp_path / "out")] if i % 25 == 20 else []  # a few with the figures too
         try:
-            rc = main(["replay", str(path), "--rerun", "--json"])
+            rc = main(["replay", str(path), "--rerun", "--json", *figures])
         except BaseException as exc:  # pragma: no cover
             pytest.fail(f"{what}: main raised {type(exc).__name__}: {exc}")
         cap = capsys.readouterr()
