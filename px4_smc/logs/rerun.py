@@ -343,8 +343,8 @@ def setup_for_gains(controller: str, loaded_gains, cfg, profile, *, limits=None,
         cfg = replace(cfg, home=replace(cfg.home, gravity=g))
     law = build_position_law(controller, loaded_gains, cfg, profile, allow_unstable=allow_unstable)
     ft = profile.full_thrust(g) if full_thrust is None else float(full_thrust)
-    return RerunSetup(controller, law, profile, ft, g, limits or SafetyLimits(),
-                      loaded_gains.source or loaded_gains.path)
+    src = str(loaded_gains.path) + (f" ({loaded_gains.source})" if loaded_gains.source else "")
+    return RerunSetup(controller, law, profile, ft, g, limits or SafetyLimits(), src)
 
 
 # --------------------------------------------------------------------------- the re-run
