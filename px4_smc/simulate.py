@@ -15,7 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .estimate import StateEstimate, estimate_from_state
-from .model.dynamics import initial_state, rk4_step
+from .model.dynamics import _env, initial_state, pack_vehicle, rk4_step
 from .model.ground import apply_ground
 from .model.mixer import motors_from_virtual
 from .model.wind import WindModel, gust_step
@@ -86,6 +86,7 @@ def simulate(
     seed: int | None = None,
     duration: float | None = None,
     estimation_factory: Callable[..., Any] | None = None,
+    compiled_plant: bool | None = None,
 ) -> SimResult:
     """Fly one scenario in-process.
 
@@ -104,6 +105,12 @@ def simulate(
         Overrides ``cfg.simulation.seed`` (sensor noise, gusts).
     duration : float, optional
         Overrides the scenario's duration (s).
+    compiled_plant : bool, optional
+        Step the plant with the numba-compiled :func:`px4_smc.model.dynamics._rk4_kernel`
+        (the very function :func:`~px4_smc.model.dynamics.rk4_step` runs, bit for bit the
+        same numbers, about a quarter of the loop's time saved). None (default): when numba
+        is available (see :func:`px4_smc.tuning.rollout.numba_available`); False: plain Python,
+        the readable reference the fast-rollout tests compare with.
 
     Returns
     -------
@@ -145,6 +152,9 @@ def simulate(
     W = np.empty((n_ctrl, 3))
     outputs: dict[str, np.ndarray] = {}
 
+    plant = _plant_step(vehicle, g, compiled_plant)
+    has_gust = wind_model.has_gust  # loop invariants, hoisted
+    disturbed = not scenario.disturbances.force.is_zero or not scenario.disturbances.torque.is_zero
     cstate = controller.initial_state()
     motors = np.zeros(4)
     fd = td = wind = np.zeros(3)
@@ -152,13 +162,12 @@ def simulate(
     diverged = False
     for k in range(n_phys):
         t = k * dt
-        disturbed = not scenario.disturbances.force.is_zero or not scenario.disturbances.torque.is_zero
         if k % ratio == 0:
             est = estimate_from_state(t, state) if chain is None else chain.estimate(t)
             sp = reference(scenario, t)
             cmd, cstate = controller.step(cstate, est, sp, dt_ctrl)
             motors = motors_from_virtual(cmd.tau, vehicle)
-            wind = wind_model.at(t, gust if wind_model.has_gust else None)
+            wind = wind_model.at(t, gust if has_gust else None)
             if disturbed:
                 fd = scenario.disturbances.force.at(t)
                 td = scenario.disturbances.torque.at(t)
@@ -176,17 +185,17 @@ def simulate(
                 arr[j] = val
             j += 1
         else:
-            wind = wind_model.at(t, gust if wind_model.has_gust else None)
+            wind = wind_model.at(t, gust if has_gust else None)
             if disturbed:
                 fd = scenario.disturbances.force.at(t)
                 td = scenario.disturbances.torque.at(t)
         state_prev = state
-        state = apply_ground(rk4_step(state, motors, dt, vehicle, g, wind, fd, td))
-        if wind_model.has_gust:
+        state = apply_ground(plant(state, motors, dt, wind, fd, td))
+        if has_gust:
             gust = gust_step(gust, dt, wind_model, rng)
         if chain is not None:
             chain.step(t + dt, state_prev, state, motors, (wind, fd, td))
-        if not (np.all(np.isfinite(state)) and abs(state[0]) + abs(state[1]) + abs(state[2]) < DIVERGENCE_LIMIT):
+        if not (np.isfinite(state).all() and abs(state[0]) + abs(state[1]) + abs(state[2]) < DIVERGENCE_LIMIT):
             diverged = True
             break
 
@@ -200,6 +209,40 @@ def simulate(
         outputs={k: cut(v) for k, v in outputs.items()},
         force_dist=cut(FD), torque_dist=cut(TD), wind=cut(W), diverged=diverged,
     )
+
+
+_COMPILED_RK4: list[Callable[..., Any]] = []
+
+
+def _plant_step(vehicle: Any, g: float, compiled: bool | None) -> Callable[..., np.ndarray]:
+    """``step(state, motors, dt, wind, fd, td) -> next state``: :func:`rk4_step`, or the same kernel compiled."""
+    if compiled is not False:
+        from .tuning.rollout import numba_available
+
+        if numba_available():
+            if not _COMPILED_RK4:
+                import numba
+
+                from .model.dynamics import _rk4_kernel  # registered jit-able by px4_smc.tuning.rollout
+
+                _COMPILED_RK4.append(numba.njit(nogil=True)(lambda s, m, h, vp, env: _rk4_kernel(s, m, h, vp, env)))
+            kernel = _COMPILED_RK4[0]
+            vp = pack_vehicle(vehicle, g)
+
+            def step(state, motors, dt, wind, fd, td):
+                # float64 arrays in, as rk4_step's float() lists hold the same values
+                s = np.ascontiguousarray(state, dtype=np.float64)
+                v = np.ascontiguousarray(motors, dtype=np.float64)
+                return np.array(kernel(s, v, float(dt), vp, _env(wind, fd, td)))
+
+            return step
+        if compiled:
+            raise ValueError("compiled_plant: numba is not available")
+
+    def step_py(state, motors, dt, wind, fd, td):
+        return rk4_step(state, motors, dt, vehicle, g, wind, fd, td)
+
+    return step_py
 
 
 def finite_or(x: float, default: float) -> float:

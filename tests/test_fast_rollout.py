@@ -23,7 +23,8 @@ def paper_gains():
 def test_fast_rollout_matches_reference_loop(cfg, paper_gains, scenario, duration):
     """Same trajectory and controls within 1e-9 for a noise-free flight (force_x: the disturbance at 20 s)."""
     sc = load_scenario(scenario)
-    ref = simulate(sc, smc_controller(paper_gains, cfg.vehicle, cfg.home.gravity), cfg, duration=duration)
+    ref = simulate(sc, smc_controller(paper_gains, cfg.vehicle, cfg.home.gravity), cfg, duration=duration,
+                   compiled_plant=False)  # the readable reference, plant in plain Python
     fast = R.fly(R.prepare_flight(sc, cfg, duration), "smc", paper_gains)
     assert fast.state.shape == ref.state.shape and not fast.diverged
     assert np.max(np.abs(fast.state - ref.state)) < 1e-9
@@ -42,7 +43,8 @@ def test_fast_pid_rollout_matches_reference_loop(cfg, controller, scenario, dura
 
     loaded = load_gains(gain_path(controller, "paper"), controller)
     sc = load_scenario(scenario)
-    ref = simulate(sc, make_controller(loaded, cfg), cfg, estimator="truth", duration=duration)
+    ref = simulate(sc, make_controller(loaded, cfg), cfg, estimator="truth", duration=duration,
+                   compiled_plant=False)
     fast = R.fly(R.prepare_flight(sc, cfg, duration), controller, loaded.gains)
     assert fast.state.shape == ref.state.shape and not fast.diverged
     assert np.max(np.abs(fast.state - ref.state)) < 1e-9
@@ -114,3 +116,15 @@ def test_unknown_controller_is_a_clear_error(cfg):
     prep = R.prepare_flight(load_scenario("tuning"), cfg, 0.1)
     with pytest.raises(ValueError, match="no scalar kernel"):
         R.fly(prep, "nope", ())
+
+
+@pytest.mark.skipif(not R.numba_available(), reason="numba not installed")
+def test_compiled_plant_in_the_reference_loop_is_bit_identical(cfg, paper_gains):
+    """simulate() may step the plant with the compiled rk4 kernel (reproduce's speed): the same numbers, exactly,
+    through the estimator too."""
+    sc = load_scenario("step")  # the climb from 5 s
+    ctl = smc_controller(paper_gains, cfg.vehicle, cfg.home.gravity)
+    a = simulate(sc, ctl, cfg, estimator="ekf", duration=8.0, compiled_plant=False)
+    b = simulate(sc, ctl, cfg, estimator="ekf", duration=8.0, compiled_plant=True)
+    for k in ("state", "estimate", "tau", "target"):
+        assert np.array_equal(getattr(a, k), getattr(b, k)), k
