@@ -2,8 +2,14 @@
 
 Writes ``report.md`` with our Table 10 beside the paper's (values and
 ratios), the paper's claims of section 3 each marked holds / does not hold
-with our numbers, the largest steady wind each controller holds, and PNG
-figures of every flight.
+with our numbers, the largest steady wind each controller holds, and one PNG
+figure per scenario and gain set with the three controllers overlaid.
+
+Layout, so that the report can be committed as it is written:
+``reproduce(out="docs/results")`` writes the figures and ``results.json`` into
+``docs/results/``, ``docs/results/report.md`` (figure links relative to that
+folder) and ``docs/results.md`` beside the folder (the same report, links
+``results/<figure>.png``).
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ import json
 import math
 import os
 import sys
+import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -149,8 +156,18 @@ def _gains_file(controller: str, which: str) -> Path | None:
     return p if p.exists() else None
 
 
+#: Figures sample the 250 Hz record every this many control steps (50 Hz: the same curves, smaller PNGs).
+PLOT_EVERY = 5
+
+
+def figure_name(scenario: str, gains: str) -> str:
+    """The PNG of one scenario and gain set (every controller in it)."""
+    return f"{scenario}_{gains}.png"
+
+
 def run_job(job: Job) -> dict[str, Any]:
-    """Fly one job; returns its scored JSON (with the figure's file name)."""
+    """Fly one job; returns its scored JSON (with its figure's file name) and, under ``_series``,
+    the time series the figure needs, sampled every :data:`PLOT_EVERY` control steps."""
     cfg = load_config()
     path = _gains_file(job.controller, job.gains)
     if path is None:
@@ -164,12 +181,108 @@ def run_job(job: Job) -> dict[str, Any]:
                           torque_dist=res.torque_dist, diverged=res.diverged)
     scored["gains"] = job.gains
     scored["estimator"] = job.estimator
-    from .plots import plot_flight
-
-    fig = f"{job.scenario}_{job.controller}_{job.gains}.png"
-    plot_flight(res, Path(job.out) / fig)
-    scored["figure"] = fig
+    scored["figure"] = figure_name(job.scenario, job.gains)
+    k = slice(None, None, PLOT_EVERY)
+    scored["_series"] = {
+        "t": res.t[k], "state": res.state[k], "setpoint": res.setpoint[k], "tau": res.tau[k],
+        "target": res.target[k], "force_dist": res.force_dist[k], "torque_dist": res.torque_dist[k],
+        "wind": res.wind[k], "yaw_deg": np.degrees(np.unwrap(res.state[:, 8]))[k],
+        "outputs": {n: v[k] for n, v in res.outputs.items() if n in ("d_x", "d_y", "d_z", "d_p", "d_q", "d_r")},
+    }
     return scored
+
+
+def _run_max_wind(controller: str) -> tuple[str, float | None]:
+    cfg = load_config()
+    path = _gains_file(controller, "tuned") or _gains_file(controller, "paper")
+    if path is None:
+        return controller, None
+    return controller, max_wind(make_controller(load_gains(path, controller), cfg), cfg)
+
+
+_COLORS = {"smc": "tab:blue", "pid-position": "tab:orange", "pid-rate": "tab:green"}
+
+
+def plot_scenario(flights: list[dict[str, Any]], path: Path, title: str) -> None:
+    """One scenario, one gain set, every controller: x, y, altitude and yaw against the reference,
+    roll and pitch, and a scenario-specific panel in the spirit of Figures 13-22 (step: tau_Y
+    against its +-0.1 range; ramps: error histograms; flower: top view; disturbances and
+    crosswind: the SMC's DOB estimates against the true disturbance)."""
+    from .plots import _plt, save_figure
+
+    plt = _plt()
+    fig, axs = plt.subplots(3, 2, figsize=(9, 7))
+    sc = flights[0]["scenario"]
+    ref = flights[0]["_series"]
+    axs[0, 0].plot(ref["t"], ref["setpoint"][:, 0], "k--", lw=0.9, label="reference")
+    axs[0, 1].plot(ref["t"], ref["setpoint"][:, 1], "k--", lw=0.9)
+    axs[1, 0].plot(ref["t"], -ref["setpoint"][:, 2], "k--", lw=0.9)
+    axs[1, 1].plot(ref["t"], np.degrees(ref["setpoint"][:, 3]), "k--", lw=0.9)
+    for f in flights:
+        d, c, col = f["_series"], f["controller"], _COLORS.get(f["controller"])
+        axs[0, 0].plot(d["t"], d["state"][:, 0], color=col, lw=1, label=c)
+        axs[0, 1].plot(d["t"], d["state"][:, 1], color=col, lw=1)
+        axs[1, 0].plot(d["t"], -d["state"][:, 2], color=col, lw=1)
+        axs[1, 1].plot(d["t"], d["yaw_deg"], color=col, lw=1)
+        axs[2, 0].plot(d["t"], np.degrees(d["state"][:, 6]), color=col, lw=0.8)
+        axs[2, 0].plot(d["t"], np.degrees(d["state"][:, 7]), color=col, lw=0.8, ls=":")
+    for ax, lab in ((axs[0, 0], "x (m)"), (axs[0, 1], "y (m)"), (axs[1, 0], "altitude (m)"),
+                    (axs[1, 1], "yaw (deg)"), (axs[2, 0], "roll (-), pitch (:) (deg)")):
+        ax.set_ylabel(lab)
+        ax.set_xlabel("time (s)")
+    axs[0, 0].legend(loc="best", fontsize=7)
+    ax = axs[2, 1]
+    if sc == "flower":
+        ax.plot(ref["setpoint"][:, 1], ref["setpoint"][:, 0], "k--", lw=0.9)
+        for f in flights:
+            d = f["_series"]
+            ax.plot(d["state"][:, 1], d["state"][:, 0], color=_COLORS.get(f["controller"]), lw=1)
+        ax.set_xlabel("y / east (m)")
+        ax.set_ylabel("x / north (m)")
+        ax.set_aspect("equal", "datalim")
+    elif sc.startswith("ramp_"):
+        axis = sc.split("_", 1)[1]
+        i = {"x": 0, "y": 1, "z": 2, "yaw": 3}[axis]
+        for f in flights:
+            d = f["_series"]
+            y = d["yaw_deg"] if axis == "yaw" else d["state"][:, i]
+            r = np.degrees(d["setpoint"][:, 3]) if axis == "yaw" else d["setpoint"][:, i]
+            moving = np.abs(np.gradient(r, d["t"])) > 1e-6
+            if np.any(moving):
+                ax.hist(y[moving] - r[moving], bins=40, histtype="step", color=_COLORS.get(f["controller"]))
+        ax.set_xlabel(f"{axis} tracking error while the ramp moves ({'deg' if axis == 'yaw' else 'm'})")
+        ax.set_ylabel("samples")
+    elif sc == "step":
+        for f in flights:
+            d = f["_series"]
+            ax.plot(d["t"], d["tau"][:, 3], color=_COLORS.get(f["controller"]), lw=0.8)
+        ax.axhline(0.1, color="k", lw=0.6, ls="--")
+        ax.axhline(-0.1, color="k", lw=0.6, ls="--")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("tau_Y applied (range +-0.1)")
+    else:
+        d = next((f["_series"] for f in flights if f["_series"]["outputs"]), None)
+        if d is not None:
+            for name, truth, i in (("d_x", "force_dist", 0), ("d_y", "force_dist", 1), ("d_z", "force_dist", 2),
+                                   ("d_p", "torque_dist", 0), ("d_q", "torque_dist", 1),
+                                   ("d_r", "torque_dist", 2)):
+                tr = d[truth][:, i]
+                if name in d["outputs"] and (np.any(tr) or (sc == "crosswind" and name in ("d_x", "d_y"))):
+                    line, = ax.plot(d["t"], d["outputs"][name], lw=1, label=f"SMC DOB {name}")
+                    if np.any(tr):
+                        ax.plot(d["t"], tr, "--", color=line.get_color(), lw=1, label="true")
+            if sc == "crosswind":
+                ax2 = ax.twinx()
+                ax2.plot(d["t"], np.hypot(d["wind"][:, 0], d["wind"][:, 1]), "k:", lw=0.8)
+                ax2.set_ylabel("wind speed (m/s, dotted)")
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="best", fontsize=7)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("disturbance estimate (m/s^2, rad/s^2)")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_figure(fig, path)
 
 
 def _progress(done: int, total: int, label: str) -> None:
@@ -195,31 +308,45 @@ def reproduce(out: str | os.PathLike[str], *, estimator: str = "ekf", seed: int 
     quick : bool
         A short version for CI: the step scenario only, paper and tuned gains.
     """
+    t0 = time.perf_counter()
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     if quick:
         scenarios = ("step",)
     jobs = [Job(s, c, g, estimator, seed, str(outdir)) for s in scenarios for c in CONTROLLERS
             for g in ("tuned", "paper")]
-    results: list[dict[str, Any]] = []
     workers = workers or min(len(jobs), os.cpu_count() or 1)
+    winds: dict[str, float] = {}
     with ProcessPoolExecutor(max_workers=workers) as pool:
+        # the max-wind bisections are the longest tasks: start them first so they overlap the flights
+        wind_futs = [] if quick else [pool.submit(_run_max_wind, c) for c in CONTROLLERS]
+        results: list[dict[str, Any]] = []
         for i, r in enumerate(pool.map(run_job, jobs), 1):
             results.append(r)
             _progress(i, len(jobs), f"{r['scenario']} {r['controller']} {r.get('gains')}")
+        for fut in wind_futs:
+            c, w = fut.result()
+            if w is not None:
+                winds[c] = w
+        # one figure per scenario and gain set, the controllers overlaid, drawn in the workers too
+        groups = {}
+        for r in results:
+            if not r.get("missing"):
+                groups.setdefault((r["scenario"], r["gains"]), []).append(r)
+        figs = [pool.submit(plot_scenario, fl, outdir / figure_name(s, g),
+                            f"{s}: {', '.join(f['controller'] for f in fl)}, {g} gains ({estimator})")
+                for (s, g), fl in groups.items()]
+        for f in figs:
+            f.result()
+    for r in results:
+        r.pop("_series", None)
     cfg = load_config()
     t_min = min_time_climb(cfg)
-    winds: dict[str, float] = {}
-    if not quick:
-        for c in CONTROLLERS:
-            path = _gains_file(c, "tuned") or _gains_file(c, "paper")
-            if path is None:
-                continue
-            winds[c] = max_wind(make_controller(load_gains(path, c), cfg), cfg)
     summary = {"estimator": estimator, "seed": seed, "min_time_climb_20m_s": t_min, "max_wind_m_s": winds,
-               "results": results}
+               "wall_s": round(time.perf_counter() - t0, 1), "workers": workers, "results": results}
     atomic_write_text(outdir / "results.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
     atomic_write_text(outdir / "report.md", render_report(summary))
+    atomic_write_text(outdir.parent / f"{outdir.name}.md", render_report(summary, figure_prefix=f"{outdir.name}/"))
     return summary
 
 
@@ -241,8 +368,8 @@ def _find(results: list[dict], scenario: str, controller: str, gains: str) -> di
     return None
 
 
-def render_report(summary: dict[str, Any]) -> str:
-    """report.md from the summary of :func:`reproduce`."""
+def render_report(summary: dict[str, Any], figure_prefix: str = "") -> str:
+    """report.md from the summary of :func:`reproduce`; figure links are ``figure_prefix + name``."""
     res = summary["results"]
     L: list[str] = []
     L.append("# Reproduction of the paper's section 3\n")
@@ -290,7 +417,7 @@ def render_report(summary: dict[str, Any]) -> str:
         if r.get("missing"):
             continue
         L.append(f"| {r['scenario']} | {r['controller']} | {r['gains']} | {_key_numbers(r)} | "
-                 f"[png]({r['figure']}) |")
+                 f"[png]({figure_prefix}{r['figure']}) |")
     L.append("")
     return "\n".join(L)
 

@@ -32,6 +32,20 @@ def test_quick_reproduce_writes_report_with_table10_beside_ours(quick):
     assert 3.6 < smc["axes"]["x"]["settling_time_s"] < 4.6
     assert f"({smc['axes']['x']['settling_time_s'] / 2.224:.2f}x)" in text
     for r in flown:
-        assert (out / r["figure"]).stat().st_size > 10_000
+        assert 10_000 < (out / r["figure"]).stat().st_size < 400_000  # one modest PNG per scenario and gains
+    assert {r["figure"] for r in flown} == {"step_tuned.png", "step_paper.png"}
     json.loads((out / "results.json").read_text())
     assert "## The paper's claims" in text and ("holds" in text)
+
+
+def test_report_beside_its_folder_links_the_figures_inside_it(quick):
+    """reproduce --out docs/results writes docs/results.md whose links resolve to docs/results/*.png."""
+    import re
+
+    out, summary = quick
+    beside = out.parent / f"{out.name}.md"
+    links = re.findall(r"\]\(([^)]+\.png)\)", beside.read_text())
+    assert links and all(link.startswith(f"{out.name}/") for link in links)
+    assert all((out.parent / link).is_file() for link in links)
+    assert beside.read_text() == (out / "report.md").read_text().replace("](step_", f"]({out.name}/step_")
+    assert "_series" not in json.dumps(summary)
