@@ -58,6 +58,8 @@ __all__ = [
 NODE_CHANNELS = (("roll_d", "rad"), ("pitch_d", "rad"), ("yaw_d", "rad"), ("thrust", "-"),
                  ("tau_thrust", "-"), ("thrust_raw", "-"), ("q_d[0]", "-"), ("q_d[1]", "-"), ("q_d[2]", "-"),
                  ("q_d[3]", "-"))
+#: The law's logged signals compared at float32 (offboard_controller): surfaces and force observers.
+OBSERVER_KEYS = ("s_x", "s_y", "s_z", "d_x", "d_y", "d_z")
 #: PX4 log channels compared (vehicle_attitude_setpoint).
 PX4_CHANNELS = (("roll_d", "rad"), ("pitch_d", "rad"), ("yaw_d", "rad"), ("thrust", "-"))
 
@@ -96,6 +98,10 @@ class RerunInputs:
         Where the inputs came from.
     exact : bool
         True when the inputs are the node's own doubles (a bit-exact re-run is expected).
+    observers : ndarray, shape (N, 6), or None
+        The node's logged law signals ``s_x, s_y, s_z`` (sliding surfaces) and
+        ``d_x, d_y, d_z`` (force observers, m/s^2), ``offboard_controller``
+        (float32 in the log); None for other logs.
     """
 
     t: np.ndarray
@@ -107,6 +113,7 @@ class RerunInputs:
     channels: tuple[tuple[str, str], ...]
     source: str
     exact: bool
+    observers: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -165,13 +172,20 @@ class ChannelDiff:
 
 @dataclass(frozen=True, eq=False)
 class RerunResult:
-    """A re-run: the inputs, what the law commands now, the differences."""
+    """A re-run: the inputs, what the law commands now, the differences.
+
+    ``observer_diffs`` compares the law's surfaces and observers (``OBSERVER_KEYS``)
+    rounded to float32 with the node's float32 ``offboard_controller`` (empty for
+    other logs); they are diagnostics and do not enter :attr:`bit_exact`.
+    """
 
     inputs: RerunInputs
     rerun: np.ndarray
     diffs: tuple[ChannelDiff, ...]
     refused: int
     setup: RerunSetup
+    observers: np.ndarray | None = None
+    observer_diffs: tuple[ChannelDiff, ...] = ()
 
     @property
     def bit_exact(self) -> bool:
@@ -224,8 +238,12 @@ def rerun_inputs(flight: Flight, t_from: float | None = None, t_to: float | None
             if key not in q:
                 raise RerunError(f"offboard_law_io: field {key} missing")
             logged.append(np.asarray(q[key], dtype=np.float64))
+        ctl = flight.extra.get(("offboard_controller", 0))
+        obs = None
+        if ctl is not None and len(ctl.t) == len(t) and all(k in ctl.fields for k in OBSERVER_KEYS):
+            obs = np.column_stack([np.asarray(ctl.fields[k], dtype=np.float64) for k in OBSERVER_KEYS])
         inputs = RerunInputs(t, t_base, dt, est, sp, np.column_stack(logged), NODE_CHANNELS,
-                             "offboard_law_io (the node's own inputs, double)", True)
+                             "offboard_law_io (the node's own inputs, double)", True, obs)
     else:
         if any(k[0] == "offboard_estimate" for k in flight.extra):
             raise RerunError("this node log has no offboard_law_io (written by an older node or in "
@@ -267,7 +285,8 @@ def rerun_inputs(flight: Flight, t_from: float | None = None, t_to: float | None
     sel = (inputs.t_base >= lo) & (inputs.t_base <= hi)
     if not sel.all():
         inputs = replace(inputs, t=inputs.t[sel], t_base=inputs.t_base[sel], dt=inputs.dt[sel], est=inputs.est[sel],
-                         sp=inputs.sp[sel], logged=inputs.logged[sel])
+                         sp=inputs.sp[sel], logged=inputs.logged[sel],
+                         observers=None if inputs.observers is None else inputs.observers[sel])
     if len(inputs.t) == 0:
         raise RerunError("no control step to re-run in the log (or in --from/--to)")
     return inputs
@@ -381,6 +400,7 @@ def rerun(inputs: RerunInputs, setup: RerunSetup) -> RerunResult:
     out = np.full((n, len(inputs.channels)), np.nan)
     refused = 0
     node = len(inputs.channels) == len(NODE_CHANNELS)
+    obs = np.full((n, len(OBSERVER_KEYS)), np.nan)
     for i in range(n):
         e, s = inputs.est[i], inputs.sp[i]
         est = StateEstimate(t=float(inputs.t[i]), position=np.array(e[0:3]), velocity=np.array(e[3:6]),
@@ -398,7 +418,14 @@ def rerun(inputs: RerunInputs, setup: RerunSetup) -> RerunResult:
         if node:
             row += [res.tau_thrust, res.thrust_raw, *att.q]
         out[i] = row
-    return RerunResult(inputs, out, _diffs(inputs, out), refused, setup)
+        obs[i] = [float(res.outputs.get(k, math.nan)) for k in OBSERVER_KEYS]
+    odiffs: tuple[ChannelDiff, ...] = ()
+    if inputs.observers is not None:
+        with np.errstate(over="ignore", invalid="ignore"):
+            obs32 = obs.astype(np.float32).astype(np.float64)  # the node logs them as float32
+        odiffs = _diffs(replace(inputs, logged=inputs.observers,
+                                channels=tuple((k, "m/s^2" if k[0] == "d" else "-") for k in OBSERVER_KEYS)), obs32)
+    return RerunResult(inputs, out, _diffs(inputs, out), refused, setup, obs, odiffs)
 
 
 def _diffs(inputs: RerunInputs, out: np.ndarray) -> tuple[ChannelDiff, ...]:
@@ -443,6 +470,9 @@ def rerun_report(result: RerunResult) -> dict:
         "t_first_s": float(inp.t_base[0]) if n else None,
         "t_last_s": float(inp.t_base[-1]) if n else None,
         "channels": chans,
+        "observers_float32": {d.name: {"unit": d.unit, "rms": metrics.json_value(d.rms),
+                                       "max_abs": metrics.json_value(d.max_abs),
+                                       "identical_steps": d.identical} for d in result.observer_diffs},
     }
 
 
@@ -457,6 +487,12 @@ def format_rerun(report: dict) -> str:
             return "-" if v is None else f"{v:.4g}"
         lines.append("  " + name.ljust(12) + c["unit"].ljust(6) + f(c["rms"]).ljust(14) + f(c["max_abs"]).ljust(14)
                      + f(c["t_max_s"]).ljust(12) + f"{c['identical_steps']}/{report['steps']}")
+    obs = report.get("observers_float32") or {}
+    if obs:
+        same = all(c["identical_steps"] == report["steps"] for c in obs.values())
+        worst = max((c["max_abs"] or 0.0) for c in obs.values())
+        lines.append("  surfaces and observers (s_x..s_z, d_x..d_z, as logged in float32): "
+                     + ("identical" if same else f"differ, max |diff| {worst:.4g}"))
     lines.append("  bit for bit identical to the log" if report["bit_exact"]
                  else "  differs from the log (see max_abs)")
     return "\n".join(lines)

@@ -61,6 +61,9 @@ def test_rerun_with_the_logged_law_is_bit_exact(flown, capsys):
         assert ch["identical_steps"] == 700, name
         assert ch["max_abs"] == 0.0, name
     assert rr["refused_steps"] == 1  # the first step (dt = 0) is refused by the node and by the re-run
+    # the observers and surfaces, logged in float32, match the re-run rounded to float32
+    assert {k: v["identical_steps"] for k, v in rr["observers_float32"].items()} == dict.fromkeys(
+        ("s_x", "s_y", "s_z", "d_x", "d_y", "d_z"), 700)
 
 
 def test_rerun_with_the_same_gain_file_is_bit_exact(flown, capsys):
@@ -86,6 +89,7 @@ def test_a_changed_gain_shows_up_as_a_diff(flown, tmp_path, capsys):
     thrust = rr["channels"]["tau_thrust"]
     assert thrust["max_abs"] > 1e-3 and thrust["t_max_s"] >= 5.0  # after the z step at 5 s
     assert rr["channels"]["roll_d"]["max_abs"] == 0.0  # x/y hold at 0: no roll command either way
+    assert rr["observers_float32"]["d_z"]["max_abs"] > 1e-3  # the z observer sees the other thrust
     assert (tmp_path / "step_smc_node_rerun.png").stat().st_size > 10_000
 
 
