@@ -156,6 +156,9 @@ def _gains_file(controller: str, which: str) -> Path | None:
     return p if p.exists() else None
 
 
+#: Section 2.1's range of tau_Y (+-).
+TAU_Y_RANGE = 0.1
+
 #: Figures sample the 250 Hz record every this many control steps (50 Hz: the same curves, smaller PNGs).
 PLOT_EVERY = 5
 
@@ -182,6 +185,10 @@ def run_job(job: Job) -> dict[str, Any]:
     scored["gains"] = job.gains
     scored["estimator"] = job.estimator
     scored["figure"] = figure_name(job.scenario, job.gains)
+    tau_y = np.abs(res.tau[:, 3])
+    scored["extras"]["tau_y_max_abs"] = float(np.max(tau_y)) if tau_y.size else None
+    scored["extras"]["tau_y_saturated_pct"] = float(100.0 * np.mean(tau_y >= TAU_Y_RANGE - 1e-12)) \
+        if tau_y.size else None
     k = slice(None, None, PLOT_EVERY)
     scored["_series"] = {
         "t": res.t[k], "state": res.state[k], "setpoint": res.setpoint[k], "tau": res.tau[k],
@@ -404,6 +411,7 @@ def render_report(summary: dict[str, Any], figure_prefix: str = "") -> str:
                     cells.append(_fmt(v) + ratio)
                 L.append(f"| {c} | ours, {g} | " + " | ".join(cells) + " |")
         L.append("")
+    L.extend(_targets_section(summary))
     L.append("## The paper's claims\n")
     L.append("| claim (section) | ours | verdict |")
     L.append("|---|---|---|")
@@ -420,6 +428,70 @@ def render_report(summary: dict[str, Any], figure_prefix: str = "") -> str:
                  f"[png]({figure_prefix}{r['figure']}) |")
     L.append("")
     return "\n".join(L)
+
+
+def _targets_section(summary: dict) -> list[str]:
+    """The project's targets for the tuned SMC (issue 4), each met or not, with the reason where known."""
+    res = summary["results"]
+    smc = _find(res, "step", "smc", "tuned")
+    if smc is None:
+        return []
+    t_min = summary["min_time_climb_20m_s"]
+    pids = [r for c in ("pid-position", "pid-rate") for r in [_find(res, "step", c, "tuned")] if r]
+    inf = math.inf
+
+    def val(r: dict | None, ax: str, key: str) -> float:
+        v = None if r is None else r["axes"].get(ax, {}).get(key)
+        return inf if v is None else float(v)
+
+    why_xy = ("eq. (45) weights OsUs_xy with sigma 15 %, so the PSO trades overshoot for ITAE and Ts "
+              "(docs/paper-deviations.md, PSO tuning)")
+    rows: list[tuple[str, str, bool, str]] = []
+    for ax in ("x", "y"):
+        mp, ts = val(smc, ax, "overshoot_pct"), val(smc, ax, "settling_time_s")
+        rows.append((f"{ax}: Mp <= 4.5 %, Ts <= 2.4 s", f"{_fmt(mp, 3)} %, {_fmt(ts, 3)} s",
+                     mp <= 4.5 and ts <= 2.4, why_xy))
+    mp, ts = val(smc, "z", "overshoot_pct"), val(smc, "z", "settling_time_s")
+    rows.append((f"z: Mp <= 3.1 %, Ts <= 1.3 x the minimum-time climb ({1.3 * t_min:.3f} s)",
+                 f"{_fmt(mp, 3)} %, {_fmt(ts, 3)} s", mp <= 3.1 and ts <= 1.3 * t_min,
+                 f"the vehicle cannot settle a 20 m climb before {t_min:.3f} s"))
+    mp, ts = val(smc, "yaw", "overshoot_pct"), val(smc, "yaw", "settling_time_s")
+    ty = smc["extras"].get("tau_y_max_abs")
+    sat = smc["extras"].get("tau_y_saturated_pct")
+    rows.append(("yaw: Mp <= 0.5 %, Ts <= 1.5 s, tau_Y within +-0.1",
+                 f"{_fmt(mp, 3)} %, {_fmt(ts, 3)} s, max abs tau_Y {_fmt(ty, 3)} (at the limit "
+                 f"{_fmt(sat, 2)} % of the flight)",
+                 mp <= 0.5 and ts <= 1.5 and ty is not None and ty <= TAU_Y_RANGE + 1e-12,
+                 "eq. (45) barely sees yaw Ts (sigma 19 s); tau_Y is clipped to +-0.1 by the law"))
+    for key, word in (("overshoot_pct", "Mp"), ("settling_time_s", "Ts")):
+        worse = [ax for ax in ("x", "y", "z", "yaw")
+                 if not all(val(smc, ax, key) < val(p, ax, key) for p in pids)]
+        rows.append((f"SMC {word} below both tuned PIDs on every axis",
+                     "; ".join(f"{ax} {_fmt(val(smc, ax, key), 3)} vs "
+                               + "/".join(_fmt(val(p, ax, key), 3) for p in pids) for ax in ("x", "y", "z", "yaw")),
+                     bool(pids) and not worse, f"not on {', '.join(worse)}" if worse else ""))
+    fx = _find(res, "force_x", "smc", "tuned")
+    if fx is not None:
+        conv = fx["extras"].get("dob_d_x_convergence_s")
+        sse = fx["extras"].get("steady_state_error_m")
+        rows.append(("force_x: DOB within 5 % of the truth by 1.0 s", f"{_fmt(conv, 3)} s",
+                     conv is not None and conv <= 1.0, ""))
+        rows.append(("force_x: SMC steady-state error < 0.02 m", f"{_fmt(sse, 3)} m", sse is not None and sse < 0.02,
+                     ""))
+    cw = _find(res, "crosswind", "smc", "tuned")
+    if cw is not None:
+        r = cw["extras"].get("hold_radius_m")
+        rows.append(("crosswind: SMC within +-0.20 m of the hold point", f"hold radius {_fmt(r, 3)} m",
+                     r is not None and r <= 0.20, ""))
+    L = ["## The project's targets (issue 4; tuned SMC)\n",
+         "Mp / Ts per axis from the step scenario above; the targets are the project's, not the paper's, and "
+         "the gains were not tuned to them (the PSO objective is eq. (45) on the 2.4.2 flight plus the step "
+         "scenario, docs/paper-deviations.md).\n",
+         "| target | ours | verdict | why, where not met |", "|---|---|---|---|"]
+    for target, ours, ok, why in rows:
+        L.append(f"| {target} | {ours} | {'met' if ok else 'not met'} | {'' if ok else why} |")
+    L.append("")
+    return L
 
 
 def _key_numbers(r: dict) -> str:
