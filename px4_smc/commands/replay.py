@@ -50,7 +50,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     c.add_argument("logs", nargs="+", metavar="LOG", help=".ulg files (the first is the reference)")
     _common(c)
-    c.add_argument("--out", metavar="DIR", help="write compare.json here")
+    c.add_argument("--out", metavar="DIR", help="write compare.json and compare.png (the flights overlaid) here")
     c.set_defaults(func=_cmd_compare)
 
 
@@ -195,10 +195,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from ..logs.score import compare_scored, found_lines, table_view
 
     opts = _options(args)
-    results, partial = [], []
+    results, partial, series = [], [], []
     for path in args.logs:
-        flight, _, scored = _score(path, opts)
+        flight, s, scored = _score(path, opts)
         results.append(scored)
+        series.append(s)
         if flight.partial:
             partial.append(path)
     cmp = compare_scored(results)
@@ -219,6 +220,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         try:
             out.mkdir(parents=True, exist_ok=True)
             atomic_write_text(out / "compare.json", _dump(cmp) + "\n")
+            from ..logs.figures import plot_compare
+
+            plot_compare(series, out / "compare.png")
         except OSError as exc:
             raise UserError(f"{out}: {exc.strerror or exc}") from None
     return 0

@@ -10,7 +10,7 @@ from ..plots import _plt, save_figure
 from .rerun import RerunResult
 from .score import FlightSeries
 
-__all__ = ["plot_log", "plot_rerun"]
+__all__ = ["plot_log", "plot_rerun", "plot_compare"]
 
 
 def plot_log(s: FlightSeries, scored: dict, path: str | os.PathLike[str]) -> None:
@@ -93,5 +93,48 @@ def plot_rerun(result: RerunResult, path: str | os.PathLike[str]) -> None:
         ax.set_xlabel("time (s)")
     fig.suptitle(f"re-run of {result.setup.controller} ({result.setup.gains_source}): "
                  + ("bit for bit identical" if result.bit_exact else "differs"))
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def plot_compare(series: list[FlightSeries], path: str | os.PathLike[str]) -> None:
+    """The flown x, y, altitude, yaw, roll and pitch of several logs overlaid (first log's setpoint dashed).
+
+    Parameters
+    ----------
+    series : list of FlightSeries
+        Each on its own time base (see ``FlightSeries.time_base``).
+    path : path-like
+        PNG to write.
+    """
+    plt = _plt()
+    fig, axs = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
+    first = series[0]
+    panels = (("x (m)", 0, 1.0), ("y (m)", 1, 1.0), ("altitude (m)", 2, -1.0), ("yaw (deg)", 3, 1.0))
+    if first.psp is not None:
+        for ax, (_, i, sign) in zip(axs.flat[:4], panels):
+            ref = first.psp[:, i] if i < 3 else np.degrees(first.psp[:, 3])
+            ax.step(first.psp_t, sign * ref, "k--", lw=1, where="post", label=f"setpoint ({first.name})")
+    for s in series:
+        if s.pos is not None:
+            for ax, (lab, i, sign) in zip(axs.flat[:4], panels):
+                t, y = s.pos_t, (s.pos[:, i] if i < 3 else s.yaw)
+                ok = np.isfinite(y)
+                t, y = t[ok], y[ok]
+                if i == 3:
+                    y = np.degrees(np.unwrap(y))
+                ax.plot(t, sign * y, lw=1.1, label=s.name)
+                ax.set_ylabel(lab)
+        if s.att is not None:
+            for k in range(2):
+                axs[2, k].plot(s.att_t, np.degrees(s.att[:, k]), lw=1.0, label=s.name)
+    axs[2, 0].set_ylabel("roll (deg)")
+    axs[2, 1].set_ylabel("pitch (deg)")
+    for ax in axs[2]:
+        ax.set_xlabel("time (s)")
+    for ax in axs.flat:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize=7)
+    fig.suptitle("compare: " + " vs ".join(s.name for s in series), fontsize=10)
     fig.tight_layout()
     save_figure(fig, path)

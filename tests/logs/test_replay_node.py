@@ -144,10 +144,12 @@ def test_from_to_window(flown, capsys):
     assert rc == 2 and err.count("\n") == 1 and "--from/--to" in err
 
 
-def test_compare_ratios(flown, capsys):
+def test_compare_ratios(flown, capsys, tmp_path):
     log, _ = flown
-    rc, out, err = run(capsys, "compare", str(log), str(log), "--json")
+    rc, out, err = run(capsys, "compare", str(log), str(log), "--json", "--out", str(tmp_path))
     assert rc == 0, err
+    assert json.loads((tmp_path / "compare.json").read_text()) == json.loads(out)
+    assert (tmp_path / "compare.png").stat().st_size > 10_000
     d = json.loads(out)
     assert len(d["logs"]) == 2 and len(d["ratios"]) == 1
     z = d["ratios"][0]["axes"]["z"]
