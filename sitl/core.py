@@ -145,7 +145,29 @@ def _param_specs(cfg, hover: float) -> list[ParamSpec]:
         specs.append(ParamSpec(f"SIM_DIST_{axis}", 0.0, REAL32, "rad/s^2", "injected torque disturbance, body"))
     for axis in ("N", "E", "D"):
         specs.append(ParamSpec(f"SIM_WIND_{axis}", 0.0, REAL32, "m/s", "injected wind, NED"))
-    return specs
+    return [replace(s, min=lo, max=hi) for s in specs for lo, hi in (_param_bounds(s),)]
+
+
+#: Valid ranges (PX4's metadata where it has one); the rest by rule in _param_bounds.
+_BOUNDS = {"COM_OF_LOSS_T": (0.0, 60.0), "COM_OBL_RC_ACT": (0, 5), "COM_DISARM_PRFLT": (-1.0, 20.0),
+           "COM_DISARM_LAND": (-1.0, 20.0), "MIS_TAKEOFF_ALT": (0.0, 80.0), "MPC_LAND_SPEED": (0.1, 10.0),
+           "MPC_THR_HOVER": (0.05, 0.95), "MPC_TILTMAX_AIR": (1.0, 89.0), "MPC_THR_MIN": (0.0, 1.0),
+           "MPC_THR_MAX": (0.0, 1.0)}
+
+
+def _param_bounds(spec: ParamSpec) -> tuple[float, float]:
+    name, v = spec.name, float(spec.default)
+    if name in _BOUNDS:
+        return _BOUNDS[name]
+    if name.startswith(("SIM_DIST_F", "SIM_DIST_T")):
+        return (-100.0, 100.0)  # m/s^2, rad/s^2
+    if name.startswith("SIM_WIND_"):
+        return (-60.0, 60.0)  # m/s
+    if name in ("SIM_MASS", "SIM_JX", "SIM_JY", "SIM_JZ", "SIM_T_MAX"):
+        return (v / 10.0, v * 10.0)
+    if name.startswith(("MPC_", "MC_", "SIM_")):  # gains, speeds, drag, noise: non-negative, within 10x
+        return (0.0, max(10.0 * abs(v), 1.0))
+    return (float("-inf"), float("inf"))
 
 
 class _Link:
@@ -282,6 +304,7 @@ class VehicleCore:
         # commands
         self._last_cmd: dict[tuple[int, int, int], tuple[tuple, int, int]] = {}
         self.commands_acted = 0
+        self.params_rejected = 0  # PARAM_SET / NAMED_VALUE_FLOAT outside a parameter's range
         self.statustexts: list[tuple[int, int, str]] = []
 
         # log
@@ -738,7 +761,10 @@ class VehicleCore:
             if not self.armed:
                 return _DENIED
             if p[6] == p[6] and p[6] != 0:  # AMSL altitude given
-                self.params.set("MIS_TAKEOFF_ALT", max(0.5, p[6] - (self.home.alt - self.origin[2])))
+                alt = max(0.5, p[6] - (self.home.alt - self.origin[2]))
+                if not self.params.in_range("MIS_TAKEOFF_ALT", alt):  # inf or 3e38 m: no take-off to there
+                    return _DENIED
+                self.params.set("MIS_TAKEOFF_ALT", alt)
             self._set_mode("TAKEOFF")
             self._hold_target = None
             return _ACC
@@ -754,6 +780,8 @@ class VehicleCore:
                 return _UNSUP
             ln = self.links.get(link) if link is not None else None
             targets = [ln] if ln is not None else list(self.links.values())
+            if not p[1] < 2**31:  # MESSAGE_INTERVAL.interval_us is an int32 (NaN fails this too)
+                return _DENIED
             for ln in targets:
                 iv = p[1]
                 if iv == 0:
@@ -872,14 +900,19 @@ class VehicleCore:
             return
         ptype = self.params.specs[name].type
         raw = decode_value(msg.param_value, ptype if msg.param_type == ptype else REAL32)
-        if not math.isfinite(raw):
+        if not self.params.in_range(name, raw):
+            self.params_rejected += 1
+            self._send(self._param_value(name), link)  # the value it keeps: the write did not take
             return
         self.set_param(name, raw)
         self._send(self._param_value(name), None)
 
     def _on_NAMED_VALUE_FLOAT(self, msg, link) -> None:
         name = "SIM_" + msg.name
-        if name.startswith(("SIM_DIST_", "SIM_WIND_")) and name in self.params and math.isfinite(msg.value):
+        if name.startswith(("SIM_DIST_", "SIM_WIND_")) and name in self.params:
+            if not self.params.in_range(name, msg.value):
+                self.params_rejected += 1
+                return
             self.set_param(name, msg.value)
 
     def set_param(self, name: str, value: float) -> None:

@@ -18,13 +18,19 @@ INT32 = 6  # MAV_PARAM_TYPE_INT32
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One parameter: name (<= 16 chars), default, MAVLink type, unit and meaning."""
+    """One parameter: name (<= 16 chars), default, MAVLink type, unit, meaning and valid range.
+
+    A PARAM_SET (or NAMED_VALUE_FLOAT) outside ``[min, max]`` is refused: a finite but absurd
+    value (a mass of 3e38 kg, a 3e38 m/s wind) would otherwise make the plant non-finite.
+    """
 
     name: str
     default: float
     type: int = REAL32
     unit: str = ""
     doc: str = ""
+    min: float = float("-inf")
+    max: float = float("inf")
 
 
 def encode_value(value: float, ptype: int) -> float:
@@ -57,6 +63,11 @@ class ParamTable:
 
     def __contains__(self, name: str) -> bool:
         return name in self.values
+
+    def in_range(self, name: str, value: float) -> bool:
+        """``value`` is finite and inside the parameter's ``[min, max]``."""
+        spec = self.specs[name]
+        return spec.min <= value <= spec.max and value == value and abs(value) != float("inf")
 
     def index(self, name: str) -> int:
         """Position of ``name`` in the list (PARAM_VALUE.param_index)."""

@@ -308,6 +308,10 @@ class FakeVehicle:
             self._answer.clear()
             self._flush()
             if core.last_sp_time_boot_ms >= self._await_ms:
+                # answered already: a setpoint stamped ahead of the frame (a client's own clock, or a
+                # forged 2^32 - 1). Yield anyway, or such a stamp would run frames back to back forever
+                # without giving the event loop (links, clients, stop()) a turn.
+                await asyncio.sleep(0)
                 continue
             try:
                 async with asyncio.timeout(self.lockstep_timeout):  # no task per frame, as wait_for makes
