@@ -573,11 +573,18 @@ class _UdpProtocol(asyncio.DatagramProtocol, _Transport):
     def datagram_received(self, data: bytes, addr: tuple[Any, ...]) -> None:
         conn = self._conn
         conn.stats.rx_bytes += len(data)
+        peers = self._peers
+        new = self._remote is None and addr not in peers
+        if new:
+            # tentatively a peer while the listeners run, so that a reply sent from inside them
+            # (a COMMAND_ACK, a PARAM_VALUE) reaches a new peer's first request too
+            peers[addr] = None
         _, authentic = conn._feed(data, True)
-        if authentic and self._remote is None and addr not in self._peers:
-            if len(self._peers) >= MAX_UDP_PEERS:
-                del self._peers[next(iter(self._peers))]
-            self._peers[addr] = None
+        if new:
+            if not authentic:
+                peers.pop(addr, None)
+            elif len(peers) > MAX_UDP_PEERS:
+                del peers[next(iter(peers))]
 
     def error_received(self, exc: Exception) -> None:
         self._conn.stats.io_errors += 1
