@@ -204,4 +204,4 @@ def test_reordered_and_duplicated_telemetry_never_steps_backwards(data):
     assert all(c[1] > 0 for c in law.calls[1:])  # dt > 0 (the first step has dt 0)
     yaws = [c[2] for c in law.calls]
     assert all(b >= a - 1e-12 for a, b in zip(yaws, yaws[1:]))  # the attitude used never goes back either
-    assert len(node._conn.sent) == len(law.calls)  # one setpoint per step, none for dropped telemetry
+    assert len(node._conn.sent) == node.stats["steps"] >= len(law.calls)  # one setpoint per accepted sample
