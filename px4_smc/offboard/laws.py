@@ -86,6 +86,25 @@ def build_position_law(controller: str, loaded_gains, cfg: Config, profile: Vehi
     return cascade.outer
 
 
+_isfinite = math.isfinite
+
+
+def _inputs_finite(est: StateEstimate, sp: Setpoint, dt: float) -> bool:
+    """What :func:`~px4_smc.control.base.require_finite` checks, on plain floats (a few us, not 20).
+
+    A sum of finite floats is finite unless it overflows (|x| ~ 1e308: absurd either way);
+    any inf or NaN makes it non-finite. False sends the caller to ``require_finite`` for
+    its error message.
+    """
+    try:
+        total = (sum(est.position.tolist()) + sum(est.velocity.tolist()) + sum(est.euler.tolist())
+                 + sum(est.rates.tolist()) + sum(sp.position) + sum(sp.velocity) + sum(sp.acceleration)
+                 + sp.yaw + sp.yaw_rate + sp.yaw_accel + est.t)
+    except (AttributeError, TypeError):
+        return False
+    return _isfinite(total) and _isfinite(dt) and dt > 0.0
+
+
 def control_step(law, state, est: StateEstimate, sp: Setpoint, dt: float, *, vehicle: VehicleParams,
                  full_thrust: float, limits: SafetyLimits) -> StepResult:
     """Run the outer law once and turn its AttitudeTarget into a safe SET_ATTITUDE_TARGET.
@@ -113,7 +132,8 @@ def control_step(law, state, est: StateEstimate, sp: Setpoint, dt: float, *, veh
     """
     hover_u = vehicle.mass * 9.81 / full_thrust
     try:
-        require_finite(est, sp, dt)
+        if not _inputs_finite(est, sp, dt):
+            require_finite(est, sp, dt)  # raises NonFiniteInput naming what is not finite
         target, nstate, outputs = law.step(state, est, sp, dt)
     except (ValueError, ArithmeticError):  # the law refuses: hold level at hover thrust, state untouched
         yaw = float(est.euler[2]) if math.isfinite(float(est.euler[2])) else 0.0

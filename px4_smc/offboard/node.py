@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import logging
 import math
 import time
@@ -84,11 +85,6 @@ class NodeConfig:
         Wall-clock bounds (s).
     dt_max_s : float
         Longest dt handed to the law; larger telemetry gaps are clipped to it (s).
-    max_time_jump_s : float
-        Telemetry stamped more than this ahead of the last accepted sample is dropped
-        (``stats["time_jumps"]``): one forged or corrupt timestamp (2^32 - 1 ms) would
-        otherwise end the scenario and make every genuine sample after it look stale.
-        A genuine gap that long has fired the telemetry watchdog anyway (s).
     log_path : str or None
         ULog the node writes (what it saw and sent).
     land : bool
@@ -101,6 +97,11 @@ class NodeConfig:
         MAVLink 2 signing of the link (key from :func:`px4_smc.link.load_signing_key`):
         outgoing frames signed, unsigned or wrongly signed telemetry rejected and counted
         (``stats["link"]["rx_unsigned_rejected"]``, ``rx_bad_signature``).
+    gc_after_send : bool
+        While flying, CPython's automatic garbage collection is off and the young
+        generations are collected right after a setpoint has gone out (when enough
+        objects have piled up), so that no collection pause falls between a telemetry
+        update and its setpoint. The previous GC state is restored at exit.
     """
 
     url: str = "udpin://127.0.0.1:14540"
@@ -113,11 +114,11 @@ class NodeConfig:
     command_timeout_s: float = 0.5
     land_timeout_s: float = 60.0
     dt_max_s: float = 0.1
-    max_time_jump_s: float = 5.0
     log_path: str | None = None
     land: bool = True
     lockstep_answer: bool = False
     signing: Any = None
+    gc_after_send: bool = True
 
 
 @dataclass
@@ -228,8 +229,7 @@ class OffboardNode:
         self.record = FlightRecord()
         self.events: list[tuple[float, str]] = []
         self.params: dict[str, float] = {}
-        self.stats = {"telemetry_dropped": 0, "steps": 0, "supervisor_flags": 0, "preflight_sent": 0,
-                      "time_jumps": 0}
+        self.stats = {"telemetry_dropped": 0, "steps": 0, "supervisor_flags": 0, "preflight_sent": 0}
         self._conn = None
         self._target = config.target
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -256,6 +256,7 @@ class OffboardNode:
         self._last_est: StateEstimate | None = None
         self._last_sp: tuple | None = None  # ("att", q, thrust) or ("pos", position, velocity, yaw)
         self._last_stamp_ms = -1
+        self._gc_was_enabled: bool | None = None  # set while the node holds the collector
 
     # ------------------------------------------------------------------ public
     async def run(self) -> FlightResult:
@@ -334,9 +335,33 @@ class OffboardNode:
             for t in list(self._background):
                 t.cancel()
             hb_task.cancel()
+            self._gc_release()
             self._close_log()
             await conn.aclose()
         return self.result()
+
+    # ----------------------------------------------------- garbage collection
+    #: Young objects (generation 0 count) that trigger a collection after a send.
+    GC_YOUNG = 2000
+
+    def _gc_hold(self) -> None:
+        """Automatic collection off for the flight (see ``NodeConfig.gc_after_send``)."""
+        if self.config.gc_after_send and self._gc_was_enabled is None:
+            self._gc_was_enabled = gc.isenabled()
+            gc.disable()
+
+    def _gc_release(self) -> None:
+        if self._gc_was_enabled is not None:
+            if self._gc_was_enabled:
+                gc.enable()
+            self._gc_was_enabled = None
+
+    def _gc_after_send(self) -> None:
+        """The collections automatic GC would have made, now that the setpoint is out."""
+        if self._gc_was_enabled is not None:
+            young, middle, _ = gc.get_count()
+            if young >= self.GC_YOUNG:
+                gc.collect(1 if middle >= 10 else 0)
 
     def result(self) -> FlightResult:
         """The flight so far as a :class:`FlightResult`."""
@@ -413,6 +438,7 @@ class OffboardNode:
         if not await self._wait_until(lambda: self._hb_armed, 5.0):
             self._fail("vehicle did not arm")
             return
+        self._gc_hold()
         self.phase = FLYING
         self._event("flying")
 
@@ -596,23 +622,17 @@ class OffboardNode:
             self.stats["telemetry_dropped"] += 1
             return
         t = msg.time_boot_ms * 1e-3
-        if not self._attitude_time_ok(t):
-            self.stats["telemetry_dropped"] += 1
+        if self._att is not None and t < self._att[0]:
+            self.stats["telemetry_dropped"] += 1  # reordered: an older attitude never replaces a newer one
             return
         self._att = (t, quat_to_euler(q), rates)
 
-    def _attitude_time_ok(self, t: float) -> bool:
-        """A reordered (older) attitude never replaces a newer one; one from far ahead is not believed."""
-        att = self._att
-        return att is None or att[0] <= t <= att[0] + self.config.max_time_jump_s
-
     def _on_attitude(self, msg) -> None:
-        t = msg.time_boot_ms * 1e-3
-        if self._att is not None and self._att[0] >= t:
+        if self._att is not None and self._att[0] >= msg.time_boot_ms * 1e-3:
             return  # ATTITUDE_QUATERNION is the primary source
         e = (msg.roll, msg.pitch, msg.yaw)
         r = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
-        if all(math.isfinite(v) for v in (*e, *r)) and self._attitude_time_ok(t):
+        if all(math.isfinite(v) for v in (*e, *r)):
             self._att = (msg.time_boot_ms * 1e-3, e, r)
 
     def _on_local_position(self, msg) -> None:
@@ -623,15 +643,12 @@ class OffboardNode:
         t0 = time.perf_counter_ns()
         q = msg.q
         t_att = msg.time_usec * 1e-6
-        rates = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
-        q_ok = all(math.isfinite(v) for v in q) and 0.5 < sum(v * v for v in q) < 1.5
-        if q_ok and all(math.isfinite(v) for v in rates) and self._attitude_time_ok(t_att):
+        if (all(math.isfinite(v) for v in q) and 0.5 < sum(v * v for v in q) < 1.5
+                and (self._att is None or t_att >= self._att[0])):
+            rates = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
             self._att = (t_att, quat_to_euler(q), rates)
         vel = (msg.vx, msg.vy, msg.vz)
-        if msg.child_frame_id in (mavlink.MAV_FRAME_BODY_FRD, mavlink.MAV_FRAME_BODY_NED):
-            if not q_ok:  # a body-frame velocity needs this message's own (valid) attitude
-                self.stats["telemetry_dropped"] += 1
-                return
+        if msg.child_frame_id in (mavlink.MAV_FRAME_BODY_FRD, mavlink.MAV_FRAME_BODY_NED) and self._att:
             vel = tuple(float(v) for v in quat_to_rotation(np.asarray(q)) @ np.asarray(vel))
         self._on_position(msg.time_usec * 1e-6, (msg.x, msg.y, msg.z), vel, t0)
 
@@ -643,10 +660,6 @@ class OffboardNode:
         if (att is None or not math.isfinite(t) or not all(math.isfinite(v) for v in (*pos, *vel))
                 or (self._t_last is not None and t <= self._t_last)):
             self.stats["telemetry_dropped"] += 1
-            return
-        if self._t_last is not None and t - self._t_last > self.config.max_time_jump_s:
-            self.stats["telemetry_dropped"] += 1
-            self.stats["time_jumps"] += 1
             return
         dt = min(self.config.dt_max_s, t - self._t_last) if self._t_last is not None else 0.0
         self._t_last = t
@@ -717,6 +730,7 @@ class OffboardNode:
                                           *sp.position, *sp.velocity, *sp.acceleration, sp.yaw, sp.yaw_rate,
                                           sp.yaw_accel, *att.q, *att.euler, att.thrust, res.tau_thrust,
                                           res.thrust_raw, att.flags))
+        self._gc_after_send()
 
     def _step_position(self, est: StateEstimate, sp: Setpoint, t: float, ts: float, t_arr: int) -> None:
         safe = supervise_position(sp.position, sp.velocity, sp.yaw, self.limits,
@@ -724,6 +738,7 @@ class OffboardNode:
         self._send_pos(int(t * 1000), safe.position, safe.velocity, safe.yaw)
         lat = time.perf_counter_ns() - t_arr
         self._record(est, sp, ts, (math.nan, math.nan, safe.yaw, math.nan, math.nan), {}, lat, t, t_arr)
+        self._gc_after_send()
 
     def _record(self, est, sp, ts, sent, outputs, lat, t, t_arr) -> None:
         r = self.record
