@@ -148,7 +148,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _rerun(args, flight, opts):
-    from ..logs.rerun import RerunError, rerun, rerun_inputs, setup_for_gains, setup_from_log
+    from ..logs.rerun import RerunError, rerun, rerun_inputs, setup_from_log
 
     try:
         inputs = rerun_inputs(flight, opts.t_from, opts.t_to)

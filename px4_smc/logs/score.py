@@ -217,13 +217,17 @@ def _node_series(flight, name, io, est, ref, tgt, events, notes) -> FlightSeries
                 "roll_d", "pitch_d", "yaw_d")
         cols = [_col(io, k) for k in keys]
         if any(c is None for c in cols):
-            raise_note = "offboard_law_io: fields missing"
-            notes.append(raise_note)
+            notes.append("offboard_law_io: fields missing; read from the float32 topics instead")
             io = None
     if io is not None:
         t_log, tv, x, y, z, r, p, w, sx, sy, sz, sw, rd, pd, wd = _sorted(t_log, *cols)
         ts = tv - tv[0] if len(tv) else tv  # the node's scenario time: t - t0, in double
         source = "offboard_law_io (double)"
+    elif est is None:
+        notes.append("offboard node log without usable offboard_law_io or offboard_estimate: nothing to score")
+        return FlightSeries(name, "node", "s since the node's first control step (scenario time)", 0.0, None, None,
+                            None, None, None, None, None, None, None, None, (), events, 0.0, 0.0,
+                            dict(flight.info), flight.partial, tuple(notes))
     else:
         e = est
         t_log = e.t
@@ -418,7 +422,7 @@ def _score_log(s: FlightSeries, opts: ScoreOptions, controller: str | None) -> d
         if not any(k in axes for k, _ in _ATT_AXES):
             not_scored.append("attitude-setpoint tracking: no attitude sample inside the scored window")
     if not intervals:
-        not_scored.append("everything: the scored window holds no armed time")
+        not_scored.append("everything: the scored window is empty (no armed or logged time inside --from/--to)")
 
     ex: dict[str, Any] = {
         "diverged": False,

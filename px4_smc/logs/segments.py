@@ -17,7 +17,6 @@ samples larger than ``threshold``. Each piece between jumps is
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -219,9 +218,3 @@ def segment_reference(t: np.ndarray, ref: np.ndarray, threshold: float, *, hold_
                 steps.append(Step(t0, before, after, t1))
         pieces.append(Piece(i0, i1, t0, t1, kind))
     return ReferenceSegments(tuple(steps), tuple(pieces))
-
-
-def finite_or_none(x: float) -> float | None:
-    """``x`` as float, or None when not finite (JSON-ready)."""
-    x = float(x)
-    return x if math.isfinite(x) else None
