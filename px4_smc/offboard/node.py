@@ -85,6 +85,11 @@ class NodeConfig:
         Wall-clock bounds (s).
     dt_max_s : float
         Longest dt handed to the law; larger telemetry gaps are clipped to it (s).
+    max_time_jump_s : float
+        Telemetry stamped more than this ahead of the last accepted sample is dropped
+        (``stats["time_jumps"]``): one forged or corrupt timestamp (2^32 - 1 ms) would
+        otherwise end the scenario and make every genuine sample after it look stale.
+        A genuine gap that long has fired the telemetry watchdog anyway (s).
     log_path : str or None
         ULog the node writes (what it saw and sent).
     land : bool
@@ -114,6 +119,7 @@ class NodeConfig:
     command_timeout_s: float = 0.5
     land_timeout_s: float = 60.0
     dt_max_s: float = 0.1
+    max_time_jump_s: float = 5.0
     log_path: str | None = None
     land: bool = True
     lockstep_answer: bool = False
@@ -229,7 +235,8 @@ class OffboardNode:
         self.record = FlightRecord()
         self.events: list[tuple[float, str]] = []
         self.params: dict[str, float] = {}
-        self.stats = {"telemetry_dropped": 0, "steps": 0, "supervisor_flags": 0, "preflight_sent": 0}
+        self.stats = {"telemetry_dropped": 0, "steps": 0, "supervisor_flags": 0, "preflight_sent": 0,
+                      "time_jumps": 0}
         self._conn = None
         self._target = config.target
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -622,17 +629,23 @@ class OffboardNode:
             self.stats["telemetry_dropped"] += 1
             return
         t = msg.time_boot_ms * 1e-3
-        if self._att is not None and t < self._att[0]:
-            self.stats["telemetry_dropped"] += 1  # reordered: an older attitude never replaces a newer one
+        if not self._attitude_time_ok(t):
+            self.stats["telemetry_dropped"] += 1
             return
         self._att = (t, quat_to_euler(q), rates)
 
+    def _attitude_time_ok(self, t: float) -> bool:
+        """A reordered (older) attitude never replaces a newer one; one from far ahead is not believed."""
+        att = self._att
+        return att is None or att[0] <= t <= att[0] + self.config.max_time_jump_s
+
     def _on_attitude(self, msg) -> None:
-        if self._att is not None and self._att[0] >= msg.time_boot_ms * 1e-3:
+        t = msg.time_boot_ms * 1e-3
+        if self._att is not None and self._att[0] >= t:
             return  # ATTITUDE_QUATERNION is the primary source
         e = (msg.roll, msg.pitch, msg.yaw)
         r = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
-        if all(math.isfinite(v) for v in (*e, *r)):
+        if all(math.isfinite(v) for v in (*e, *r)) and self._attitude_time_ok(t):
             self._att = (msg.time_boot_ms * 1e-3, e, r)
 
     def _on_local_position(self, msg) -> None:
@@ -643,12 +656,15 @@ class OffboardNode:
         t0 = time.perf_counter_ns()
         q = msg.q
         t_att = msg.time_usec * 1e-6
-        if (all(math.isfinite(v) for v in q) and 0.5 < sum(v * v for v in q) < 1.5
-                and (self._att is None or t_att >= self._att[0])):
-            rates = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+        rates = (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+        q_ok = all(math.isfinite(v) for v in q) and 0.5 < sum(v * v for v in q) < 1.5
+        if q_ok and all(math.isfinite(v) for v in rates) and self._attitude_time_ok(t_att):
             self._att = (t_att, quat_to_euler(q), rates)
         vel = (msg.vx, msg.vy, msg.vz)
-        if msg.child_frame_id in (mavlink.MAV_FRAME_BODY_FRD, mavlink.MAV_FRAME_BODY_NED) and self._att:
+        if msg.child_frame_id in (mavlink.MAV_FRAME_BODY_FRD, mavlink.MAV_FRAME_BODY_NED):
+            if not q_ok:  # a body-frame velocity needs this message's own (valid) attitude
+                self.stats["telemetry_dropped"] += 1
+                return
             vel = tuple(float(v) for v in quat_to_rotation(np.asarray(q)) @ np.asarray(vel))
         self._on_position(msg.time_usec * 1e-6, (msg.x, msg.y, msg.z), vel, t0)
 
@@ -660,6 +676,10 @@ class OffboardNode:
         if (att is None or not math.isfinite(t) or not all(math.isfinite(v) for v in (*pos, *vel))
                 or (self._t_last is not None and t <= self._t_last)):
             self.stats["telemetry_dropped"] += 1
+            return
+        if self._t_last is not None and t - self._t_last > self.config.max_time_jump_s:
+            self.stats["telemetry_dropped"] += 1
+            self.stats["time_jumps"] += 1
             return
         dt = min(self.config.dt_max_s, t - self._t_last) if self._t_last is not None else 0.0
         self._t_last = t
