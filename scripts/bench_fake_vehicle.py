@@ -4,7 +4,12 @@
    simulation time / wall time (1 kHz physics kept: ratio 1.00), and each stream's
    received rate against the requested default (goal: within 5 %).
 2. Lockstep with a pymavlink client answering every frame (SYSTEM_TIME mark) with a
-   SET_ATTITUDE_TARGET: simulated seconds per wall second (goal >= 20).
+   SET_ATTITUDE_TARGET: simulated seconds per wall second (goal >= 20), and per CPU second
+   of the vehicle process (independent of the machine's load), for the compiled physics
+   path and the readable reference path side by side (``--physics``), with the truth and
+   the EKF estimator.
+
+Each section prints the 1-minute load average before and after it.
 
 Usage: python scripts/bench_fake_vehicle.py [--realtime-seconds 60] [--lockstep-seconds 20]
 """
@@ -42,9 +47,15 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / TICK
 
 
-def start(port: int, speed: str) -> subprocess.Popen:
+def load() -> str:
+    return f"load {os.getloadavg()[0]:.2f}"
+
+
+def start(port: int, speed: str, physics: str = "compiled", estimator: str | None = None) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "px4_smc.cli", "fake-vehicle", "--mavlink", f"udpout://127.0.0.1:{port}",
-           "--speed", speed]
+           "--speed", speed, "--physics", physics]
+    if estimator:
+        cmd += ["--set", f"simulation.estimator={estimator}"]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, cwd=os.path.join(os.path.dirname(__file__), ".."))
 
 
@@ -81,15 +92,16 @@ def realtime(seconds: float) -> dict:
             "rates": rates, "worst_rate_error": worst}
 
 
-def lockstep(seconds: float) -> dict:
+def lockstep(seconds: float, physics: str = "compiled", estimator: str | None = None) -> dict:
     port = free_port()
     m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, dialect="common")
-    proc = start(port, "lockstep")
+    proc = start(port, "lockstep", physics, estimator)
     try:
         m.recv_match(type="HEARTBEAT", blocking=True, timeout=10)
         m.mav.command_long_send(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0)
         m.mav.set_attitude_target_send(0, 1, 1, 7, [1, 0, 0, 0], 0, 0, 0, 0.45)
         w0 = time.monotonic()
+        c0 = cpu_seconds(proc.pid)
         last = 0
         armed = False
         while last < seconds * 1000 and time.monotonic() - w0 < 10 * seconds + 10:
@@ -102,27 +114,42 @@ def lockstep(seconds: float) -> dict:
                 armed = True
             m.mav.set_attitude_target_send(last, 1, 1, 7, [1, 0, 0, 0], 0, 0, 0, 0.45)
         wall = time.monotonic() - w0
+        cpu = cpu_seconds(proc.pid) - c0
     finally:
         proc.terminate()
         proc.wait(5)
         m.close()
-    return {"sim_s": last / 1000.0, "wall_s": wall, "speed": last / 1000.0 / wall}
+    return {"sim_s": last / 1000.0, "wall_s": wall, "speed": last / 1000.0 / wall, "cpu_s": cpu,
+            "speed_cpu": last / 1000.0 / cpu}
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--realtime-seconds", type=float, default=60.0)
     ap.add_argument("--lockstep-seconds", type=float, default=20.0)
+    ap.add_argument("--no-reference", action="store_true", help="skip the reference-path lockstep runs")
     a = ap.parse_args()
+    l0 = load()
     rt = realtime(a.realtime_seconds)
-    print(f"real time: {rt['wall_s']:.1f} s wall, CPU {100 * rt['cpu_share']:.1f} % of one core (goal <= 25 %), "
+    print(f"[{l0} -> {load()}] real time: {rt['wall_s']:.1f} s wall, CPU {100 * rt['cpu_share']:.1f} % of one core (goal <= 25 %), "
           f"sim/wall {rt['sim_per_wall']:.3f}, worst stream-rate error {100 * rt['worst_rate_error']:.1f} % "
           "(goal <= 5 %)")
     for k, hz in STREAM_RATES_ONBOARD.items():
         print(f"  {k:22s} {rt['rates'].get(k, 0.0):7.2f} Hz (default {hz:g})")
-    ls = lockstep(a.lockstep_seconds)
-    print(f"lockstep: {ls['sim_s']:.1f} sim s in {ls['wall_s']:.2f} wall s = {ls['speed']:.1f}x real time "
-          "(goal >= 20x), client answering every 20 ms frame")
+    runs = [(p, e) for e in (None, "ekf") for p in ("compiled", "reference")
+            if not (a.no_reference and p == "reference")]
+    speeds = {}
+    for physics, est in runs:
+        l0 = load()
+        ls = lockstep(a.lockstep_seconds, physics, est)
+        speeds[physics, est] = ls["speed_cpu"]
+        print(f"[{l0} -> {load()}] lockstep, {physics} physics, estimator {est or 'truth'}: {ls['sim_s']:.1f} sim s "
+              f"in {ls['wall_s']:.2f} wall s = {ls['speed']:.1f}x real time (goal >= 20x); vehicle CPU "
+              f"{ls['cpu_s']:.2f} s = {ls['speed_cpu']:.1f}x per CPU second; client answering every 20 ms frame")
+    for est in (None, "ekf"):
+        if ("reference", est) in speeds:
+            print(f"  compiled / reference, estimator {est or 'truth'}: "
+                  f"{speeds['compiled', est] / speeds['reference', est]:.2f}x (per CPU second)")
     return 0
 
 

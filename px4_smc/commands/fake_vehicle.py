@@ -45,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, help="noise seed (default simulation.seed)")
     p.add_argument("--log", metavar="DIR", help="write one ULog per flight here")
     p.add_argument("--lockstep-period", type=float, default=0.02, help="lockstep frame (s, default 0.02)")
+    p.add_argument("--physics", choices=("compiled", "reference"), default="compiled",
+                   help="plant and inner loop on the numba-compiled kernels (default) or the readable "
+                        "reference path (the same flight, slower; for benchmarks and checks)")
     p.add_argument("--duration", type=float, help="stop after this much simulation time (s)")
     p.add_argument("--signing-key", metavar="FILE",
                    help="MAVLink 2 signing key file (32 raw bytes or 64 hex characters; never on the command "
@@ -91,7 +94,8 @@ def _run(args: argparse.Namespace) -> int:
     try:
         vehicle = FakeVehicle(cfg, urls=urls, speed=args.speed, inner=args.inner, scenario=scenario,
                               seed=args.seed, log_dir=args.log, lockstep_period=args.lockstep_period,
-                              smc_gains=gains, signing=signing, control_from=control_from)
+                              smc_gains=gains, signing=signing, control_from=control_from,
+                              physics=args.physics)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     return asyncio.run(_serve(vehicle, args.duration))
