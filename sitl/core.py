@@ -305,6 +305,7 @@ class VehicleCore:
         self._last_cmd: dict[tuple[int, int, int], tuple[tuple, int, int]] = {}
         self.commands_acted = 0
         self.params_rejected = 0  # PARAM_SET / NAMED_VALUE_FLOAT outside a parameter's range
+        self.log_errors = 0  # log writes that failed (logging then stops; the vehicle flies on)
         self.statustexts: list[tuple[int, int, str]] = []
 
         # log
@@ -992,29 +993,75 @@ class VehicleCore:
         params = {n: (self.params[n], self.params.specs[n].type == INT32) for n in self.params.names}
         info = {"sys_name": "px4-smc fake vehicle", "ver_sw": "px4-smc sitl", "sys_mcu": "python",
                 "inner_loop": self.inner_name, "sim_seed": str(self.seed)}
-        self._log = FlightLogCls(path, self.t_us, params, info)
+        try:
+            self._log = _GuardedLog(FlightLogCls(path, self.t_us, params, info), self._log_failed)
+        except OSError as exc:  # no room even for the header: fly without a log
+            self._log_failed(exc)
+            return
         self.log_paths.append(path)
         self._next_log_us = self.t_us
 
     def _close_log(self) -> None:
-        if self._log is not None:
-            self._log.status(self.t_us, modes.NAV_STATE_OF.get(self.mode, 0), self.armed, self.arm_time_us,
-                             self.failsafe)
-            self._log.close()
-            self._log = None
+        log, self._log = self._log, None
+        if log is not None:
+            log.status(self.t_us, modes.NAV_STATE_OF.get(self.mode, 0), self.armed, self.arm_time_us,
+                       self.failsafe)
+            log.close()
+
+    def _log_failed(self, exc: OSError) -> None:
+        """A log write failed (full disk, quota): logging stops, the vehicle flies on, as PX4's logger."""
+        self._log = None
+        self.log_errors += 1
+        self.say(2, f"Logging stopped: {getattr(exc, 'strerror', None) or exc}")
 
     def _log_sample(self, t_us: int) -> None:
+        log = self._log
         pwm = pwm_from_virtual(self.tau) if self.armed else np.full(4, self.vehicle.pwm_min)
-        self._log.sample(t_us, self.est, self.state, self.target, self.rate_sp, self.tau, self.motors, pwm,
-                         self.imu, (self.force_dist, self.torque_dist, self.wind))
+        log.sample(t_us, self.est, self.state, self.target, self.rate_sp, self.tau, self.motors, pwm,
+                   self.imu, (self.force_dist, self.torque_dist, self.wind))
         if (t_us // 1_000_000) != ((t_us - self.log_interval_us) // 1_000_000):
-            self._log.status(t_us, modes.NAV_STATE_OF.get(self.mode, 0), self.armed, self.arm_time_us,
-                             self.failsafe)
+            log.status(t_us, modes.NAV_STATE_OF.get(self.mode, 0), self.armed, self.arm_time_us, self.failsafe)
         self._next_log_us = t_us + self.log_interval_us
 
     def close(self) -> None:
         """Finish the current log (if any)."""
         self._close_log()
+
+
+class _GuardedLog:
+    """A FlightLog whose first write error (``ULogWriteError``: full disk, quota) is reported once and
+    turns every later call into a no-op; the file stays readable up to its last whole flush."""
+
+    __slots__ = ("_log", "_on_error", "_dead")
+
+    def __init__(self, log, on_error) -> None:
+        self._log, self._on_error, self._dead = log, on_error, False
+
+    def _call(self, name: str, *args):
+        if self._dead:
+            return None
+        try:
+            return getattr(self._log, name)(*args)
+        except OSError as exc:
+            self._dead = True
+            try:
+                self._log.close()
+            except OSError:
+                pass
+            self._on_error(exc)
+            return None
+
+    def sample(self, *args):
+        return self._call("sample", *args)
+
+    def status(self, *args):
+        return self._call("status", *args)
+
+    def message(self, *args):
+        return self._call("message", *args)
+
+    def close(self):
+        return self._call("close")
 
 
 _MODE_TEXT = {"POSCTL": "Position", "ALTCTL": "Altitude", "RTL": "Return", "LAND": "Land", "HOLD": "Hold"}
