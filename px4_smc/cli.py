@@ -72,6 +72,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("px4-smc: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # a full disk, a read-only folder: one line, the output file untouched
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"px4-smc: I/O error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
     except BrokenPipeError:
         return 0
     return int(rc or 0)

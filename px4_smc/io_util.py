@@ -28,11 +28,13 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, p)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except OSError:
             pass
+        if isinstance(exc, OSError) and exc.filename is None:  # e.g. ENOSPC / EFBIG from write(): name the file
+            raise OSError(exc.errno, exc.strerror or str(exc), str(p)) from exc
         raise
 
 
