@@ -48,7 +48,7 @@ lf = _load()
 def test_step_flight_through_20pct_loss_and_jitter_settles_within_1_5x_clean():
     """20 % loss both ways + 20 ms +- 10 ms both ways (40 ms mean round trip, heavy reordering)."""
     async def both():
-        sc = lf.short_step(10.0)
+        sc = lf.short_step(8.0)
         clean = await lf.fly_through_proxy(sc, lockstep=True, seed=1)
         lossy = await lf.fly_through_proxy(sc, proxy_kw=dict(loss=0.2, delay=0.02, jitter=0.01, seed=1), seed=1)
         return clean, lossy
