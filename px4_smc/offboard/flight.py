@@ -20,7 +20,7 @@ from ..params import Config
 from ..scenarios import Scenario
 from ..scoring import score_flight
 from .laws import ATTITUDE_CONTROLLERS, build_position_law
-from .node import FlightResult, NodeConfig, OffboardNode
+from .node import UNUSED_STREAMS, FlightResult, NodeConfig, OffboardNode
 from .profile import VehicleProfile
 from .supervisor import SafetyLimits
 
@@ -121,6 +121,9 @@ async def run_flight(req: FlightRequest, cfg: Config) -> tuple[FlightResult, dic
                                                 inner=req.inner, lockstep_period=1.0 / node_cfg.telemetry_rate_hz,
                                                 signing=node_cfg.signing)
         node_cfg = replace(node_cfg, url=url, lockstep_answer=req.lockstep)
+        if req.lockstep and not node_cfg.stop_streams:
+            # nothing reads them: they would only cost the vehicle and the node time per frame
+            node_cfg = replace(node_cfg, stop_streams=UNUSED_STREAMS)
     node = OffboardNode(node_cfg, req.scenario, req.profile, req.limits, law, gravity=cfg.home.gravity,
                         mode=mode, controller_name=req.controller)
     wall0 = time.perf_counter()

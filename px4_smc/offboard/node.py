@@ -56,9 +56,13 @@ from .laws import control_step
 from .profile import VehicleProfile
 from .supervisor import SafetyLimits, inside_geofence, supervise_attitude, supervise_position
 
-__all__ = ["NodeConfig", "FlightRecord", "FlightResult", "OffboardNode", "fly"]
+__all__ = ["NodeConfig", "FlightRecord", "FlightResult", "OffboardNode", "fly", "UNUSED_STREAMS"]
 
 logger = logging.getLogger("px4_smc.offboard")
+
+#: PX4's default onboard-link streams the node never reads.
+UNUSED_STREAMS = ("GLOBAL_POSITION_INT", "ODOMETRY", "ALTITUDE", "ATTITUDE_TARGET", "SERVO_OUTPUT_RAW",
+                  "TIMESYNC", "GPS_RAW_INT", "SYS_STATUS", "SCALED_PRESSURE", "DEBUG_VECT")
 
 PREFLIGHT, STARTING, FLYING, LANDING, FAILSAFE, DONE = "preflight", "starting", "flying", "landing", "failsafe", "done"
 
@@ -102,6 +106,10 @@ class NodeConfig:
         MAVLink 2 signing of the link (key from :func:`px4_smc.link.load_signing_key`):
         outgoing frames signed, unsigned or wrongly signed telemetry rejected and counted
         (``stats["link"]["rx_unsigned_rejected"]``, ``rx_bad_signature``).
+    stop_streams : tuple of str
+        Telemetry the node does not read, asked off at start-up (SET_MESSAGE_INTERVAL 0 Hz) so
+        that neither side spends time on it; empty (default) leaves the vehicle's streams as they
+        are. ``px4-smc fly`` stops :data:`UNUSED_STREAMS` on the bundled lockstep fake vehicle.
     gc_after_send : bool
         While flying, CPython's automatic garbage collection is off and the young
         generations are collected right after a setpoint has gone out (when enough
@@ -124,6 +132,7 @@ class NodeConfig:
     land: bool = True
     lockstep_answer: bool = False
     signing: Any = None
+    stop_streams: tuple[str, ...] = ()
     gc_after_send: bool = True
 
 
@@ -391,6 +400,8 @@ class OffboardNode:
         conn, rate = self._conn, self.config.telemetry_rate_hz
         pos = "ODOMETRY" if self.config.position_source == "odometry" else "LOCAL_POSITION_NED"
         wanted = (("ATTITUDE_QUATERNION", rate), (pos, rate), ("HIGHRES_IMU", rate), ("EXTENDED_SYS_STATE", 5.0))
+        needed = {name for name, _ in wanted} | {"HEARTBEAT", "SYSTEM_TIME", "STATUSTEXT", "ATTITUDE"}
+        wanted += tuple((name, 0.0) for name in self.config.stop_streams if name not in needed)
         acks = await asyncio.gather(*(set_message_interval(conn, self._target, name, hz,
                                                            timeout=self.config.command_timeout_s)
                                       for name, hz in wanted))
