@@ -65,7 +65,8 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-async def _fly_subprocess_vehicle(speed: str, duration: float, rate: float, period: float) -> dict:
+async def _fly_subprocess_vehicle(speed: str, duration: float, rate: float, period: float,
+                                  stop_streams: tuple = ()) -> dict:
     cfg = load_config()
     prof = load_profile("paper")
     law = build_position_law("smc", load_gains(gain_path("smc", "paper")), cfg, prof)
@@ -76,7 +77,7 @@ async def _fly_subprocess_vehicle(speed: str, duration: float, rate: float, peri
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         nc = NodeConfig(url=f"udpin://127.0.0.1:{port}", telemetry_rate_hz=rate, land=False,
-                        lockstep_answer=speed == "lockstep", connect_timeout_s=15.0)
+                        lockstep_answer=speed == "lockstep", connect_timeout_s=15.0, stop_streams=stop_streams)
         node = OffboardNode(nc, sc, prof, SafetyLimits(), law)
         task = asyncio.create_task(node.run())
         # CPU share over the flying phase only
@@ -105,11 +106,13 @@ async def _fly_subprocess_vehicle(speed: str, duration: float, rate: float, peri
             "node_step_us_mean": float(lat_us.mean())}
 
 
-async def _fly_inprocess_lockstep(duration: float, rate: float, estimator: str | None = None) -> dict:
+async def _fly_inprocess_lockstep(duration: float, rate: float, estimator: str | None = None,
+                                  stop_streams: tuple = ()) -> dict:
     cfg = load_config(sets=[f"simulation.estimator={estimator}"] if estimator else [])
     sc = dataclasses.replace(load_scenario("step"), duration=duration)
     req = FlightRequest(scenario=sc, controller="smc", gains=load_gains(gain_path("smc", "paper")),
-                        profile=load_profile("paper"), node=NodeConfig(telemetry_rate_hz=rate, land=False),
+                        profile=load_profile("paper"),
+                        node=NodeConfig(telemetry_rate_hz=rate, land=False, stop_streams=stop_streams),
                         limits=SafetyLimits(), fake_vehicle=True, lockstep=True)
     import px4_smc.offboard.node as node_mod
 
@@ -140,6 +143,8 @@ def main() -> int:
                    help="keep CPython's default GC (px4-smc fly freezes start-up objects and raises gen0)")
     p.add_argument("--sched-fifo", type=int, metavar="PRIO", default=0,
                    help="run the node (this process) under SCHED_FIFO at PRIO for the real-time section")
+    p.add_argument("--all-streams", action="store_true",
+                   help="lockstep: keep PX4's default streams the node does not read (px4-smc fly stops them)")
     p.add_argument("--estimator", choices=("truth", "ekf"), default=None,
                    help="the fake vehicle's estimator for the in-process lockstep section (default: config)")
     args = p.parse_args()
@@ -170,8 +175,12 @@ def main() -> int:
           f"std (jitter) {rt['interval_ms_std']:.2f} ms, p99 {rt['interval_ms_p99']:.2f} ms")
     print(f"  node CPU share of one core: {100 * rt['cpu_s'] / rt['wall_s']:.1f} %   (goal <= 10 %)")
     l0 = _load()
-    ls = asyncio.run(_fly_subprocess_vehicle("lockstep", args.duration, args.rate, 1.0 / args.rate))
-    print(f"\n## lockstep, fake vehicle in its own process (frame = one telemetry period; {l0} -> {_load()})")
+    from px4_smc.offboard.node import UNUSED_STREAMS
+
+    stop = () if args.all_streams else UNUSED_STREAMS
+    ls = asyncio.run(_fly_subprocess_vehicle("lockstep", args.duration, args.rate, 1.0 / args.rate, stop))
+    print(f"\n## lockstep, fake vehicle in its own process (frame = one telemetry period; "
+          f"{'all streams' if args.all_streams else 'unused streams stopped, as px4-smc fly'}; {l0} -> {_load()})")
     print(f"  {ls['sim_s']:.2f} s simulated in {ls['wall_s']:.2f} s wall: {ls['sim_s'] / ls['wall_s']:.1f}x real time"
           f"   (goal >= 20x)")
     both = ls["cpu_s"] + ls["vehicle_cpu_s"]
@@ -180,7 +189,9 @@ def main() -> int:
     print(f"  node step (callback -> send) mean {ls['node_step_us_mean']:.1f} us -> node-limited ceiling "
           f"{1e6 / args.rate / ls['node_step_us_mean']:.0f}x at {args.rate:g} Hz")
     l0 = _load()
-    ip = asyncio.run(_fly_inprocess_lockstep(args.duration, args.rate, args.estimator))
+    # run_flight stops the unused streams unless stop_streams is given; ("NONE",) keeps them all
+    ip = asyncio.run(_fly_inprocess_lockstep(args.duration, args.rate, args.estimator,
+                                             ("HEARTBEAT",) if args.all_streams else ()))
     print(f"\n## lockstep, fake vehicle as a task in the node's process (px4-smc fly; {l0} -> {_load()})")
     print(f"  {ip['sim_s']:.2f} s simulated in {ip['wall_s']:.2f} s wall: {ip['sim_s'] / ip['wall_s']:.1f}x real time"
           f"; {ip['sim_s'] / ip['cpu_s']:.1f}x per CPU second   (goal >= 20x)")
