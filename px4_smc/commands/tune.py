@@ -146,5 +146,11 @@ def plot_convergence(history: list, path: Path, title: str = "PSO convergence") 
     fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    import io
+
+    from ..io_util import atomic_write_bytes
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())  # a killed or disk-full run never leaves a torn PNG
