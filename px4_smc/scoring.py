@@ -100,9 +100,10 @@ def score_flight(
             ints = metrics.error_integrals(t[sel], e, start, float(t[sel][-1]))
             axes[ax] = _clean({**{f"err_{k}": v for k, v in st.items() if k != "n"},
                                "iae": ints.iae, "itae": ints.itae, "ise": ints.ise, "itse": ints.itse})
-        hx, hy = float(refs["x"][sel][0]), float(refs["y"][sel][0])
-        extras["hold_radius_m"] = metrics.json_value(
-            metrics.hold_radius(t, flown["x"], flown["y"], hx, hy, start, float(t[-1])))
+        if sc.metrics == "hold":  # a hold point exists only when the reference holds still
+            hx, hy = float(refs["x"][sel][0]), float(refs["y"][sel][0])
+            extras["hold_radius_m"] = metrics.json_value(
+                metrics.hold_radius(t, flown["x"], flown["y"], hx, hy, start, float(t[-1])))
     if observers is not None and sc.metrics == "hold":
         pairs = (("d_x", force_dist, 0), ("d_y", force_dist, 1), ("d_z", force_dist, 2),
                  ("d_p", torque_dist, 0), ("d_q", torque_dist, 1), ("d_r", torque_dist, 2))
