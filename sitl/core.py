@@ -89,6 +89,10 @@ _POS_IGN = (1, 2, 4)
 _VEL_IGN = (8, 16, 32)
 _ACC_IGN = (64, 128, 256)
 _YAW_IGN, _YAWRATE_IGN = 1024, 2048
+#: Body-rate setpoints are clipped to this (rad/s; PX4's MC_*RATE_MAX are 220-200 deg/s, below it).
+_RATE_MAX = 10.0
+#: Largest position (m) and velocity / acceleration (m/s, m/s^2) a position setpoint may carry.
+_POS_MAX, _VEL_ACC_MAX = 1e5, 1e3
 #: The scripted epoch of SYSTEM_TIME (2025-01-01T00:00:00Z, us): deterministic, not the wall clock.
 _EPOCH_US = 1735689600 * 1_000_000
 #: A command equal to the previous one from the same sender within this time (us) is a resent copy;
@@ -848,11 +852,15 @@ class VehicleCore:
                 return
             q = tuple(c / n for c in q)
             yaw_rate = 0.0 if m & _ATT_IGN_YAW_RATE else float(msg.body_yaw_rate)
+            if not math.isfinite(yaw_rate):  # a NaN yaw-rate feed-forward made the inner loop's torques NaN
+                return
+            yaw_rate = min(_RATE_MAX, max(-_RATE_MAX, yaw_rate))
             sp = QuatTarget(quat_to_euler(np.array(q)), 1.0 + thrust, euler_rate=(0.0, 0.0, yaw_rate), quaternion=q)
             self._new_setpoint(("attitude", sp), msg.time_boot_ms)
         elif not (m & (_ATT_IGN_ROLL_RATE | _ATT_IGN_PITCH_RATE | _ATT_IGN_YAW_RATE)):
             rates = (float(msg.body_roll_rate), float(msg.body_pitch_rate), float(msg.body_yaw_rate))
             if all(math.isfinite(r) for r in rates):
+                rates = tuple(min(_RATE_MAX, max(-_RATE_MAX, r)) for r in rates)
                 self._new_setpoint(("rates", (rates, thrust)), msg.time_boot_ms)
 
     def _last_thrust(self) -> float:
@@ -871,6 +879,11 @@ class VehicleCore:
             return
         yaw = math.nan if m & _YAW_IGN else float(msg.yaw)
         yawspeed = math.nan if m & _YAWRATE_IGN else float(msg.yaw_rate)
+        # NaN means "not set" (PX4's convention); inf or an absurd magnitude is refused, the previous
+        # setpoint stays (an inf position or a 3e38 m/s feed-forward made the position loop NaN)
+        lims = (_POS_MAX,) * 3 + (_VEL_ACC_MAX,) * 6 + (_POS_MAX, _RATE_MAX)
+        if not all(c != c or abs(c) <= lim for c, lim in zip((*pos, *vel, *acc, yaw, yawspeed), lims)):
+            return
         self._new_setpoint(("position", Px4Trajectory(pos, vel, acc, yaw, yawspeed)), msg.time_boot_ms)
 
     def _new_setpoint(self, sp, time_boot_ms: int) -> None:
