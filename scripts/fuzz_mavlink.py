@@ -63,7 +63,7 @@ import re
 import struct
 import sys
 import time
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -454,6 +454,7 @@ class TargetReport:
     sent_checked: int = 0
     extra: dict = field(default_factory=dict)
     seconds: float = 0.0
+    context: list = field(default_factory=list)  # the messages before the first failure (newest last)
 
     def check(self) -> list[str]:
         bad = []
@@ -604,7 +605,8 @@ def _count_resets(core, report: TargetReport) -> None:
         sc.initial_state = counted_init
 
 
-def fuzz_vehicle_core(frames: int, seed: int = 0, *, steps_every: int = 8, progress: float = 0.0) -> TargetReport:
+def fuzz_vehicle_core(frames: int, seed: int = 0, *, steps_every: int = 8, progress: float = 0.0,
+                      stop_at_first: bool = False) -> TargetReport:
     """``frames`` decoded fuzzed messages into ``VehicleCore.handle`` of an airborne vehicle (no sockets)."""
     rep = TargetReport("vehicle core")
     core, sp = _airborne_core(seed)
@@ -613,6 +615,7 @@ def fuzz_vehicle_core(frames: int, seed: int = 0, *, steps_every: int = 8, progr
     fz = MessageFuzzer(seed, _VEHICLE_MSGS, tweak=_vehicle_tweak(core.params.names), sysid=245, compid=190)
     enc = mav.MAVLink(None, srcSystem=1, srcComponent=1)
     rng = random.Random(seed + 7)
+    recent: deque = deque(maxlen=40)
     t0 = time.perf_counter()
     t_print = t0 + progress if progress else math.inf
     for i in range(frames):
@@ -623,6 +626,7 @@ def fuzz_vehicle_core(frames: int, seed: int = 0, *, steps_every: int = 8, progr
             continue
         rep.decoded += 1
         rep.by_type[msg.get_type()] += 1
+        recent.append(f"{i}: {str(msg)[:300]}")
         t1 = time.perf_counter()
         try:
             core.handle(msg, None)
@@ -632,9 +636,13 @@ def fuzz_vehicle_core(frames: int, seed: int = 0, *, steps_every: int = 8, progr
                     core.handle(sp(core.time_boot_ms, rng.random()))
         except Exception as exc:  # noqa: BLE001
             rep.handler_errors.append((msg.get_type(), repr(exc)[:200]))
+            if not rep.context:
+                rep.context = list(recent) + [f"-> {exc!r}"]
             if len(rep.handler_errors) > 50:
                 break
         rep.slowest_s = max(rep.slowest_s, time.perf_counter() - t1)
+        if (rep.plant_resets or not _finite(core.state, core.motors)) and not rep.context:
+            rep.context = list(recent) + [f"-> state {core.state.tolist()}, resets {rep.plant_resets}"]
         if not _finite(core.state, core.motors, core.tau, core.force_dist, core.torque_dist, core.wind,
                        core.extra_force, core.extra_torque, core.extra_wind):
             rep.nonfinite.append((msg.get_type(), str(msg)[:200]))
@@ -643,6 +651,8 @@ def fuzz_vehicle_core(frames: int, seed: int = 0, *, steps_every: int = 8, progr
             core.close()
             core, sp = _airborne_core(seed + i)  # carry on with a fresh vehicle
             _count_resets(core, rep)
+        if stop_at_first and rep.context:
+            break
         for out, _link in core.outbox:
             try:
                 out.pack(enc)

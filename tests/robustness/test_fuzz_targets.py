@@ -147,3 +147,30 @@ def test_lockstep_vehicle_stays_responsive_after_a_setpoint_stamped_in_the_futur
 
     msg, t = run_async(main(), timeout=10)
     assert msg.param_value == 1.0 and t > 0.1
+
+
+def _airborne():
+    core, _ = fz._airborne_core(0)
+    core.outbox.clear()
+    return core, mav.MAVLink(None, srcSystem=245, srcComponent=190)
+
+
+@pytest.mark.parametrize("yaw_rate", [math.nan, math.inf, 3.4e38])
+def test_attitude_setpoint_with_an_absurd_yaw_rate_never_makes_the_torques_nan(yaw_rate):
+    core, m = _airborne()
+    core.handle(m.set_attitude_target_encode(core.time_boot_ms, 1, 1, 0, [1.0, 0, 0, 0], 0, 0, yaw_rate, 0.6))
+    core.advance(200)
+    assert all(math.isfinite(v) for v in (*core.state, *core.tau, *core.motors))
+
+
+@pytest.mark.parametrize("field,value", [("y", -math.inf), ("vy", -3.4e38), ("afx", math.inf), ("x", 3.4e38),
+                                         ("yaw_rate", math.inf)])
+def test_position_setpoint_with_inf_or_absurd_components_is_refused(field, value):
+    core, m = _airborne()
+    kw = dict(x=1.0, y=1.0, z=-3.0, vx=0.0, vy=0.0, vz=0.0, afx=0.0, afy=0.0, afz=0.0, yaw=0.0, yaw_rate=0.0)
+    kw[field] = value
+    before = core.setpoint
+    core.handle(m.set_position_target_local_ned_encode(core.time_boot_ms, 1, 1, mav.MAV_FRAME_LOCAL_NED, 0, *kw.values()))
+    assert core.setpoint is before
+    core.advance(200)
+    assert all(math.isfinite(v) for v in (*core.state, *core.tau, *core.motors))

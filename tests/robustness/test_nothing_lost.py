@@ -84,6 +84,7 @@ def test_kill9_of_the_fake_vehicle_leaves_a_ulog_read_up_to_1_s_before_the_kill(
     assert len(logs) == 1, logs
     for topic in ("vehicle_local_position", "vehicle_attitude", "actuator_outputs"):
         last = _last_timestamp_s(logs[0], topic)
+        print(f"vehicle ULog {topic}: last sample {t_kill - last:.3f} s before the kill")
         assert t_kill - last <= 1.0, (topic, t_kill, last)
 
 
@@ -115,6 +116,7 @@ def test_kill9_of_the_node_leaves_a_ulog_read_up_to_1_s_before_the_kill(tmp_path
     log = tmp_path / "step_smc_node.ulg"
     for topic in ("offboard_estimate", "offboard_attitude_target"):
         last = _last_timestamp_s(log, topic)
+        print(f"node ULog {topic}: last sample {t_kill - last:.3f} s before the kill")
         assert t_kill - last <= 1.0, (topic, t_kill, last)
 
 
