@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from typing import Callable, Sequence
 
@@ -72,12 +73,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("px4-smc: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `px4-smc ... | head`: the reader left, nothing to report
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - keep the interpreter's final flush quiet
+        except OSError:
+            pass
+        return 0
     except OSError as exc:  # a full disk, a read-only folder: one line, the output file untouched
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"px4-smc: I/O error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
-    except BrokenPipeError:
-        return 0
     return int(rc or 0)
 
 
