@@ -60,9 +60,12 @@ __all__ = ["NodeConfig", "FlightRecord", "FlightResult", "OffboardNode", "fly", 
 
 logger = logging.getLogger("px4_smc.offboard")
 
-#: PX4's default onboard-link streams the node never reads.
+#: Telemetry the node does not need from a vehicle that streams ATTITUDE_QUATERNION: PX4's default
+#: onboard-link streams it never reads, ATTITUDE (its fallback attitude source) and HIGHRES_IMU
+#: (requested for PX4, read by nothing in the node).
 UNUSED_STREAMS = ("GLOBAL_POSITION_INT", "ODOMETRY", "ALTITUDE", "ATTITUDE_TARGET", "SERVO_OUTPUT_RAW",
-                  "TIMESYNC", "GPS_RAW_INT", "SYS_STATUS", "SCALED_PRESSURE", "DEBUG_VECT")
+                  "TIMESYNC", "GPS_RAW_INT", "SYS_STATUS", "SCALED_PRESSURE", "DEBUG_VECT", "ATTITUDE",
+                  "HIGHRES_IMU")
 
 PREFLIGHT, STARTING, FLYING, LANDING, FAILSAFE, DONE = "preflight", "starting", "flying", "landing", "failsafe", "done"
 
@@ -399,9 +402,12 @@ class OffboardNode:
     async def _request_streams(self) -> None:
         conn, rate = self._conn, self.config.telemetry_rate_hz
         pos = "ODOMETRY" if self.config.position_source == "odometry" else "LOCAL_POSITION_NED"
-        wanted = (("ATTITUDE_QUATERNION", rate), (pos, rate), ("HIGHRES_IMU", rate), ("EXTENDED_SYS_STATE", 5.0))
-        needed = {name for name, _ in wanted} | {"HEARTBEAT", "SYSTEM_TIME", "STATUSTEXT", "ATTITUDE"}
-        wanted += tuple((name, 0.0) for name in self.config.stop_streams if name not in needed)
+        stop = self.config.stop_streams
+        needed = {"ATTITUDE_QUATERNION", pos, "EXTENDED_SYS_STATE", "HEARTBEAT", "SYSTEM_TIME", "STATUSTEXT"}
+        wanted = tuple((name, hz) for name, hz in (("ATTITUDE_QUATERNION", rate), (pos, rate),
+                                                   ("HIGHRES_IMU", rate), ("EXTENDED_SYS_STATE", 5.0))
+                       if name in needed or name not in stop)
+        wanted += tuple((name, 0.0) for name in stop if name not in needed)
         acks = await asyncio.gather(*(set_message_interval(conn, self._target, name, hz,
                                                            timeout=self.config.command_timeout_s)
                                       for name, hz in wanted))
