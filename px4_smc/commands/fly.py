@@ -57,6 +57,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, help="override the scenario's duration (s)")
     p.add_argument("--target", default="1/1", metavar="SYS/COMP", help="autopilot ids (0/0: first heartbeat)")
     p.add_argument("--rate", type=float, default=100.0, help="telemetry rate to request (Hz, default 100)")
+    p.add_argument("--sched-fifo", type=int, metavar="PRIO", default=0,
+                   help="run the node under Linux SCHED_FIFO at PRIO (1-99; needs CAP_SYS_NICE, as chrt -f): "
+                        "on a loaded machine the telemetry-to-setpoint tail is otherwise the scheduler's. "
+                        "Real time only (--connect or --realtime)")
     p.add_argument("--odometry", action="store_true", help="use ODOMETRY instead of LOCAL_POSITION_NED")
     p.add_argument("--tilt-max", type=float, default=50.0, help="supervisor tilt limit (deg, default 50)")
     p.add_argument("--geofence", type=float, nargs=6, metavar=("NMIN", "EMIN", "DMIN", "NMAX", "EMAX", "DMAX"),
@@ -69,6 +73,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="write the node's ULog and the metrics JSON here")
     add_config_args(p)
     p.set_defaults(func=_cmd)
+
+
+def _sched_fifo(prio: int, lockstep_fake: bool) -> None:
+    """This process under SCHED_FIFO at ``prio`` (a UserError when refused or pointless)."""
+    import os
+
+    if lockstep_fake:
+        raise UserError("--sched-fifo: the lockstep fake vehicle runs flat out in this process; a real-time "
+                        "class would take a core from everything else (use it with --connect or --realtime)")
+    if not 1 <= prio <= 99:
+        raise UserError(f"--sched-fifo: expected a priority 1..99, got {prio}")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+    except (AttributeError, OSError) as exc:
+        raise UserError(f"--sched-fifo: the system refused SCHED_FIFO ({exc}); it needs Linux and "
+                        "CAP_SYS_NICE (or run under chrt -f)") from None
 
 
 def _target(text: str) -> tuple[int, int]:
@@ -145,6 +165,8 @@ def _cmd(args: argparse.Namespace) -> int:
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
                         allow_unstable=args.allow_unstable_gains)
+    if args.sched_fifo:
+        _sched_fifo(args.sched_fifo, fake and args.lockstep)
     import gc
 
     gc.freeze()  # start-up objects out of the collector's way: fewer ms-long pauses in the control callback
