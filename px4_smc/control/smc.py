@@ -12,6 +12,7 @@ positions NED in m; ``tau_*`` are the virtual controls of eq. (4)-(5).
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from dataclasses import dataclass, field, fields
 
 from ..estimate import StateEstimate
@@ -19,7 +20,7 @@ from ..frames import wrap_pi
 from ..model.dynamics import VP_G, VP_JX, VP_JY, VP_JZ, VP_K1, VP_K2, VP_L, VP_M, VP_QMAX, VP_TMAX, pack_vehicle
 from ..model.mixer import _TAU_P_HI, _TAU_P_LO, _TAU_R_HI, _TAU_R_LO, _TAU_T_HI, _TAU_T_LO, _TAU_Y_HI, _TAU_Y_LO
 from ..params import VehicleParams, quantity
-from .base import AttitudeTarget, Setpoint, sat
+from .base import AttitudeTarget, Setpoint, attitude_from_u, sat
 from .observer import dob_step
 
 __all__ = [
@@ -190,6 +191,11 @@ class SmcPositionLaw:
     gravity: float
     name: str = "smc"
 
+    @cached_property
+    def _packed(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Gains and vehicle as the kernel's float tuples, packed once (the node steps at 100 Hz)."""
+        return pack_smc_gains(self.gains), pack_vehicle(self.vehicle, self.gravity)
+
     def initial_state(self) -> SmcPositionState:
         return SmcPositionState()
 
@@ -218,7 +224,7 @@ class SmcPositionLaw:
         zx, zy, zz = state.z_in
         (des_phi, des_theta, tau_t, zx, zy, zz, s_x, s_y, s_z, d_x, d_y, d_z, k1p_x, k1p_y, k3p, u1, u2,
          ) = _smc_position_kernel(
-            pack_smc_gains(self.gains), pack_vehicle(self.vehicle, self.gravity),
+            *self._packed,
             zx, zy, zz, state.started, x, y, z, vx, vy, vz, phi, theta, psi,
             float(sp.position[0]), float(sp.position[1]), float(sp.position[2]),
             float(sp.velocity[0]), float(sp.velocity[1]), float(sp.velocity[2]),
@@ -283,14 +289,9 @@ def _smc_position_kernel(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, 
     u2 = (k1p_y * mt * sat(s_y / eps) + k2 * mt * ed_y + gk[G_CY] * mt * s_y
           - K1 * vy * abs(vy) / thrust_ctrl - mt * pay) + d_y * mt
 
-    # --- desired attitude, eq. (13), with the tilt limit of section 2.1
-    h = math.hypot(u1, u2)
-    h_max = math.sin(math.radians(gk[G_TILT]))
-    if h > h_max:
-        u1, u2 = u1 * h_max / h, u2 * h_max / h
+    # --- desired attitude, eq. (13), with the tilt limit of section 2.1 (shared with the PIDs)
+    des_phi, des_theta = attitude_from_u(u1, u2, psi, gk[G_TILT])
     sps, cps = math.sin(psi), math.cos(psi)
-    des_phi = math.asin(max(-1.0, min(1.0, u1 * sps - u2 * cps)))
-    des_theta = math.asin(max(-1.0, min(1.0, (u1 * cps + u2 * sps) / math.cos(des_phi))))
 
     # --- advance the observers with the model of eq. (37) and the controls applied
     sf, cf = math.sin(phi), math.cos(phi)
@@ -328,6 +329,11 @@ class SmcAttitudeLaw:
     vehicle: VehicleParams
     name: str = "smc"
 
+    @cached_property
+    def _packed(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Gains and vehicle as the kernel's float tuples, packed once."""
+        return pack_smc_gains(self.gains), pack_vehicle(self.vehicle, 0.0)
+
     def initial_state(self) -> SmcAttitudeState:
         return SmcAttitudeState()
 
@@ -341,7 +347,7 @@ class SmcAttitudeLaw:
         rate = target.euler_rate
         acc = target.euler_accel
         (tau_p, tau_r, tau_y, zp, zq, zr, s_phi, s_theta, s_psi, d_p, d_q, d_r) = _smc_attitude_kernel(
-            pack_smc_gains(self.gains), pack_vehicle(self.vehicle, 0.0), zp, zq, zr, state.started,
+            *self._packed, zp, zq, zr, state.started,
             p, q, r, phi, theta, psi, float(des[0]), float(des[1]), float(des[2]),
             float(rate[0]), float(rate[1]), float(rate[2]), float(acc[0]), float(acc[1]), float(acc[2]),
             float(dt))
