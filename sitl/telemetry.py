@@ -25,6 +25,15 @@ def _q(est):
     return [float(c) for c in est.quaternion]
 
 
+_I16, _I32 = (-32768, 32767), (-(2**31), 2**31 - 1)
+
+
+def _sat(v: float, lim: tuple[int, int]) -> int:
+    """An integer field, saturated to its range (a 400 m/s fall overflowed GLOBAL_POSITION_INT.vz's int16
+    and the message could not be encoded; PX4 saturates the same way)."""
+    return int(round(min(max(v, lim[0]), lim[1]))) if v == v else 0
+
+
 def heartbeat(c, t_us):
     return c.heartbeat()
 
@@ -50,9 +59,9 @@ def global_position_int(c, t_us):
     v = est.velocity
     hdg = int(round(math.degrees(est.euler[2]) % 360.0 * 100)) % 36000
     rel = (c.origin[2] - est.position[2]) * 1000.0
-    return c.mav.global_position_int_encode(t_us // 1000, int(round(lat * 1e7)), int(round(lon * 1e7)),
-                                            int(round(alt * 1000)), int(round(rel)), int(round(v[0] * 100)),
-                                            int(round(v[1] * 100)), int(round(v[2] * 100)), hdg)
+    return c.mav.global_position_int_encode(t_us // 1000, _sat(lat * 1e7, _I32), _sat(lon * 1e7, _I32),
+                                            _sat(alt * 1000, _I32), _sat(rel, _I32), _sat(v[0] * 100, _I16),
+                                            _sat(v[1] * 100, _I16), _sat(v[2] * 100, _I16), hdg)
 
 
 def odometry(c, t_us):
@@ -89,16 +98,17 @@ def scaled_pressure(c, t_us):
     b = c.baro
     press = b.pressure if b is not None else 1013.25
     temp = b.temperature if b is not None else 15.0
-    return c.mav.scaled_pressure_encode(t_us // 1000, press, 0.0, int(round(temp * 100)), 0)
+    return c.mav.scaled_pressure_encode(t_us // 1000, press, 0.0, _sat(temp * 100, _I16), 0)
 
 
 def gps_raw_int(c, t_us):
     g = c.gps
     if g is None:
         return c.mav.gps_raw_int_encode(t_us, 0, 0, 0, 0, 65535, 65535, 65535, 65535, 0)
-    return c.mav.gps_raw_int_encode(int(g.t * 1e6), g.fix_type, g.lat_e7, g.lon_e7, g.alt_mm, 90, 120,
-                                    g.ground_speed_cm_s, g.course_cdeg, g.satellites, g.alt_mm, 500, 800,
-                                    200, 0, 0)
+    alt = _sat(g.alt_mm, _I32)
+    return c.mav.gps_raw_int_encode(int(g.t * 1e6), g.fix_type, _sat(g.lat_e7, _I32), _sat(g.lon_e7, _I32), alt,
+                                    90, 120, _sat(g.ground_speed_cm_s, (0, 65534)), g.course_cdeg, g.satellites,
+                                    alt, 500, 800, 200, 0, 0)
 
 
 def altitude(c, t_us):
@@ -110,7 +120,7 @@ def altitude(c, t_us):
 
 def home_position(c, t_us):
     lat, lon, alt = c.geodetic(c.origin)
-    return c.mav.home_position_encode(int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
+    return c.mav.home_position_encode(_sat(lat * 1e7, _I32), _sat(lon * 1e7, _I32), _sat(alt * 1000, _I32),
                                       0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, t_us)
 
 
