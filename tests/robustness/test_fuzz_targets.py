@@ -174,3 +174,18 @@ def test_position_setpoint_with_inf_or_absurd_components_is_refused(field, value
     assert core.setpoint is before
     core.advance(200)
     assert all(math.isfinite(v) for v in (*core.state, *core.tau, *core.motors))
+
+
+def test_telemetry_of_a_hypersonic_vehicle_still_encodes():
+    """GLOBAL_POSITION_INT's int16 cm/s velocities overflowed beyond 327 m/s (a 100 m/s^2 disturbance for a
+    few seconds): struct.error in the link's send. Integer fields saturate now, as PX4's."""
+    from sitl.telemetry import BUILDERS
+
+    core, _ = _airborne()
+    core.est.velocity[:] = (500.0, -500.0, 400.0)
+    for name in ("GLOBAL_POSITION_INT", "GPS_RAW_INT", "SCALED_PRESSURE", "HOME_POSITION", "LOCAL_POSITION_NED"):
+        out = BUILDERS[name](core, core.t_us)
+        for m in out if isinstance(out, list) else [out]:
+            m.pack(core.mav)
+    g = BUILDERS["GLOBAL_POSITION_INT"](core, core.t_us)
+    assert (g.vx, g.vy, g.vz) == (32767, -32768, 32767)
