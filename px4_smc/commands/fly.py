@@ -40,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "line): sign what is sent, reject unsigned or wrongly signed telemetry")
     p.add_argument("--scenario", default="step", help="scenario name or YAML path (default step)")
     p.add_argument("--controller", default="smc", choices=CONTROLLER_CHOICES)
-    p.add_argument("--gains", default="paper", help="paper | tuned | FILE (default paper: see README, Gains)")
+    p.add_argument("--gains", default="tuned", help="tuned | paper | FILE (default tuned; see README, Gains)")
     p.add_argument("--vehicle", default=None, metavar="PROFILE",
                    help="vehicle profile (configs/vehicles): paper, px4_sih_quadx, jmavsim_iris or a YAML path "
                         "(default: paper with the fake vehicle, px4_sih_quadx with --connect)")

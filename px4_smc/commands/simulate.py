@@ -23,9 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("scenario", help="scenario name (configs/scenarios) or YAML path")
     p.add_argument("--controller", default="smc", choices=[*CONTROLLERS, "all"])
-    p.add_argument("--gains", default="paper",
-                   help="paper | tuned | FILE (default paper: the PSO-tuned SMC gains do not yet "
-                   "beat Table 7 on the step scenario; see README, Gains)")
+    p.add_argument("--gains", default="tuned",
+                   help="tuned | paper | FILE (default tuned: the PSO-tuned sets; paper = Tables 7-9; "
+                   "see README, Gains)")
     p.add_argument("--estimator", choices=["truth", "ekf"], help="override simulation.estimator")
     p.add_argument("--seed", type=int, help="noise seed (default simulation.seed)")
     p.add_argument("--duration", type=float, help="override the scenario's duration (s)")

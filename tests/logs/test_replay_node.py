@@ -28,7 +28,7 @@ REAL = Path("/work/shared/ulog/px4_real_flight_small.ulg")
 @pytest.fixture(scope="module")
 def flown(tmp_path_factory):
     out = tmp_path_factory.mktemp("fly")
-    rc = main(["fly", "--duration", "7", "--out", str(out), "--json"])
+    rc = main(["fly", "--duration", "7", "--gains", "paper", "--out", str(out), "--json"])
     assert rc == 0
     log = out / "step_smc_node.ulg"
     fly = json.loads((out / "step_smc_fly.json").read_text())
