@@ -349,14 +349,15 @@ def geodetic_to_ned(lat: float, lon: float, alt: float,
 
 
 def pressure_from_altitude(alt_amsl: float) -> float:
-    """Standard-atmosphere static pressure (hPa) at an altitude AMSL (m)."""
-    return ISA_P0_HPA * (1.0 - ISA_LAPSE * alt_amsl / ISA_T0_K) ** ISA_EXPONENT
+    """Standard-atmosphere static pressure (hPa) at an altitude AMSL (m); 0 above the formula's ceiling
+    (44.3 km, where a negative base ** 5.26 would be a complex number)."""
+    return ISA_P0_HPA * max(0.0, 1.0 - ISA_LAPSE * alt_amsl / ISA_T0_K) ** ISA_EXPONENT
 
 
 def altitude_from_pressure(pressure_hpa: float) -> float:
     """Standard-atmosphere altitude AMSL (m) of a static pressure (hPa); inverse of
     :func:`pressure_from_altitude`."""
-    return ISA_T0_K / ISA_LAPSE * (1.0 - (pressure_hpa / ISA_P0_HPA) ** (1.0 / ISA_EXPONENT))
+    return ISA_T0_K / ISA_LAPSE * (1.0 - (max(0.0, pressure_hpa) / ISA_P0_HPA) ** (1.0 / ISA_EXPONENT))
 
 
 def temperature_from_altitude(alt_amsl: float) -> float:
