@@ -189,3 +189,15 @@ def test_telemetry_of_a_hypersonic_vehicle_still_encodes():
             m.pack(core.mav)
     g = BUILDERS["GLOBAL_POSITION_INT"](core, core.t_us)
     assert (g.vx, g.vy, g.vz) == (32767, -32768, 32767)
+
+
+def test_barometer_above_the_standard_atmosphere_ceiling_is_a_float():
+    """Above 44.3 km the ISA formula's base goes negative and ** 5.26 gave a complex pressure, which
+    SCALED_PRESSURE could not encode (found when the fuzz flew the vehicle there with a 100 m/s^2 push)."""
+    from px4_smc.model.sensors import altitude_from_pressure, pressure_from_altitude
+
+    for alt in (44_400.0, 1e5, 1e7):
+        p = pressure_from_altitude(alt)
+        assert isinstance(p, float) and p == 0.0
+    assert isinstance(altitude_from_pressure(-1.0), float)
+    assert pressure_from_altitude(1000.0) == pytest.approx(898.746, abs=1e-3)
