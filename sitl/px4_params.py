@@ -3,7 +3,7 @@
 This helper never downloads, builds or starts PX4: start PX4 SITL as PX4's own
 documentation says (``make px4_sitl sihsim_quadx`` for SIH), then::
 
-    python -m sitl.px4_params --connect udpin://0.0.0.0:14540            # set and verify
+    python -m sitl.px4_params --connect udpin://127.0.0.1:14540            # set and verify
     python -m sitl.px4_params --dry-run                                   # just print the table
 
 Mapping (pure, :func:`sih_params`):
@@ -121,7 +121,7 @@ def main(argv=None) -> int:
     from px4_smc.commands.common import add_config_args, config_from_args
 
     p = argparse.ArgumentParser(prog="python -m sitl.px4_params", description=__doc__.split("\n\n")[0])
-    p.add_argument("--connect", default="udpin://0.0.0.0:14540", help="PX4 SITL MAVLink URL")
+    p.add_argument("--connect", default="udpin://127.0.0.1:14540", help="PX4 SITL MAVLink URL")
     p.add_argument("--dry-run", action="store_true", help="print the values only")
     p.add_argument("--v-ref", type=float, default=2.0, help="speed where linear drag = K1 v|v| (m/s)")
     add_config_args(p)
