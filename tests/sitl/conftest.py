@@ -68,3 +68,10 @@ def vehicle_factory():
 def udp_port():
     """A free loopback UDP port, chosen at run time."""
     return free_udp_port()
+
+
+@pytest.fixture
+def free_port_factory():
+    """Call it for each free loopback UDP port a test needs (no ``import conftest``:
+    which conftest that names depends on what else pytest collected)."""
+    return free_udp_port

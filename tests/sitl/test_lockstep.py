@@ -53,9 +53,8 @@ def _topics(path):
     return {(d.name, d.multi_id): d.data for d in u.data_list}
 
 
-def test_lockstep_same_seed_same_log(vehicle_factory, tmp_path):
-    from conftest import free_udp_port
-
+def test_lockstep_same_seed_same_log(vehicle_factory, free_port_factory, tmp_path):
+    free_udp_port = free_port_factory
     runs = []
     for i in range(2):
         fv = fly_lockstep(vehicle_factory, free_udp_port(), tmp_path / f"run{i}")
