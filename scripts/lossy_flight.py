@@ -15,6 +15,7 @@ about 4 s, as in the full profile).
 
     python scripts/lossy_flight.py --loss 0.2 --delay 0.05 --jitter 0.025     # issue 9's figure
     python scripts/lossy_flight.py --sweep                                     # delay margin
+    python scripts/lossy_flight.py --delay-compensation auto                   # with state prediction
 
 Prints Ts of x and y, clean and impaired, their ratio, and the proxy's counters.
 """
@@ -113,8 +114,10 @@ async def _compare(args) -> dict:
     clean = await fly_through_proxy(sc, lockstep=True, seed=args.seed)
     kw = dict(loss=args.loss, delay=args.delay, jitter=args.jitter, duplicate=args.duplicate, reorder=args.reorder,
               seed=args.seed)
-    lossy = await fly_through_proxy(sc, proxy_kw=kw, seed=args.seed)
-    out = {"impairment": kw, "completed": lossy.result.completed, "reason": lossy.result.reason}
+    lossy = await fly_through_proxy(sc, proxy_kw=kw, seed=args.seed,
+                                    node_kw={"delay_compensation": args.delay_compensation})
+    out = {"impairment": kw, "delay_compensation": args.delay_compensation, "completed": lossy.result.completed,
+           "reason": lossy.result.reason}
     for ax in ("x", "y"):
         a, b = clean.ts(ax), lossy.ts(ax)
         out[f"ts_{ax}_clean_s"] = a
@@ -123,6 +126,8 @@ async def _compare(args) -> dict:
         out[f"mp_{ax}_impaired_pct"] = lossy.scored["axes"][ax]["overshoot_pct"]
     out["steps"] = lossy.result.stats["steps"]
     out["telemetry_dropped"] = lossy.result.stats["telemetry_dropped"]
+    if "delay_horizon_s_sum" in lossy.result.stats:
+        out["mean_prediction_horizon_s"] = lossy.result.stats["delay_horizon_s_sum"] / max(1, out["steps"])
     out["proxy"] = lossy.proxy
     out["wall_s"] = round(lossy.wall_s, 1)
     return out
@@ -137,6 +142,8 @@ def main(argv=None) -> int:
     p.add_argument("--reorder", type=float, default=0.0)
     p.add_argument("--duration", type=float, default=10.0)
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--delay-compensation", choices=("off", "auto"), default="off",
+                   help="the node's state prediction over the estimated round trip (NodeConfig.delay_compensation)")
     p.add_argument("--sweep", action="store_true", help="one-way delays 0..50 ms, no jitter, no loss")
     args = p.parse_args(argv)
     if args.sweep:

@@ -62,6 +62,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "on a loaded machine the telemetry-to-setpoint tail is otherwise the scheduler's. "
                         "Real time only (--connect or --realtime)")
     p.add_argument("--odometry", action="store_true", help="use ODOMETRY instead of LOCAL_POSITION_NED")
+    p.add_argument("--delay-compensation", choices=("off", "auto"), default="off",
+                   help="auto: predict the state over the link's round trip (TIMESYNC) before the law runs; "
+                        "for a real-time link with delay (default off)")
     p.add_argument("--tilt-max", type=float, default=50.0, help="supervisor tilt limit (deg, default 50)")
     p.add_argument("--geofence", type=float, nargs=6, metavar=("NMIN", "EMIN", "DMIN", "NMAX", "EMAX", "DMAX"),
                    default=(-50.0, -50.0, -60.0, 50.0, 50.0, 1.0), help="NED box (m)")
@@ -161,7 +164,8 @@ def _cmd(args: argparse.Namespace) -> int:
         log_path = str(out / f"{sc.name}_{args.controller}_node.ulg")
     node = NodeConfig(url=args.connect or "", target=_target(args.target), telemetry_rate_hz=args.rate,
                       position_source="odometry" if args.odometry else "local_position",
-                      log_path=log_path, land=not args.no_land, signing=signing)
+                      log_path=log_path, land=not args.no_land, signing=signing,
+                      delay_compensation=args.delay_compensation)
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
                         allow_unstable=args.allow_unstable_gains)

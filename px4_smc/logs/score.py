@@ -211,6 +211,10 @@ def flight_series(flight: Flight) -> FlightSeries:
 
 
 def _node_series(flight, name, io, est, ref, tgt, events, notes) -> FlightSeries:
+    if io is not None and flight.info.get("delay_compensation", "off") != "off" and est is not None:
+        # offboard_law_io holds the state the law ran on: predicted over the link's round trip
+        notes.append("delay compensation: offboard_law_io holds predicted states; scored from offboard_estimate")
+        io = None
     if io is not None:
         t_log = io.t
         keys = ("t", "x", "y", "z", "roll", "pitch", "yaw", "sp_x", "sp_y", "sp_z", "sp_yaw",

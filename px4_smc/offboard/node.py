@@ -52,6 +52,7 @@ from ..frames import quat_to_euler, quat_to_rotation
 from ..link import command_long, heartbeat_loop, open_connection, set_message_interval, wait_heartbeat
 from ..scenarios import Scenario, reference
 from . import px4
+from .delay import DELAY_COMPENSATION_MODES, DelayCompensator
 from .laws import control_step
 from .profile import VehicleProfile
 from .supervisor import SafetyLimits, inside_geofence, supervise_attitude, supervise_position
@@ -118,6 +119,16 @@ class NodeConfig:
         generations are collected right after a setpoint has gone out (when enough
         objects have piled up), so that no collection pause falls between a telemetry
         update and its setpoint. The previous GC state is restored at exit.
+    delay_compensation : {"off", "auto"}
+        ``auto``: estimate the telemetry's age and the setpoint's way back (TIMESYNC at
+        ``timesync_rate_hz``, else the running minimum of arrival - stamp) and predict the
+        position and velocity forward over that round trip, with the node's own recent
+        setpoints' accelerations, before the law runs (:mod:`px4_smc.offboard.delay`).
+        The law's logged inputs (``offboard_law_io``) are the predicted ones, so replay
+        stays exact; the recorded estimate is the measured one. ``off`` (default): the law
+        sees the telemetry as it is. Meant for a real-time link, not for lockstep.
+    timesync_rate_hz : float
+        TIMESYNC requests per second with ``delay_compensation="auto"``.
     """
 
     url: str = "udpin://127.0.0.1:14540"
@@ -137,6 +148,13 @@ class NodeConfig:
     signing: Any = None
     stop_streams: tuple[str, ...] = ()
     gc_after_send: bool = True
+    delay_compensation: str = "off"
+    timesync_rate_hz: float = 10.0
+
+    def __post_init__(self):
+        if self.delay_compensation not in DELAY_COMPENSATION_MODES:
+            raise ValueError(f"delay_compensation: expected one of {', '.join(DELAY_COMPENSATION_MODES)}, "
+                             f"got {self.delay_compensation!r}")
 
 
 @dataclass
@@ -276,6 +294,7 @@ class OffboardNode:
         self._last_sp: tuple | None = None  # ("att", q, thrust) or ("pos", position, velocity, yaw)
         self._last_stamp_ms = -1
         self._gc_was_enabled: bool | None = None  # set while the node holds the collector
+        self._delay: DelayCompensator | None = None
 
     # ------------------------------------------------------------------ public
     async def run(self) -> FlightResult:
@@ -320,6 +339,10 @@ class OffboardNode:
             try:
                 await self._request_streams()
                 await self._read_params()
+                if cfg.delay_compensation == "auto" and self.mode == "attitude":
+                    self._delay = DelayCompensator(self.profile.vehicle.mass, self._full_thrust, self.gravity)
+                    removers.append(conn.add_listener(self._on_timesync, "TIMESYNC"))
+                    self._spawn(self._timesync_loop())
                 async with asyncio.timeout(cfg.connect_timeout_s):
                     await self._first_estimate.wait()
             finally:
@@ -629,6 +652,18 @@ class OffboardNode:
             self._event(self.reason)
             self._finish()
 
+    def _on_timesync(self, msg) -> None:
+        if self._delay is not None and msg.tc1 != 0:
+            self._delay.on_timesync(msg.tc1, msg.ts1, time.perf_counter_ns())
+
+    async def _timesync_loop(self) -> None:
+        period = 1.0 / self.config.timesync_rate_hz
+        conn = self._conn
+        while self.phase != DONE and not self._finished.is_set():
+            ts1 = self._delay.timesync_request(time.perf_counter_ns())
+            conn.send(conn.mav.timesync_encode(0, ts1))
+            await asyncio.sleep(period)
+
     def _on_ext_state(self, msg) -> None:
         self._landed_state = msg.landed_state
 
@@ -750,15 +785,26 @@ class OffboardNode:
             self._preflight_ready.set()
 
     def _step_attitude(self, est: StateEstimate, sp: Setpoint, t: float, ts: float, dt: float, t_arr: int) -> None:
+        measured = est
+        dc = self._delay
+        if dc is not None:
+            pos, vel, h = dc.predict(t, t_arr, time.perf_counter_ns(), est.position, est.velocity)
+            est = StateEstimate(t=t, position=np.array(pos, dtype=float), velocity=np.array(vel, dtype=float),
+                                euler=est.euler, rates=est.rates)
+            self.stats["delay_horizon_s_sum"] = self.stats.get("delay_horizon_s_sum", 0.0) + h
+            if self._log is not None:
+                self._topics["dc"].write(int(t * 1e6), (h, *pos, *vel))
         res = control_step(self.law, self._law_state, est, sp, dt, vehicle=self.profile.vehicle,
                            full_thrust=self._full_thrust, limits=self.limits)
         self._law_state = res.state
         att = res.attitude
         self._send_att(int(t * 1000), att.q, att.thrust)
+        if dc is not None:
+            dc.on_command(time.perf_counter_ns(), att.q, att.thrust)
         lat = time.perf_counter_ns() - t_arr
         if att.flags:
             self.stats["supervisor_flags"] += 1
-        self._record(est, sp, ts, (*att.euler, att.thrust, res.tau_thrust), res.outputs, lat, t, t_arr)
+        self._record(measured, sp, ts, (*att.euler, att.thrust, res.tau_thrust), res.outputs, lat, t, t_arr)
         if self._log is not None:
             tu = int(t * 1e6)
             self._topics["att"].write(tu, (*att.q, att.thrust, *att.euler, res.tau_thrust, res.thrust_raw, att.flags))
@@ -834,6 +880,13 @@ class OffboardNode:
         if self.mode == "attitude":
             self._topics["io"] = w.add_topic("offboard_law_io", _IO_FIELDS)
             w.add_info("replay_setup", _replay_setup(self))
+            if self._delay is not None:
+                # offboard_law_io then holds the predicted state the law ran on (replay stays exact);
+                # scoring reads the measured one (offboard_estimate)
+                w.add_info("delay_compensation", self.config.delay_compensation)
+                self._topics["dc"] = w.add_topic("offboard_delay_compensation",
+                                                 [("horizon_s", f), ("x", f), ("y", f), ("z", f), ("vx", f),
+                                                  ("vy", f), ("vz", f)])
         self._log = w
         for tw, text in self.events:
             self._log_text("INFO", text)

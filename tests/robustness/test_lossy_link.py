@@ -2,7 +2,8 @@
 
 Issue 9: a lossy, jittery link; a 2 s blackout (both failsafes, no silent resume); reordered and
 duplicated telemetry never runs the controller backwards in time.  The full-figure run (50 ms +- 25 ms)
-is scripts/lossy_flight.py: at that delay the Table 7 SMC limit-cycles (see docs/robustness.md).
+is scripts/lossy_flight.py: at that delay the Table 7 SMC limit-cycles (see docs/robustness.md) unless the
+node predicts the state over the round trip (``NodeConfig.delay_compensation="auto"``, tested here).
 """
 
 from __future__ import annotations
@@ -66,6 +67,72 @@ def test_step_flight_through_20pct_loss_and_jitter_settles_within_1_5x_clean():
     t = lossy.result.record.arrays()["t"]
     assert np.all(np.diff(t) > 0)  # reordered telemetry never made the controller step backwards
     assert lossy.result.stats["telemetry_dropped"] > 0
+
+
+def test_issue9_figure_50ms_jitter_20pct_loss_settles_within_1_5x_clean_with_delay_compensation():
+    """Issue 9's figure: 20 % loss + 50 ms +- 25 ms each way (100 ms mean round trip, beyond the SMC's
+    70-80 ms delay margin) settles within 1.5x the clean run once the node predicts over the round trip."""
+    async def both():
+        sc = lf.short_step(10.0)
+        clean = await lf.fly_through_proxy(sc, lockstep=True, seed=1)
+        lossy = await lf.fly_through_proxy(sc, proxy_kw=dict(loss=0.2, delay=0.05, jitter=0.025, seed=1), seed=1,
+                                           node_kw={"delay_compensation": "auto"})
+        return clean, lossy
+
+    clean, lossy = run_async(both(), timeout=60)
+    assert clean.result.completed and lossy.result.completed, lossy.result.reason
+    for ax in ("x", "y"):
+        a, b = clean.ts(ax), lossy.ts(ax)
+        assert a is not None and b is not None, (ax, a, b)
+        assert b <= 1.5 * a, (ax, a, b)
+    up, down = lossy.proxy["up"], lossy.proxy["down"]
+    assert 0.15 < up["dropped"] / up["received"] < 0.25 and 0.15 < down["dropped"] / down["received"] < 0.25
+    assert 0.045 < up["delay_sum"] / up["forwarded"] < 0.055  # the delay was real: 50 ms mean each way
+    st = lossy.result.stats
+    horizon = st["delay_horizon_s_sum"] / st["steps"]
+    assert 0.07 < horizon < 0.13, horizon  # the estimated round trip: about 100 ms
+    t = lossy.result.record.arrays()["t"]
+    assert np.all(np.diff(t) > 0)
+
+
+def test_delay_compensator_clock_and_prediction():
+    from px4_smc.offboard.delay import DelayCompensator
+
+    g, m, full = 9.81, 1.5, 30.0
+    dc = DelayCompensator(m, full, g)
+    off = 100.0  # node clock = vehicle clock + 100 s
+    # TIMESYNC: 40 ms up, 60 ms down -> rtt 100 ms; one reply with 20/20 ms fixes the offset
+    for k, (up, down) in enumerate([(0.04, 0.06)] * 5 + [(0.02, 0.02)]):
+        w1 = int((off + k) * 1e9)
+        ts1 = dc.timesync_request(w1)
+        v_r = (w1 * 1e-9 + up) - off
+        assert dc.on_timesync(int(v_r * 1e9), ts1, int((w1 * 1e-9 + up + down) * 1e9))
+    assert not dc.on_timesync(123, 456, 789)  # not ours
+    est_off, est_up = dc.clock(10.0, int((10.0 + off + 0.05) * 1e9))
+    assert abs(est_off - off) < 1e-6 and abs(est_up - (5 * 0.1 + 0.04) / 6 / 2) < 1e-9
+    # hover thrust, level: no acceleration -> constant velocity over the horizon
+    hover = m * g / full
+    stamp = 20.0
+    dc.on_command(int((stamp + off - 1.0) * 1e9), (1.0, 0.0, 0.0, 0.0), hover)
+    now = int((stamp + off + 0.05) * 1e9)  # the sample arrived 50 ms old
+    pos, vel, h = dc.predict(stamp, now, now, (0.0, 0.0, -5.0), (1.0, 0.0, 0.0))
+    assert abs(h - (0.05 + est_up)) < 1e-6
+    assert abs(pos[0] - h) < 1e-9 and abs(pos[2] + 5.0) < 1e-9 and vel == (1.0, 0.0, 0.0)
+    # pitched forward at hover-ish thrust: accelerates north over the horizon
+    dc.on_command(now, (math.cos(-0.1), 0.0, math.sin(-0.1), 0.0), hover / math.cos(0.2))
+    pos2, vel2, _ = dc.predict(stamp + 0.01, now + 10**7, now + 10**7, (0.0, 0.0, -5.0), (0.0, 0.0, 0.0))
+    assert vel2[0] > 0.0 and pos2[0] > 0.0 and abs(vel2[2]) < 1e-9
+    # the horizon is bounded
+    _, _, h3 = dc.predict(stamp, now + 10**10, now + 10**10, (0, 0, 0), (0, 0, 0))
+    assert h3 == dc.max_horizon_s
+
+
+def test_delay_compensation_option_is_checked():
+    from px4_smc.offboard import NodeConfig
+
+    assert NodeConfig().delay_compensation == "off"
+    with pytest.raises(ValueError, match="delay_compensation"):
+        NodeConfig(delay_compensation="on")
 
 
 def test_two_second_blackout_fires_both_failsafes_and_the_node_never_resumes():
