@@ -3,7 +3,23 @@
 from __future__ import annotations
 
 import asyncio
+import importlib.util
+import sys
 import time
+from pathlib import Path
+
+SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
+
+
+def load_script(stem: str):
+    """Import ``scripts/<stem>.py`` once (the scripts are not a package), as module ``<stem>_script``."""
+    name = f"{stem}_script"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{stem}.py")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+    return sys.modules[name]
 
 
 def run_async(coro, timeout: float = 20.0):

@@ -2,31 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
 import struct
-import sys
-from pathlib import Path
 
 import pytest
-from rb_helpers import run_async
+from rb_helpers import load_script, run_async
 
 from px4_smc.link import LinkStats
 
-_SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "fuzz_mavlink.py"
-
-
-def _load():
-    name = "fuzz_mavlink_script"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, _SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-fz = _load()
+fz = load_script("fuzz_mavlink")
 
 
 def test_20k_fuzzed_frames_all_accounted_for_and_link_survives():

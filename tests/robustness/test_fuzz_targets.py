@@ -4,34 +4,18 @@
 from __future__ import annotations
 
 import asyncio
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import pytest
 from pymavlink.dialects.v20 import common as mav
-from rb_helpers import run_async
+from rb_helpers import load_script, run_async
 
 pytest.importorskip("sitl.vehicle")
 
 from px4_smc.link import open_connection  # noqa: E402
 from sitl import FakeVehicle, VehicleCore  # noqa: E402
 
-_SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "fuzz_mavlink.py"
-
-
-def _load():
-    name = "fuzz_mavlink_script"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, _SCRIPT)
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-    return sys.modules[name]
-
-
-fz = _load()
+fz = load_script("fuzz_mavlink")
 
 
 def test_20k_messages_into_the_vehicle_core():

@@ -9,18 +9,15 @@ node predicts the state over the round trip (``NodeConfig.delay_compensation="au
 from __future__ import annotations
 
 import asyncio
-import importlib.util
 import math
 import re
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from rb_helpers import run_async
+from rb_helpers import load_script, run_async
 
 pytest.importorskip("sitl.vehicle")
 
@@ -30,20 +27,7 @@ from px4_smc.offboard import px4  # noqa: E402
 from px4_smc.offboard.node import FAILSAFE, FLYING  # noqa: E402
 from px4_smc.offboard.supervisor import SafetyLimits  # noqa: E402
 
-_SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "lossy_flight.py"
-
-
-def _load():
-    name = "lossy_flight_script"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, _SCRIPT)
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-    return sys.modules[name]
-
-
-lf = _load()
+lf = load_script("lossy_flight")
 
 
 def test_step_flight_through_20pct_loss_and_jitter_settles_within_1_5x_clean():
