@@ -250,6 +250,13 @@ def _node_series(flight, name, io, est, ref, tgt, events, notes) -> FlightSeries
         if not np.isfinite(ts).all():
             ts = t_log - (t_log[0] if len(t_log) else 0.0)
         source = "offboard_estimate/offboard_reference (float32)"
+    if len(ts) > 1 and np.any(np.diff(ts) < 0):
+        # the logged scenario time went backwards (a corrupted sample): the metrics need one clock,
+        # so order the rows by it; each bad row is one misplaced sample, not a traceback
+        n_back = int(np.sum(np.diff(ts) < 0))
+        ts, t_log, x, y, z, r, p, w, sx, sy, sz, sw, rd, pd, wd = _sorted(
+            ts, t_log, x, y, z, r, p, w, sx, sy, sz, sw, rd, pd, wd)
+        notes.append(f"scenario time not monotonic ({n_back} steps back): rows re-ordered by it")
     offset = float(ts[0] - t_log[0]) if len(ts) else 0.0
     pos = np.column_stack([x, y, z])
     att = np.column_stack([r, p, w])

@@ -167,3 +167,19 @@ def test_series_of_node_log_use_scenario_time(flown):
     s = flight_series(load_flight(log, NODE_TOPICS))
     assert s.source == "node" and s.pos_t[0] == 0.0
     assert score_log(s)["extras"]["armed"] is None
+
+
+def test_scenario_time_going_backwards_is_reordered_not_a_traceback(flown):
+    """A corrupted double in offboard_law_io.t (found by the mutation fuzz): one clock for the metrics."""
+    log, _ = flown
+    f = load_flight(log, NODE_TOPICS)
+    t = f.extra[("offboard_law_io", 0)].fields["t"]
+    t[300], t[301] = t[301] + 0.5, t[300]  # two rows out of order
+    s = flight_series(f)
+    assert any("not monotonic" in n for n in s.notes)
+    assert np.all(np.diff(s.pos_t) >= 0)
+    scored = score_log(s)
+    clean = score_log(flight_series(load_flight(log, NODE_TOPICS)))
+    assert set(scored["axes"]) == set(clean["axes"])  # the same steps and tracking channels found
+    assert scored["axes"]["x~"]["samples"] == clean["axes"]["x~"]["samples"] == 700
+    assert scored["axes"]["z"]["overshoot_pct"] == clean["axes"]["z"]["overshoot_pct"]
