@@ -30,14 +30,14 @@ from .config import load_config
 from .gains import CONTROLLERS, gain_path, load_gains, make_controller
 from .io_util import atomic_write_text
 from .model.dynamics import initial_state, rk4_step
-from .model.mixer import motors_from_virtual
+from .model.mixer import TAU_MAX, motors_from_virtual
 from .model.profiles import Profile, Ramp
 from .params import Config
 from .scenarios import Scenario, load_scenario
 from .scoring import score_flight
 from .simulate import simulate
 
-__all__ = ["PAPER_TABLE10", "min_time_climb", "max_wind", "reproduce", "Job"]
+__all__ = ["PAPER_TABLE10", "min_time_climb", "min_time_yaw", "max_wind", "reproduce", "Job"]
 
 #: Table 10 of the paper: axis -> controller -> (Mp %, Ts s, Tr s, IAE, ITAE, ISE, ITSE).
 PAPER_TABLE10: dict[str, dict[str, tuple[float, ...]]] = {
@@ -101,6 +101,51 @@ def min_time_climb(cfg: Config, height: float = 20.0, band: float = 0.02) -> flo
     return fly(hi)[1]
 
 
+def min_time_yaw(cfg: Config, angle_deg: float = 90.0, band: float = 0.02) -> float:
+    """Shortest time for the Table 5 vehicle, hovering, to first reach the band of a ``angle_deg`` yaw step.
+
+    Hover thrust, tau_Y at +0.1 (the top of its range, section 2.1) then at
+    -0.1, with the switch time chosen (bisection) so that the yaw rate comes to
+    zero exactly at ``angle_deg``: with tau_Y kept in +-0.1 no controller can
+    settle the step sooner. Stopped there, the vehicle stays in the band, so
+    the first entry is the settling time of this bang-bang manoeuvre.
+
+    Returns
+    -------
+    float
+        Time (s) at which yaw first enters ``(1 - band) * angle_deg``.
+    """
+    v, g = cfg.vehicle, cfg.home.gravity
+    dt = 1e-3
+    hover = 1.0 + v.mass * g / (4.0 * v.T_max)  # eq. (5): 4 Tmax (tau_T - 1) = m g
+    tau_y = float(TAU_Y_RANGE)
+    plus = motors_from_virtual(np.array([hover, 0.0, 0.0, tau_y]), v)
+    minus = motors_from_virtual(np.array([hover, 0.0, 0.0, -tau_y]), v)
+    target = math.radians(angle_deg)
+
+    def fly(t_switch: float) -> tuple[float, float]:
+        s = initial_state()
+        s[2] = -20.0  # clear of the ground
+        t, t_band = 0.0, math.inf
+        while t < 30.0:
+            s = rk4_step(s, plus if t < t_switch else minus, dt, v, g)
+            t += dt
+            if math.isinf(t_band) and s[8] >= (1 - band) * target:
+                t_band = t
+            if t > t_switch and s[11] <= 0.0:  # yaw rate back to zero: the turn is over
+                break
+        return float(s[8]), t_band
+
+    lo, hi = 0.0, 10.0
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        if fly(mid)[0] > target:
+            hi = mid
+        else:
+            lo = mid
+    return fly(hi)[1]
+
+
 def _wind_scenario(speed: float, duration: float) -> Scenario:
     base = load_scenario("crosswind")
     ramp = min(10.0, duration / 3)
@@ -156,8 +201,8 @@ def _gains_file(controller: str, which: str) -> Path | None:
     return p if p.exists() else None
 
 
-#: Section 2.1's range of tau_Y (+-).
-TAU_Y_RANGE = 0.1
+#: Section 2.1's range of tau_Y (+-), as the mixer clips it.
+TAU_Y_RANGE = float(TAU_MAX[3])
 
 #: Figures sample the 250 Hz record every this many control steps (50 Hz: the same curves, smaller PNGs).
 PLOT_EVERY = 5
@@ -373,7 +418,8 @@ def reproduce(out: str | os.PathLike[str], *, estimator: str = "ekf", seed: int 
         r.pop("_series", None)
     cfg = load_config()
     t_min = min_time_climb(cfg)
-    summary = {"estimator": estimator, "seed": seed, "min_time_climb_20m_s": t_min, "max_wind_m_s": winds,
+    summary = {"estimator": estimator, "seed": seed, "min_time_climb_20m_s": t_min,
+               "min_time_yaw_90deg_s": min_time_yaw(cfg), "max_wind_m_s": winds,
                "wall_s": round(time.perf_counter() - t0, 1), "workers": workers, "results": results}
     atomic_write_text(outdir / "results.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
     atomic_write_text(outdir / "report.md", render_report(summary))
@@ -413,6 +459,11 @@ def render_report(summary: dict[str, Any], figure_prefix: str = "") -> str:
     L.append(f"Minimum-time 20 m climb of the Table 5 vehicle (full thrust, then motors off, first entry "
              f"into the 2 % band): **{summary['min_time_climb_20m_s']:.3f} s**. Table 10's SMC z "
              "settling time (2.4962 s) is below it.\n")
+    t_yaw = summary.get("min_time_yaw_90deg_s")
+    if t_yaw is not None:
+        L.append(f"Minimum-time 90 deg yaw step from hover (tau_Y at +0.1 then -0.1, its section 2.1 range; "
+                 f"first entry into the 2 % band): **{t_yaw:.3f} s**. Table 10's SMC yaw settling time "
+                 "(1.437 s) is below it.\n")
     L.append("## Table 10: step tracking, ours beside the paper's\n")
     L.append("Ratio = ours / paper. ITAE and ITSE weight by time since the run's start, over "
              "[t_step + 2 Ts, t_step + 2 Ts + 10 s] (docs/metrics.md).\n")
@@ -468,7 +519,7 @@ def _targets_section(summary: dict) -> list[str]:
         v = None if r is None else r["axes"].get(ax, {}).get(key)
         return inf if v is None else float(v)
 
-    why_xy = ("eq. (45) weights OsUs_xy with sigma 15 %, so the PSO trades overshoot for ITAE and Ts "
+    why_xy = ("the PSO's optimum of eq. (45) (OsUs_xy sigma 15 %) trades overshoot for ITAE and Ts "
               "(docs/paper-deviations.md, PSO tuning)")
     rows: list[tuple[str, str, bool, str]] = []
     for ax in ("x", "y"):
@@ -480,13 +531,19 @@ def _targets_section(summary: dict) -> list[str]:
                  f"{_fmt(mp, 3)} %, {_fmt(ts, 3)} s", mp <= 3.1 and ts <= 1.3 * t_min,
                  f"the vehicle cannot settle a 20 m climb before {t_min:.3f} s"))
     mp, ts = val(smc, "yaw", "overshoot_pct"), val(smc, "yaw", "settling_time_s")
+    t_yaw = summary.get("min_time_yaw_90deg_s")
+    if t_yaw is not None and t_yaw > 1.5:
+        why_yaw = (f"out of reach: with tau_Y in +-0.1 the vehicle cannot settle a 90 deg yaw step before "
+                   f"{t_yaw:.3f} s (bang-bang, above); ours is {_fmt(ts, 3)} s")
+    else:
+        why_yaw = "eq. (45) barely sees yaw Ts (sigma 19 s)"
     ty = smc["extras"].get("tau_y_max_abs")
     sat = smc["extras"].get("tau_y_saturated_pct")
     rows.append(("yaw: Mp <= 0.5 %, Ts <= 1.5 s, tau_Y within +-0.1",
                  f"{_fmt(mp, 3)} %, {_fmt(ts, 3)} s, max abs tau_Y {_fmt(ty, 3)} (at the limit "
                  f"{_fmt(sat, 2)} % of the flight)",
                  mp <= 0.5 and ts <= 1.5 and ty is not None and ty <= TAU_Y_RANGE + 1e-12,
-                 "eq. (45) barely sees yaw Ts (sigma 19 s); tau_Y is clipped to +-0.1 by the law"))
+                 why_yaw))
     for key, word in (("overshoot_pct", "Mp"), ("settling_time_s", "Ts")):
         worse = [ax for ax in ("x", "y", "z", "yaw")
                  if not all(val(smc, ax, key) < val(p, ax, key) for p in pids)]

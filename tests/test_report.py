@@ -1,10 +1,11 @@
 """The reproduce report: a short run (step scenario only) as CI's version of `px4-smc reproduce`."""
 
 import json
+import math
 
 import pytest
 
-from px4_smc.report import PAPER_TABLE10, min_time_climb, reproduce
+from px4_smc.report import PAPER_TABLE10, min_time_climb, min_time_yaw, reproduce
 
 
 def test_min_time_climb_is_above_table10_z(cfg):
@@ -12,6 +13,21 @@ def test_min_time_climb_is_above_table10_z(cfg):
     t = min_time_climb(cfg)
     assert 2.50 < t < 2.60
     assert t > PAPER_TABLE10["z"]["smc"][1]  # Table 10's 2.4962 s is below what the vehicle can do
+
+
+def test_min_time_yaw_matches_bang_bang_closed_form(cfg):
+    """tau_Y = +-0.1 gives r-dot = +-4 Qmax 0.1 / Jz (K2 = 0): switch at half way, stop at 90 deg.
+
+    First entry into the 2 % band: the full manoeuvre 2 sqrt(theta / a) less the time to
+    cover the last 2 % while braking, sqrt(2 * 0.02 theta / a).
+    """
+    v = cfg.vehicle
+    a = 4 * v.Q_max * 0.1 / v.Jz
+    theta = math.pi / 2
+    expect = 2 * math.sqrt(theta / a) - math.sqrt(2 * 0.02 * theta / a)
+    t = min_time_yaw(cfg)
+    assert abs(t - expect) < 2e-3  # 1 ms steps
+    assert t > PAPER_TABLE10["yaw"]["smc"][1]  # Table 10's 1.437 s is below it too
 
 
 @pytest.fixture(scope="module")

@@ -30,8 +30,13 @@ bounds:                 # Table 7 lies inside every range
   b3: [0.0, 10.0]       # eq. (17)
   b4: [0.0, 5.0]
   a3: [4.0, 12.0]       # 1/s, roll/pitch surfaces (eq. 21, 26)
-  k5: [0.02, 0.08]      # eq. (22), (27); > 0
+  k5: [0.02, 0.15]      # eq. (22), (27); > 0. Inside the boundary layer k5 / epsilon is the
+                        # roll/pitch stiffness (pole 2 sqrt2 l Tmax k5 / (J epsilon)); above 0.05
+                        # tau_R, tau_P saturate outside the layer, so larger k5 stiffens, not speeds up
   a4: [1.5, 4.0]        # 1/s, yaw surface (eq. 31)
-  k7: [0.2, 0.5]        # eq. (32); > 0
-# The attitude ranges are kept near Table 7 on purpose: with a3 up to 30 and k7 up to 2 the PSO
-# found gains that fly the simultaneous steps of 2.4.2 well but tumble in yaw on step.yaml.
+  k7: [0.2, 1.0]        # eq. (32); > 0; likewise k7 / epsilon for yaw, tau_Y saturating at 0.1
+# a3 and a4 are kept near Table 7 on purpose: with a3 up to 30 and k7 up to 2, and only the 2.4.2
+# flight in the objective, the PSO found gains that tumble in yaw on step.yaml. With k5 in
+# [0.02, 0.08] and k7 in [0.2, 0.5] the same budget ended at k5 = 0.056 and score 1646.8 (x/y
+# overshooting 21 % / 11 %); with these ranges it ends at k5 = 0.097 and 1734.5
+# (docs/paper-deviations.md, PSO tuning).
