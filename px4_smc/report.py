@@ -106,9 +106,12 @@ def min_time_yaw(cfg: Config, angle_deg: float = 90.0, band: float = 0.02) -> fl
 
     Hover thrust, tau_Y at +0.1 (the top of its range, section 2.1) then at
     -0.1, with the switch time chosen (bisection) so that the yaw rate comes to
-    zero exactly at ``angle_deg``: with tau_Y kept in +-0.1 no controller can
-    settle the step sooner. Stopped there, the vehicle stays in the band, so
-    the first entry is the settling time of this bang-bang manoeuvre.
+    zero exactly at ``angle_deg``: kept level, with tau_Y in +-0.1, no
+    controller can settle the step sooner. (Eq. 29 lets pitch torque turn the
+    heading of a rolled vehicle; a controller that held x and y would not tilt
+    for it, and the step scenario's yaw step comes with x and y held.)
+    Stopped there, the vehicle stays in the band, so the first entry is the
+    settling time of this bang-bang manoeuvre.
 
     Returns
     -------
@@ -461,7 +464,7 @@ def render_report(summary: dict[str, Any], figure_prefix: str = "") -> str:
              "settling time (2.4962 s) is below it.\n")
     t_yaw = summary.get("min_time_yaw_90deg_s")
     if t_yaw is not None:
-        L.append(f"Minimum-time 90 deg yaw step from hover (tau_Y at +0.1 then -0.1, its section 2.1 range; "
+        L.append(f"Minimum-time 90 deg yaw step from a level hover (tau_Y at +0.1 then -0.1, its section 2.1 range; "
                  f"first entry into the 2 % band): **{t_yaw:.3f} s**. Table 10's SMC yaw settling time "
                  "(1.437 s) is below it.\n")
     L.append("## Table 10: step tracking, ours beside the paper's\n")
@@ -533,8 +536,9 @@ def _targets_section(summary: dict) -> list[str]:
     mp, ts = val(smc, "yaw", "overshoot_pct"), val(smc, "yaw", "settling_time_s")
     t_yaw = summary.get("min_time_yaw_90deg_s")
     if t_yaw is not None and t_yaw > 1.5:
-        why_yaw = (f"out of reach: with tau_Y in +-0.1 the vehicle cannot settle a 90 deg yaw step before "
-                   f"{t_yaw:.3f} s (bang-bang, above); ours is {_fmt(ts, 3)} s")
+        why_yaw = (f"out of reach: level, with tau_Y in +-0.1, the vehicle cannot settle a 90 deg yaw step "
+                   f"before {t_yaw:.3f} s (bang-bang, above); ours is {_fmt(ts, 3)} s: faster yaw gains overshoot "
+                   "on the 2.4.2 flight, which the PSO objective also scores (docs/paper-deviations.md, PSO tuning)")
     else:
         why_yaw = "eq. (45) barely sees yaw Ts (sigma 19 s)"
     ty = smc["extras"].get("tau_y_max_abs")
