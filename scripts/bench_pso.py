@@ -4,16 +4,17 @@
     python scripts/bench_pso.py [--iterations 100] [--particles 30] [--dask-workers 1 2 4] [--no-budget]
 
 1. The full budget with the local executor (one process per core), end to end
-   (compile, 3000 flights of the 30 s tuning flight, scoring, checkpoints).
-2. Flights per second on a Dask LocalCluster on loopback (tcp, one process per
-   worker, one thread each) with 1, 2, 4 workers, after a warm-up that compiles
-   the rollout in every worker.
+   (compile, every particle flying every flight of the shipped SMC objective, scoring, checkpoints).
+2. Flights (of the tuning flight) per second on a Dask LocalCluster on loopback
+   (tcp, one process per worker, one thread each) with 1, 2, 4 workers, after a
+   warm-up that compiles the rollout in every worker; median of --repeats runs.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import tempfile
 import time
 
@@ -23,7 +24,8 @@ def main() -> None:
     ap.add_argument("--iterations", type=int, default=100)
     ap.add_argument("--particles", type=int, default=30)
     ap.add_argument("--dask-workers", type=int, nargs="*", default=[1, 2, 4])
-    ap.add_argument("--dask-flights", type=int, default=120)
+    ap.add_argument("--dask-flights", type=int, default=480)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-budget", action="store_true")
     args = ap.parse_args()
 
@@ -31,7 +33,7 @@ def main() -> None:
 
     from px4_smc.config import load_config
     from px4_smc.scenarios import load_scenario
-    from px4_smc.tuning.executor import DaskExecutor, FlightJob, cpu_count
+    from px4_smc.tuning.executor import DaskExecutor, FlightJob, cpu_count, warm_up
     from px4_smc.tuning.rollout import pack_gains, prepare_flight
     from px4_smc.tuning.run import tune
     from px4_smc.tuning.space import load_space, space_path
@@ -45,7 +47,8 @@ def main() -> None:
             r = tune(space, cfg, particles=args.particles, iterations=args.iterations, seed=0,
                      executor="local", checkpoint_dir=d)
             wall = time.perf_counter() - t0
-        print(f"PSO budget {args.iterations} x {args.particles} = {r.flights} flights of {space.duration:.0f} s, "
+        what = " + ".join(f"{n} {d if d is not None else load_scenario(n).duration:.0f} s" for n, d in space.flights)
+        print(f"PSO budget {args.iterations} x {args.particles} = {r.flights} flights ({what}), "
               f"{r.executor}: {wall:.1f} s wall ({r.flights / wall:.0f} flights/s), best score "
               f"{r.state.gbest_score:.4f}")
 
@@ -63,12 +66,17 @@ def main() -> None:
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                           dashboard_address=None) as cluster, Client(cluster) as client:
             ex = DaskExecutor(job, cluster.scheduler_address, client=client)
-            ex.map(gains[: 2 * n])  # compile in every worker
-            t0 = time.perf_counter()
-            ex.map(gains)
-            wall = time.perf_counter() - t0
+            # compile in every worker (a map may leave a worker idle, which would then compile in the timing)
+            client.run(warm_up, job, gains[0])
+            walls = []
+            for _ in range(args.repeats):
+                t0 = time.perf_counter()
+                ex.map(gains)
+                walls.append(time.perf_counter() - t0)
+            wall = statistics.median(walls)
             print(f"dask LocalCluster, {n} worker(s) on loopback: {len(gains) / wall:.1f} flights/s "
-                  f"({len(gains)} flights in {wall:.2f} s)")
+                  f"({len(gains)} flights, median of {args.repeats}: {wall:.2f} s; "
+                  f"min {min(walls):.2f} s, max {max(walls):.2f} s)")
 
 
 if __name__ == "__main__":
