@@ -11,6 +11,7 @@ section or gain file is a new dataclass, not new parsing code.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 import os
@@ -18,7 +19,7 @@ import reprlib
 import types
 import typing
 from pathlib import Path
-from typing import Any, Literal, Mapping
+from typing import Any, Literal, Mapping, Sequence
 
 import yaml
 
@@ -43,6 +44,8 @@ __all__ = [
     "parse_set",
     "apply_sets",
     "to_plain",
+    "add_config_args",
+    "config_from_args",
 ]
 
 #: The configs/ folder that ships with the project (next to the package).
@@ -393,3 +396,27 @@ def to_plain(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {str(k): to_plain(v) for k, v in obj.items()}
     return obj
+
+
+def add_config_args(p: argparse.ArgumentParser) -> None:
+    """The options every command that loads the configuration takes (px4-smc and the sitl tools)."""
+    p.add_argument("--config-dir", metavar="DIR", help="folder of section YAML files (default: configs/)")
+    p.add_argument(
+        "--config", metavar="SECTION=FILE", action="append", default=[],
+        help="replace one section's file, e.g. --config vehicle=my_vehicle.yaml (repeatable)",
+    )
+    p.add_argument(
+        "--set", metavar="KEY=VALUE", action="append", default=[], dest="sets",
+        help="override one key, e.g. --set vehicle.mass=1.0 (repeatable)",
+    )
+
+
+def config_from_args(args: argparse.Namespace, extra_sets: Sequence[str] = ()):
+    """Load the configuration named by :func:`add_config_args` options; :class:`ConfigError` on bad input."""
+    files = {}
+    for item in args.config:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise ConfigError("--config", item, "SECTION=FILE, e.g. vehicle=my_vehicle.yaml")
+        files[name] = path
+    return load_config(args.config_dir, files, list(args.sets) + list(extra_sets))

@@ -15,7 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .estimate import StateEstimate, estimate_from_state
-from .model.dynamics import _env, initial_state, pack_vehicle, rk4_step
+from .model.dynamics import DIVERGENCE_LIMIT, _env, initial_state, pack_vehicle, rk4_step
 from .model.ground import apply_ground
 from .model.mixer import motors_from_virtual
 from .model.wind import WindModel, gust_step
@@ -23,10 +23,6 @@ from .params import Config
 from .scenarios import Scenario, reference
 
 __all__ = ["SimResult", "simulate", "DIVERGENCE_LIMIT"]
-
-#: A flight is stopped as diverged when the vehicle is farther than this (m)
-#: from the origin, or its state stops being finite.
-DIVERGENCE_LIMIT = 1000.0
 
 
 @dataclass

@@ -118,7 +118,7 @@ async def set_params(url: str, values: dict[str, float], *, target=(1, 1), timeo
 
 def main(argv=None) -> int:
     """``python -m sitl.px4_params``: print, or set and verify, the SIH parameters."""
-    from px4_smc.commands.common import add_config_args, config_from_args
+    from px4_smc.config import ConfigError, add_config_args, config_from_args
 
     p = argparse.ArgumentParser(prog="python -m sitl.px4_params", description=__doc__.split("\n\n")[0])
     p.add_argument("--connect", default="udpin://127.0.0.1:14540", help="PX4 SITL MAVLink URL")
@@ -126,12 +126,16 @@ def main(argv=None) -> int:
     p.add_argument("--v-ref", type=float, default=2.0, help="speed where linear drag = K1 v|v| (m/s)")
     add_config_args(p)
     args = p.parse_args(argv)
-    values = sih_params(config_from_args(args), v_ref=args.v_ref)
-    if args.dry_run:
-        for k, val in values.items():
-            print(f"{k:14s} {val:.6g}")
-        return 0
-    got = asyncio.run(set_params(args.connect, values))
+    try:
+        values = sih_params(config_from_args(args), v_ref=args.v_ref)
+        if args.dry_run:
+            for k, val in values.items():
+                print(f"{k:14s} {val:.6g}")
+            return 0
+        got = asyncio.run(set_params(args.connect, values))
+    except (ConfigError, ValueError, OSError) as exc:  # one line, exit 2, as px4-smc
+        print(f"sitl.px4_params: {exc}", file=sys.stderr)
+        return 2
     bad = 0
     for k, val in values.items():
         g = got.get(k)

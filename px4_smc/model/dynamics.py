@@ -37,9 +37,13 @@ __all__ = [
     "state_derivative",
     "rk4_step",
     "pack_vehicle",
+    "DIVERGENCE_LIMIT",
 ]
 
 STATE_SIZE = 12
+#: A flight is stopped as diverged when the vehicle is farther than this (m, |x| + |y| + |z|)
+#: from the origin, or its state stops being finite (``simulate`` and the fast rollout alike).
+DIVERGENCE_LIMIT = 1000.0
 POS, VEL, ATT, RATES = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
 _ZERO3 = (0.0, 0.0, 0.0)
 

@@ -41,7 +41,6 @@ from ..model import mixer as _mixer
 from ..model.wind import WindModel
 from ..params import Config
 from ..scenarios import Scenario, reference
-from ..simulate import DIVERGENCE_LIMIT
 
 __all__ = [
     "NoiseSpec",
@@ -203,7 +202,7 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
     """The closed loop of :func:`px4_smc.simulate.simulate` around one controller kernel."""
     rk4, mix, ground = _dyn._rk4_kernel, _mixer._mixer_kernel, _ground.apply_ground
     pmin, pmax = _dyn.VP_PMIN, _dyn.VP_PMAX
-    limit = DIVERGENCE_LIMIT
+    limit = _dyn.DIVERGENCE_LIMIT
 
     def loop(x0, n_phys, ratio, dt, gk, vp, sp_tab, env_tab, noise, n_cstate, S, TAU):
         state = x0.copy()
