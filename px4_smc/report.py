@@ -61,6 +61,22 @@ SCENARIOS = ("step", "ramp_x", "ramp_y", "ramp_z", "ramp_yaw", "flower", "force_
              "crosswind", "torque_roll", "torque_pitch", "torque_yaw")
 
 
+def _bang_bang(fly, target: float, t_max: float = 10.0) -> float:
+    """Bisect the switch time of a bang-bang manoeuvre so it stops at ``target``; its band-entry time.
+
+    ``fly(t_switch) -> (where it stopped, time of first entry into the band)``;
+    the stop grows with the switch time.
+    """
+    lo, hi = 0.0, t_max
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        if fly(mid)[0] > target:
+            hi = mid
+        else:
+            lo = mid
+    return fly(hi)[1]
+
+
 def min_time_climb(cfg: Config, height: float = 20.0, band: float = 0.02) -> float:
     """Shortest time for the Table 5 vehicle to first reach the band of a ``height`` (m) climb.
 
@@ -91,14 +107,7 @@ def min_time_climb(cfg: Config, height: float = 20.0, band: float = 0.02) -> flo
                 break
         return apex, t_band
 
-    lo, hi = 0.0, 10.0
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        if fly(mid)[0] > height:
-            hi = mid
-        else:
-            lo = mid
-    return fly(hi)[1]
+    return _bang_bang(fly, height)
 
 
 def min_time_yaw(cfg: Config, angle_deg: float = 90.0, band: float = 0.02) -> float:
@@ -139,14 +148,7 @@ def min_time_yaw(cfg: Config, angle_deg: float = 90.0, band: float = 0.02) -> fl
                 break
         return float(s[8]), t_band
 
-    lo, hi = 0.0, 10.0
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        if fly(mid)[0] > target:
-            hi = mid
-        else:
-            lo = mid
-    return fly(hi)[1]
+    return _bang_bang(fly, target)
 
 
 def _wind_scenario(speed: float, duration: float) -> Scenario:
