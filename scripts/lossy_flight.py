@@ -59,13 +59,14 @@ class FlightOutcome:
 
 async def fly_through_proxy(scenario=None, *, proxy_kw: dict | None = None, lockstep: bool = False, seed: int = 0,
                             node_kw: dict | None = None, limits=None, during=None, cfg=None,
-                            vehicle_kw: dict | None = None) -> FlightOutcome:
+                            vehicle_kw: dict | None = None, gains: str = "paper") -> FlightOutcome:
     """One flight; ``proxy_kw=None`` flies without the proxy.
 
     ``during(node, vehicle, proxy)`` (a coroutine function), if given, runs beside the flight.
+    ``gains``: ``paper`` (Table 7, the default the robustness figures were measured with), ``tuned`` or a file.
     """
     from px4_smc.config import load_config
-    from px4_smc.gains import gain_path, load_gains
+    from px4_smc.commands.common import resolve_gains
     from px4_smc.offboard import NodeConfig, OffboardNode, SafetyLimits, build_position_law, load_profile
     from px4_smc.offboard.flight import FlightRequest, score_result
     from sitl import FakeVehicle
@@ -74,7 +75,7 @@ async def fly_through_proxy(scenario=None, *, proxy_kw: dict | None = None, lock
     cfg = cfg or load_config()
     sc = scenario or short_step()
     prof = load_profile("paper")
-    gains = load_gains(gain_path("smc", "paper"))
+    gains = resolve_gains("smc", gains)
     limits = limits or SafetyLimits()
     v = FakeVehicle(cfg, urls=["udpin://127.0.0.1:0"], speed="lockstep" if lockstep else 1.0, inner="px4",
                     scenario=sc, seed=seed, lockstep_period=0.01, **(vehicle_kw or {}))
@@ -111,11 +112,11 @@ async def fly_through_proxy(scenario=None, *, proxy_kw: dict | None = None, lock
 
 async def _compare(args) -> dict:
     sc = short_step(args.duration)
-    clean = await fly_through_proxy(sc, lockstep=True, seed=args.seed)
+    clean = await fly_through_proxy(sc, lockstep=True, seed=args.seed, gains=args.gains)
     kw = dict(loss=args.loss, delay=args.delay, jitter=args.jitter, duplicate=args.duplicate, reorder=args.reorder,
               seed=args.seed)
     lossy = await fly_through_proxy(sc, proxy_kw=kw, seed=args.seed,
-                                    node_kw={"delay_compensation": args.delay_compensation})
+                                    node_kw={"delay_compensation": args.delay_compensation}, gains=args.gains)
     out = {"impairment": kw, "delay_compensation": args.delay_compensation, "completed": lossy.result.completed,
            "reason": lossy.result.reason}
     for ax in ("x", "y"):
@@ -144,8 +145,20 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--delay-compensation", choices=("off", "auto"), default="off",
                    help="the node's state prediction over the estimated round trip (NodeConfig.delay_compensation)")
+    p.add_argument("--gains", default="paper", help="SMC gains: paper (Table 7, default), tuned or a FILE")
     p.add_argument("--sweep", action="store_true", help="one-way delays 0..50 ms, no jitter, no loss")
     args = p.parse_args(argv)
+    from px4_smc.commands.common import UserError
+    from px4_smc.config import ConfigError
+
+    try:
+        return _main(args)
+    except (UserError, ConfigError) as exc:
+        print(f"lossy_flight: {exc}", file=sys.stderr)
+        return 2
+
+
+def _main(args) -> int:
     if args.sweep:
         for d in (0.0, 0.01, 0.02, 0.03, 0.035, 0.04, 0.05):
             args.loss, args.delay, args.jitter = 0.0, d, 0.0

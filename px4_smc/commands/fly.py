@@ -62,9 +62,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "on a loaded machine the telemetry-to-setpoint tail is otherwise the scheduler's. "
                         "Real time only (--connect or --realtime)")
     p.add_argument("--odometry", action="store_true", help="use ODOMETRY instead of LOCAL_POSITION_NED")
-    p.add_argument("--delay-compensation", choices=("off", "auto"), default="off",
-                   help="auto: predict the state over the link's round trip (TIMESYNC) before the law runs; "
-                        "for a real-time link with delay (default off)")
+    p.add_argument("--delay-compensation", choices=("off", "auto"), default=None,
+                   help="auto: predict the state over the link's round trip (TIMESYNC) before the law runs. "
+                        "Default: auto on a real-time link (--connect or --realtime), where the tuned SMC "
+                        "loses its margin at 10-20 ms of one-way delay; off in lockstep, which has none")
     p.add_argument("--tilt-max", type=float, default=50.0, help="supervisor tilt limit (deg, default 50)")
     p.add_argument("--geofence", type=float, nargs=6, metavar=("NMIN", "EMIN", "DMIN", "NMAX", "EMAX", "DMAX"),
                    default=(-50.0, -50.0, -60.0, 50.0, 50.0, 1.0), help="NED box (m)")
@@ -129,6 +130,14 @@ def check_bind(url: str, allow_remote: bool, what: str) -> None:
         raise UserError(f"{what} {url}: binds {host}, beyond loopback; pass --allow-remote to mean it")
 
 
+def delay_compensation_for(args: argparse.Namespace) -> str:
+    """``--delay-compensation``, or its default: ``auto`` on a real-time link, ``off`` in lockstep."""
+    if args.delay_compensation is not None:
+        return args.delay_compensation
+    lockstep_fake = args.connect is None and args.lockstep
+    return "off" if lockstep_fake else "auto"
+
+
 def _cmd(args: argparse.Namespace) -> int:
     from ..offboard.flight import FlightRequest, run_flight
     from ..offboard.node import NodeConfig
@@ -165,7 +174,7 @@ def _cmd(args: argparse.Namespace) -> int:
     node = NodeConfig(url=args.connect or "", target=_target(args.target), telemetry_rate_hz=args.rate,
                       position_source="odometry" if args.odometry else "local_position",
                       log_path=log_path, land=not args.no_land, signing=signing,
-                      delay_compensation=args.delay_compensation)
+                      delay_compensation=delay_compensation_for(args))
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
                         allow_unstable=args.allow_unstable_gains)
@@ -181,6 +190,7 @@ def _cmd(args: argparse.Namespace) -> int:
         raise UserError(str(exc)) from None
     except (TimeoutError, OSError) as exc:
         raise UserError(f"{args.connect or 'fake vehicle'}: {exc or 'no heartbeat from the autopilot'}") from None
+    scored["extras"]["delay_compensation"] = node.delay_compensation
     if log_path:
         scored["extras"]["node_ulog"] = log_path
     if out is not None:

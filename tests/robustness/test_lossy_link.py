@@ -111,6 +111,40 @@ def test_delay_compensator_clock_and_prediction():
     assert h3 == dc.max_horizon_s
 
 
+def test_tuned_smc_needs_the_delay_compensation_that_fly_turns_on_for_real_time_links():
+    """The tuned SMC through PX4's inner loop: 20 ms each way (no loss) and x never settles without the
+    prediction; with it (``fly``'s default on a real-time link) x and y settle, overshooting < 10 %."""
+    async def three():
+        sc = lf.short_step(10.0)
+        clean = await lf.fly_through_proxy(sc, lockstep=True, seed=1, gains="tuned")
+        kw = dict(delay=0.02, seed=1)
+        raw = await lf.fly_through_proxy(sc, proxy_kw=kw, seed=1, gains="tuned")
+        comp = await lf.fly_through_proxy(sc, proxy_kw=kw, seed=1, gains="tuned",
+                                          node_kw={"delay_compensation": "auto"})
+        return clean, raw, comp
+
+    clean, raw, comp = run_async(three(), timeout=90)
+    assert clean.result.completed and raw.result.completed and comp.result.completed
+    assert raw.ts("x") is None or raw.ts("x") > 2 * clean.ts("x")  # the margin is gone without it
+    for ax in ("x", "y"):
+        assert comp.ts(ax) is not None and comp.ts(ax) <= 2.0 * clean.ts(ax), (ax, clean.ts(ax), comp.ts(ax))
+        assert comp.scored["axes"][ax]["overshoot_pct"] < 10.0, ax
+
+
+def test_fly_turns_delay_compensation_on_for_real_time_links_only():
+    import argparse
+
+    from px4_smc.commands.fly import delay_compensation_for
+
+    def ns(connect=None, lockstep=True, dc=None):
+        return argparse.Namespace(connect=connect, lockstep=lockstep, delay_compensation=dc)
+
+    assert delay_compensation_for(ns()) == "off"  # lockstep fake vehicle: no delay to predict over
+    assert delay_compensation_for(ns(lockstep=False)) == "auto"  # --realtime
+    assert delay_compensation_for(ns(connect="udpin://127.0.0.1:14540")) == "auto"
+    assert delay_compensation_for(ns(connect="udpin://127.0.0.1:14540", dc="off")) == "off"
+
+
 def test_delay_compensation_option_is_checked():
     from px4_smc.offboard import NodeConfig
 
