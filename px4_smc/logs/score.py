@@ -27,8 +27,9 @@ Axes (short names so that :func:`px4_smc.scoring.format_table` keeps its columns
 Units: positions m, angles deg (as ``simulate`` scores yaw), times s on the log's
 time base: s since the log start for PX4 logs, scenario time for the node's logs
 (``extras.time_base``), so ITAE weights by time since the start of the run as in
-``simulate``. Everything is scored inside the armed intervals (all of the node's
-log, which only covers its control steps) intersected with ``[t_from, t_to]``.
+``simulate``. Everything is scored inside the armed intervals (from ``vehicle_status``:
+PX4's, or the node's record of the autopilot's HEARTBEAT; a log without it is scored
+whole) intersected with ``[t_from, t_to]``.
 """
 
 from __future__ import annotations
@@ -264,12 +265,24 @@ def _node_series(flight, name, io, est, ref, tgt, events, notes) -> FlightSeries
     asp = np.column_stack([rd, pd, wd])
     has_psp = bool(np.isfinite(psp).any())
     has_asp = bool(np.isfinite(asp).any())
-    notes.append(f"offboard node log: read from {source}; no vehicle_status (scored over the node's control steps)")
     ev = tuple((t + offset, text) for t, text in events)
     dur = float(ts[-1]) if len(ts) else 0.0
+    armed, modes = None, ()
+    start = float(ts[0]) if len(ts) else 0.0
+    if flight.status is not None and len(flight.status.t):
+        # the autopilot's state as the node heard it (HEARTBEAT), on the node's log clock
+        st_t, st_a = _sorted(flight.status.t, flight.status.armed)
+        t_end = max(dur, float(st_t[-1]) + offset)
+        armed = armed_intervals(st_t + offset, st_a.astype(bool), t_end)
+        modes = mode_intervals(tuple((c.t + offset, c.name) for c in flight.mode_changes), t_end)
+        start = min(start, float(st_t[0]) + offset)  # the log begins before the first control step
+        notes.append(f"offboard node log: read from {source}; vehicle_status as the node heard it (HEARTBEAT)")
+    else:
+        notes.append(f"offboard node log: read from {source}; no vehicle_status (scored over the node's control "
+                     "steps)")
     return FlightSeries(name, "node", "s since the node's first control step (scenario time)", offset, ts, pos, w,
                         ts, att, ts if has_psp else None, psp if has_psp else None, ts if has_asp else None,
-                        asp if has_asp else None, None, (), ev, dur, float(ts[0]) if len(ts) else 0.0,
+                        asp if has_asp else None, armed, modes, ev, dur, start,
                         dict(flight.info), flight.partial, tuple(notes))
 
 

@@ -642,8 +642,11 @@ class OffboardNode:
     def _on_heartbeat(self, msg) -> None:
         if msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
             return
+        changed = (px4.is_armed(msg), msg.custom_mode) != (self._hb_armed, self._hb_mode)
         self._hb_armed = px4.is_armed(msg)
         self._hb_mode = msg.custom_mode
+        if changed:
+            self._log_status()
         if self.phase == FLYING and px4.split_custom_mode(msg.custom_mode) != px4.MODE_OFFBOARD:
             # PX4 left offboard (its own failsafe, RC override, a GCS): stop fighting it
             self.phase = FAILSAFE
@@ -876,6 +879,8 @@ class OffboardNode:
                                                             ("thrust_raw", f), ("supervisor_flags", "uint8_t")]),
             "ctl": w.add_topic("offboard_controller", [(k, f) for k in _CTL_KEYS]),
             "lat": w.add_topic("offboard_latency", [("telemetry_to_setpoint_us", "uint32_t")]),
+            # PX4's own topic and field names, so replay finds the armed and mode intervals as in a PX4 log
+            "status": w.add_topic("vehicle_status", [("arming_state", "uint8_t"), ("nav_state", "uint8_t")]),
         }
         if self.mode == "attitude":
             self._topics["io"] = w.add_topic("offboard_law_io", _IO_FIELDS)
@@ -888,8 +893,17 @@ class OffboardNode:
                                                  [("horizon_s", f), ("x", f), ("y", f), ("z", f), ("vx", f),
                                                   ("vy", f), ("vz", f)])
         self._log = w
+        self._log_status()
         for tw, text in self.events:
             self._log_text("INFO", text)
+
+    def _log_status(self) -> None:
+        """The autopilot's arming state and mode as last heard, at the last vehicle time seen."""
+        if self._log is None or not self._hb_mode:  # 0: no HEARTBEAT heard yet
+            return
+        arming = 2 if self._hb_armed else 1  # vehicle_status ARMING_STATE_ARMED / _STANDBY
+        with contextlib.suppress(Exception):
+            self._topics["status"].write(int((self._t_last or 0.0) * 1e6), (arming, px4.nav_state(self._hb_mode)))
 
     def _log_text(self, level: str, text: str) -> None:
         if self._log is not None:

@@ -20,7 +20,7 @@ __all__ = [
     "MAIN_MANUAL", "MAIN_ALTCTL", "MAIN_POSCTL", "MAIN_AUTO", "MAIN_ACRO", "MAIN_OFFBOARD",
     "SUB_AUTO_TAKEOFF", "SUB_AUTO_LOITER", "SUB_AUTO_MISSION", "SUB_AUTO_RTL", "SUB_AUTO_LAND",
     "MODE_OFFBOARD", "MODE_HOLD", "MODE_LAND",
-    "custom_mode", "split_custom_mode", "mode_name", "is_armed",
+    "custom_mode", "split_custom_mode", "mode_name", "nav_state", "is_armed",
     "ATTITUDE_TYPE_MASK", "POSITION_TYPE_MASK", "param_id", "param_value",
 ]
 
@@ -37,6 +37,13 @@ _NAMES = {(MAIN_MANUAL, 0): "MANUAL", (MAIN_ALTCTL, 0): "ALTCTL", (MAIN_POSCTL, 
           (MAIN_AUTO, SUB_AUTO_READY): "AUTO.READY", (MAIN_AUTO, SUB_AUTO_TAKEOFF): "AUTO.TAKEOFF",
           (MAIN_AUTO, SUB_AUTO_LOITER): "AUTO.LOITER", (MAIN_AUTO, SUB_AUTO_MISSION): "AUTO.MISSION",
           (MAIN_AUTO, SUB_AUTO_RTL): "AUTO.RTL", (MAIN_AUTO, SUB_AUTO_LAND): "AUTO.LAND"}
+
+#: (main, sub) -> ``vehicle_status.nav_state`` (PX4 NAVIGATION_STATE_*), for the node's ULog.
+_NAV_STATES = {(MAIN_MANUAL, 0): 0, (MAIN_ALTCTL, 0): 1, (MAIN_POSCTL, 0): 2, (MAIN_AUTO, SUB_AUTO_MISSION): 3,
+               (MAIN_AUTO, SUB_AUTO_LOITER): 4, (MAIN_AUTO, SUB_AUTO_RTL): 5, (MAIN_ACRO, 0): 10,
+               (MAIN_OFFBOARD, 0): 14, (7, 0): 15, (MAIN_AUTO, SUB_AUTO_TAKEOFF): 17, (MAIN_AUTO, SUB_AUTO_LAND): 18}
+#: For a (main, sub) PX4 has no nav_state for: not one of PX4's values (the reader names it UNKNOWN(31)).
+NAV_STATE_UNKNOWN = 31
 
 #: Ignore body roll, pitch and yaw rate: attitude quaternion + thrust only.
 ATTITUDE_TYPE_MASK = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
@@ -65,6 +72,11 @@ def mode_name(value: int) -> str:
     """A readable name of a HEARTBEAT.custom_mode."""
     ms = split_custom_mode(value)
     return _NAMES.get(ms, f"main{ms[0]}.sub{ms[1]}")
+
+
+def nav_state(value: int) -> int:
+    """HEARTBEAT.custom_mode -> PX4's ``vehicle_status.nav_state`` (:data:`NAV_STATE_UNKNOWN` if none)."""
+    return _NAV_STATES.get(split_custom_mode(value), NAV_STATE_UNKNOWN)
 
 
 def is_armed(heartbeat) -> bool:

@@ -166,7 +166,14 @@ def test_series_of_node_log_use_scenario_time(flown):
     log, _ = flown
     s = flight_series(load_flight(log, NODE_TOPICS))
     assert s.source == "node" and s.pos_t[0] == 0.0
-    assert score_log(s)["extras"]["armed"] is None
+    ex = score_log(s)["extras"]
+    # vehicle_status as the node heard it: armed just before its first control step, disarmed after landing
+    [(t_arm, t_disarm)] = ex["armed"]
+    assert -1.0 < t_arm < 0.0 and t_disarm > 7.0 and ex["armed_at_start"] is False
+    labels = [m for _, _, m in ex["modes"]]
+    assert labels[0] == "AUTO_LOITER" and "OFFBOARD" in labels and labels[-1] == "AUTO_LAND"
+    t0, t1, _ = ex["modes"][labels.index("OFFBOARD")]
+    assert t0 <= 0.0 and t1 >= 7.0  # OFFBOARD for the whole scenario
 
 
 def test_scenario_time_going_backwards_is_reordered_not_a_traceback(flown):
