@@ -269,9 +269,9 @@ def _node_series(flight, name, io, est, ref, tgt, events, notes) -> FlightSeries
     dur = float(ts[-1]) if len(ts) else 0.0
     armed, modes = None, ()
     start = float(ts[0]) if len(ts) else 0.0
-    if flight.status is not None and len(flight.status.t):
+    st_t, st_a = _sorted(flight.status.t, flight.status.armed) if flight.status is not None else ((), ())
+    if len(st_t):
         # the autopilot's state as the node heard it (HEARTBEAT), on the node's log clock
-        st_t, st_a = _sorted(flight.status.t, flight.status.armed)
         t_end = max(dur, float(st_t[-1]) + offset)
         armed = armed_intervals(st_t + offset, st_a.astype(bool), t_end)
         modes = mode_intervals(tuple((c.t + offset, c.name) for c in flight.mode_changes), t_end)
