@@ -12,7 +12,7 @@ import os
 import sys
 from typing import Callable, Sequence
 
-from .commands.common import UserError, add_config_args, config_from_args
+from .commands.common import OneLineParser, UserError, add_config_args, config_from_args
 from .config import ConfigError, to_plain
 
 __all__ = ["main", "UserError", "add_config_args", "config_from_args"]
@@ -31,7 +31,7 @@ def _cmd_config_show(args: argparse.Namespace) -> int:
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="px4-smc",
         description="Sliding-mode control with disturbance observers for PX4 quadrotors "
         "(Drones 2022): simulate, tune, fly over MAVLink, replay logs.",

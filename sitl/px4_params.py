@@ -127,6 +127,8 @@ def main(argv=None) -> int:
     add_config_args(p)
     args = p.parse_args(argv)
     try:
+        if not (math.isfinite(args.v_ref) and args.v_ref > 0):
+            raise ValueError(f"--v-ref: expected a finite number > 0 (m/s), got {args.v_ref!r}")
         values = sih_params(config_from_args(args), v_ref=args.v_ref)
         if args.dry_run:
             for k, val in values.items():

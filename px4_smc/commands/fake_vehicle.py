@@ -11,7 +11,7 @@ import argparse
 import asyncio
 import signal
 
-from .common import UserError, add_config_args, config_from_args
+from .common import UserError, add_config_args, config_from_args, number
 
 __all__ = ["register"]
 
@@ -42,13 +42,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="onboard attitude loop: PX4 attitude P + rate PID (default) or the paper's SMC + DOBs")
     p.add_argument("--scenario", help="scenario name or YAML path: its wind and disturbances")
     p.add_argument("--gains", default="paper", help="SMC gains for --inner smc: paper | tuned | FILE")
-    p.add_argument("--seed", type=int, help="noise seed (default simulation.seed)")
+    p.add_argument("--seed", type=number(int, ge=0), help="noise seed (default simulation.seed)")
     p.add_argument("--log", metavar="DIR", help="write one ULog per flight here")
-    p.add_argument("--lockstep-period", type=float, default=0.02, help="lockstep frame (s, default 0.02)")
+    p.add_argument("--lockstep-period", type=number(gt=0), default=0.02, help="lockstep frame (s, default 0.02)")
     p.add_argument("--physics", choices=("compiled", "reference"), default="compiled",
                    help="plant and inner loop on the numba-compiled kernels (default) or the readable "
                         "reference path (the same flight, slower; for benchmarks and checks)")
-    p.add_argument("--duration", type=float, help="stop after this much simulation time (s)")
+    p.add_argument("--duration", type=number(gt=0), help="stop after this much simulation time (s)")
     p.add_argument("--signing-key", metavar="FILE",
                    help="MAVLink 2 signing key file (32 raw bytes or 64 hex characters; never on the command "
                         "line): sign every link, reject unsigned or wrongly signed frames")

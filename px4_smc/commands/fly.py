@@ -15,7 +15,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from .common import UserError, add_config_args, config_from_args
+from .common import UserError, add_config_args, config_from_args, number
 from ..scenarios import list_scenarios, load_scenario
 from ..scoring import format_table
 
@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vehicle", default=None, metavar="PROFILE",
                    help="vehicle profile (configs/vehicles): paper, px4_sih_quadx, jmavsim_iris or a YAML path "
                         "(default: paper with the fake vehicle, px4_sih_quadx with --connect)")
-    p.add_argument("--seed", type=int, help="fake vehicle noise seed (default simulation.seed)")
+    p.add_argument("--seed", type=number(int, ge=0), help="fake vehicle noise seed (default simulation.seed)")
     clock = p.add_mutually_exclusive_group()
     clock.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
                        help="fake vehicle runs as fast as the node answers (default, deterministic)")
@@ -54,10 +54,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "as px4-smc simulate flies it)")
     p.add_argument("--estimator", choices=("truth", "ekf"),
                    help="fake vehicle estimator (overrides simulation.estimator, as for simulate)")
-    p.add_argument("--duration", type=float, help="override the scenario's duration (s)")
+    p.add_argument("--duration", type=number(gt=0), help="override the scenario's duration (s)")
     p.add_argument("--target", default="1/1", metavar="SYS/COMP", help="autopilot ids (0/0: first heartbeat)")
-    p.add_argument("--rate", type=float, default=100.0, help="telemetry rate to request (Hz, default 100)")
-    p.add_argument("--sched-fifo", type=int, metavar="PRIO", default=0,
+    p.add_argument("--rate", type=number(gt=0, le=1000), default=100.0, help="telemetry rate to request (Hz, default 100)")
+    p.add_argument("--sched-fifo", type=number(int, ge=0, le=99), metavar="PRIO", default=0,
                    help="run the node under Linux SCHED_FIFO at PRIO (1-99; needs CAP_SYS_NICE, as chrt -f): "
                         "on a loaded machine the telemetry-to-setpoint tail is otherwise the scheduler's. "
                         "Real time only (--connect or --realtime)")
@@ -66,8 +66,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="auto: predict the state over the link's round trip (TIMESYNC) before the law runs. "
                         "Default: auto on a real-time link (--connect or --realtime), where the tuned SMC "
                         "loses its margin at 10-20 ms of one-way delay; off in lockstep, which has none")
-    p.add_argument("--tilt-max", type=float, default=50.0, help="supervisor tilt limit (deg, default 50)")
-    p.add_argument("--geofence", type=float, nargs=6, metavar=("NMIN", "EMIN", "DMIN", "NMAX", "EMAX", "DMAX"),
+    p.add_argument("--tilt-max", type=number(gt=0, le=80), default=50.0, help="supervisor tilt limit (deg, default 50)")
+    p.add_argument("--geofence", type=number(), nargs=6, metavar=("NMIN", "EMIN", "DMIN", "NMAX", "EMAX", "DMAX"),
                    default=(-50.0, -50.0, -60.0, 50.0, 50.0, 1.0), help="NED box (m)")
     p.add_argument("--failsafe", choices=("hold", "land"), default="hold",
                    help="mode commanded when telemetry stops or the geofence is left")

@@ -14,7 +14,7 @@ import math
 import sys
 from pathlib import Path
 
-from .common import UserError, add_config_args, config_from_args, resolve_gains
+from .common import UserError, add_config_args, config_from_args, number, resolve_gains
 from ..scoring import format_table
 
 __all__ = ["register"]
@@ -56,11 +56,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--from", dest="t_from", type=float, metavar="T", help="score from T (s, the log's time base)")
-    p.add_argument("--to", dest="t_to", type=float, metavar="T", help="score up to T (s)")
-    p.add_argument("--position-threshold", type=float, default=0.2, metavar="M",
+    p.add_argument("--from", dest="t_from", type=number(), metavar="T", help="score from T (s, the log's time base)")
+    p.add_argument("--to", dest="t_to", type=number(), metavar="T", help="score up to T (s)")
+    p.add_argument("--position-threshold", type=number(gt=0), default=0.2, metavar="M",
                    help="a position setpoint jump larger than M is a step (default 0.2 m)")
-    p.add_argument("--angle-threshold", type=float, default=5.0, metavar="DEG",
+    p.add_argument("--angle-threshold", type=number(gt=0), default=5.0, metavar="DEG",
                    help="a yaw/attitude setpoint jump larger than DEG is a step (default 5 deg)")
 
 

@@ -6,6 +6,7 @@ import argparse
 import json
 
 from ..report import reproduce
+from .common import number
 
 __all__ = ["register"]
 
@@ -19,9 +20,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default="out/reproduce", metavar="DIR", help="output folder (default out/reproduce)")
     p.add_argument("--estimator", choices=["truth", "ekf"], default="ekf")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=number(int, ge=0), default=0)
     p.add_argument("--quick", action="store_true", help="the step scenario only (CI)")
-    p.add_argument("--workers", type=int, help="processes (default: every core)")
+    p.add_argument("--workers", type=number(int, ge=1), help="processes (default: every core)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_cmd)
 

@@ -10,7 +10,7 @@ from ..gains import CONTROLLERS, make_controller
 from ..scenarios import list_scenarios, load_scenario
 from ..scoring import format_table, score_flight
 from ..simulate import SimResult, simulate
-from .common import add_config_args, config_from_args, resolve_gains
+from .common import add_config_args, config_from_args, number, resolve_gains
 
 __all__ = ["register", "run_one", "write_outputs"]
 
@@ -27,13 +27,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="tuned | paper | FILE (default tuned: the PSO-tuned sets; paper = Tables 7-9; "
                    "see README, Gains)")
     p.add_argument("--estimator", choices=["truth", "ekf"], help="override simulation.estimator")
-    p.add_argument("--seed", type=int, help="noise seed (default simulation.seed)")
-    p.add_argument("--duration", type=float, help="override the scenario's duration (s)")
+    p.add_argument("--seed", type=number(int, ge=0), help="noise seed (default simulation.seed)")
+    p.add_argument("--duration", type=number(gt=0), help="override the scenario's duration (s)")
     p.add_argument("--inner", choices=["smc", "px4"],
                    help="inner (attitude) loop: the controller's own (default), smc (eq. 19-36 with the paper's "
                         "gains, or the SMC file's own for --controller smc) or px4 (PX4's attitude P + rate PID "
                         "with PX4's defaults, as the fake vehicle's --inner px4)")
-    p.add_argument("--outer-rate", type=float, metavar="HZ",
+    p.add_argument("--outer-rate", type=number(gt=0), metavar="HZ",
                    help="step the outer (position) law at HZ and hold its output between, as the offboard "
                         "node does at its telemetry rate (px4-smc fly: 100); default: every control step")
     p.add_argument("--allow-unstable-gains", action="store_true",

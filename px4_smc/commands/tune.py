@@ -17,13 +17,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "gains and the dependent ones are derived from the stability conditions of section 2.2. Writes a "
         "gain file loadable with --gains PATH, a convergence plot like Figure 12 and a checkpoint after "
         "every iteration.")
-    from .common import add_config_args
+    from .common import add_config_args, number
 
     p.add_argument("--controller", required=True, choices=("smc", "pid-position", "pid-rate"))
-    p.add_argument("--iterations", type=int, default=100, help="PSO iterations K, the initial swarm included "
+    p.add_argument("--iterations", type=number(int, ge=1), default=100, help="PSO iterations K, the initial swarm included "
                    "(default 100)")
-    p.add_argument("--particles", type=int, default=30, help="swarm size N (default 30)")
-    p.add_argument("--seed", type=int, default=0, help="PSO seed (default 0)")
+    p.add_argument("--particles", type=number(int, ge=1), default=30, help="swarm size N (default 30)")
+    p.add_argument("--seed", type=number(int, ge=0), default=0, help="PSO seed (default 0)")
     p.add_argument("--executor", default="local",
                    help="local (one process per core), local:N, serial, or dask://HOST:PORT (default local)")
     p.add_argument("--space", metavar="FILE", help="search-space YAML (default configs/tuning/<controller>.yaml)")
@@ -31,10 +31,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--checkpoint", metavar="DIR", help="checkpoint folder (default <out>.tune/)")
     p.add_argument("--out", required=True, metavar="GAINS.yaml", help="gain file to write")
     p.add_argument("--plot", metavar="PNG", help="convergence plot (default <out> with .png)")
-    p.add_argument("--omega", type=float, default=0.4, help="inertia weight of eq. (44) (default 0.4)")
-    p.add_argument("--c1", type=float, default=0.5, help="personal acceleration constant (default 0.5)")
-    p.add_argument("--c2", type=float, default=0.5, help="global acceleration constant (default 0.5)")
-    p.add_argument("--lr", type=float, default=0.5, help="learn rate, 0..1 (default 0.5)")
+    p.add_argument("--omega", type=number(), default=0.4, help="inertia weight of eq. (44) (default 0.4)")
+    p.add_argument("--c1", type=number(ge=0), default=0.5, help="personal acceleration constant (default 0.5)")
+    p.add_argument("--c2", type=number(ge=0), default=0.5, help="global acceleration constant (default 0.5)")
+    p.add_argument("--lr", type=number(ge=0, le=1), default=0.5, help="learn rate, 0..1 (default 0.5)")
     p.add_argument("--noise", action="store_true",
                    help="white noise on the state the controller sees (default: the noise-free model)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

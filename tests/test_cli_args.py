@@ -1,0 +1,35 @@
+"""Bad command-line numbers: one line on stderr and exit code 2, before anything runs."""
+
+from __future__ import annotations
+
+import pytest
+
+from px4_smc.cli import main
+
+BAD = [
+    ["simulate", "step", "--duration", "-5"],
+    ["simulate", "step", "--outer-rate", "0"],
+    ["simulate", "step", "--seed", "-1"],
+    ["simulate", "step", "--seed", "1.5"],
+    ["fly", "--rate", "-3"],
+    ["fly", "--tilt-max", "nan"],
+    ["fly", "--geofence", "1", "2", "3", "4", "5", "x"],
+    ["tune", "--controller", "smc", "--out", "x.yaml", "--lr", "2"],
+    ["tune", "--controller", "smc", "--out", "x.yaml", "--particles", "0"],
+    ["reproduce", "--workers", "0"],
+    ["replay", "x.ulg", "--from", "inf"],
+    ["fake-vehicle", "--duration", "0"],
+    ["simulate"],  # missing scenario
+    ["no-such-command"],
+]
+
+
+@pytest.mark.parametrize("argv", BAD, ids=lambda a: " ".join(a))
+def test_bad_arguments_are_one_line_and_exit_2(argv, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # nothing may be written, wherever the command would have written
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("px4-smc") and "error:" in err, err
+    assert list(tmp_path.iterdir()) == []
