@@ -103,7 +103,8 @@ class Scenario:
     """One experiment of section 3."""
 
     name: str = field(metadata={"unit": "-", "doc": "short name"})
-    duration: float = quantity("s", gt=0.0, doc="length of the run")
+    duration: float = quantity("s", gt=0.0, le=3600.0,
+                               doc="length of the run (at most 1 h: the time series are kept in memory)")
     description: str = field(default="", metadata={"unit": "-", "doc": "what the paper does"})
     section: str = field(default="", metadata={"unit": "-", "doc": "paper section"})
     x: tuple[RefTerm, ...] = field(default=(), metadata={"unit": "m", "doc": "des_x terms, NED"})

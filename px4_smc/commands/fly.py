@@ -54,7 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "as px4-smc simulate flies it)")
     p.add_argument("--estimator", choices=("truth", "ekf"),
                    help="fake vehicle estimator (overrides simulation.estimator, as for simulate)")
-    p.add_argument("--duration", type=number(gt=0), help="override the scenario's duration (s)")
+    p.add_argument("--duration", type=number(gt=0, le=3600), help="override the scenario's duration (s, at most 3600)")
     p.add_argument("--target", default="1/1", metavar="SYS/COMP", help="autopilot ids (0/0: first heartbeat)")
     p.add_argument("--rate", type=number(gt=0, le=1000), default=100.0, help="telemetry rate to request (Hz, default 100)")
     p.add_argument("--sched-fifo", type=number(int, ge=0, le=99), metavar="PRIO", default=0,

@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "see README, Gains)")
     p.add_argument("--estimator", choices=["truth", "ekf"], help="override simulation.estimator")
     p.add_argument("--seed", type=number(int, ge=0), help="noise seed (default simulation.seed)")
-    p.add_argument("--duration", type=number(gt=0), help="override the scenario's duration (s)")
+    p.add_argument("--duration", type=number(gt=0, le=3600), help="override the scenario's duration (s, at most 3600)")
     p.add_argument("--inner", choices=["smc", "px4"],
                    help="inner (attitude) loop: the controller's own (default), smc (eq. 19-36 with the paper's "
                         "gains, or the SMC file's own for --controller smc) or px4 (PX4's attitude P + rate PID "
