@@ -396,7 +396,7 @@ def reproduce(out: str | os.PathLike[str], *, estimator: str = "ekf", seed: int 
         scenarios = ("step",)
     jobs = [Job(s, c, g, estimator, seed, str(outdir)) for s in scenarios for c in CONTROLLERS
             for g in ("tuned", "paper")]
-    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    workers = min(len(jobs), workers or os.cpu_count() or 1)  # more processes than flights would only idle
     winds: dict[str, float] = {}
     with ProcessPoolExecutor(max_workers=workers) as pool:
         # the max-wind bisections are the longest tasks: start them first so they overlap the flights
