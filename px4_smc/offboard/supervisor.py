@@ -118,11 +118,18 @@ def tilt_of(phi: float, theta: float) -> float:
     return math.acos(max(-1.0, min(1.0, c)))
 
 
+#: Tilt (rad) by which a setpoint may exceed the limit through rounding alone (the supervisor's contract:
+#: tilt <= tilt_max + TILT_TOL).
+TILT_TOL = 1e-9
+
+
 def _limit_tilt(phi: float, theta: float, tilt_max: float) -> tuple[float, float, bool]:
     """Scale (phi, theta) towards level until the tilt is <= tilt_max (rad)."""
     phi = math.remainder(phi, math.tau)
     theta = math.remainder(theta, math.tau)
-    if tilt_of(phi, theta) <= tilt_max and abs(phi) <= tilt_max and abs(theta) <= tilt_max:
+    # a law already at the limit (eq. 13 scales to exactly tilt_max) differs from it by rounding only:
+    # within TILT_TOL it is passed on untouched and not counted as a correction
+    if tilt_of(phi, theta) <= tilt_max + TILT_TOL and abs(phi) <= tilt_max and abs(theta) <= tilt_max:
         return phi, theta, False
     # clamp each angle first (also removes the upside-down branch), then bisect on a common scale
     phi = max(-tilt_max, min(tilt_max, phi))

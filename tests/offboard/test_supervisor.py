@@ -71,3 +71,20 @@ def test_geofence():
 def test_limits_validate(kw):
     with pytest.raises(ValueError):
         SafetyLimits(**kw)
+
+
+def test_a_law_output_exactly_at_the_tilt_limit_is_not_a_correction():
+    """Eq. (13) scales (u1, u2) to sin(tilt_max): the result is the limit up to rounding, not beyond it."""
+    import math
+
+    from px4_smc.control.base import attitude_from_u
+
+    lim = SafetyLimits()
+    n = 0
+    for k in range(360):
+        a = math.radians(k)
+        phi, theta = attitude_from_u(5 * math.cos(a), 5 * math.sin(a), 0.3, lim.tilt_max_deg)  # saturated
+        out = supervise_attitude(phi, theta, 0.3, 0.5, lim)
+        n += bool(out.flags & FLAG_TILT_LIMITED)
+        assert out.euler[:2] == (phi, theta)
+    assert n == 0
