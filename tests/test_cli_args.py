@@ -33,3 +33,16 @@ def test_bad_arguments_are_one_line_and_exit_2(argv, capsys, tmp_path, monkeypat
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("px4-smc") and "error:" in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_no_autopilot_on_the_link_says_so_in_one_line(capsys, monkeypatch):
+    """A TimeoutError carries no text: the line must still say what was not heard, and for how long."""
+    import px4_smc.offboard.flight as flight
+
+    async def silent(req, cfg):
+        raise TimeoutError()
+
+    monkeypatch.setattr(flight, "run_flight", silent)
+    assert main(["fly", "--connect", "udpin://127.0.0.1:14999", "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no HEARTBEAT or telemetry from the autopilot within 10 s" in err, err

@@ -189,7 +189,9 @@ def _cmd(args: argparse.Namespace) -> int:
     except RuntimeError as exc:
         raise UserError(str(exc)) from None
     except (TimeoutError, OSError) as exc:
-        raise UserError(f"{args.connect or 'fake vehicle'}: {exc or 'no heartbeat from the autopilot'}") from None
+        why = str(exc) or (f"no HEARTBEAT or telemetry from the autopilot within {node.connect_timeout_s:g} s "
+                           "(is it sending to this address?)")
+        raise UserError(f"{args.connect or 'fake vehicle'}: {why}") from None
     scored["extras"]["delay_compensation"] = node.delay_compensation
     if log_path:
         scored["extras"]["node_ulog"] = log_path
