@@ -18,7 +18,7 @@ BAD = [
     ["tune", "--controller", "smc", "--out", "x.yaml", "--particles", "0"],
     ["reproduce", "--workers", "0"],
     ["replay", "x.ulg", "--from", "inf"],
-    ["fake-vehicle", "--duration", "0"],
+    ["fake-vehicle", "--duration", "-1"],
     ["simulate"],  # missing scenario
     ["no-such-command"],
 ]

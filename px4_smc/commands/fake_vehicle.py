@@ -48,7 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--physics", choices=("compiled", "reference"), default="compiled",
                    help="plant and inner loop on the numba-compiled kernels (default) or the readable "
                         "reference path (the same flight, slower; for benchmarks and checks)")
-    p.add_argument("--duration", type=number(gt=0), help="stop after this much simulation time (s)")
+    p.add_argument("--duration", type=number(ge=0), help="stop after this much simulation time (s)")
     p.add_argument("--signing-key", metavar="FILE",
                    help="MAVLink 2 signing key file (32 raw bytes or 64 hex characters; never on the command "
                         "line): sign every link, reject unsigned or wrongly signed frames")
