@@ -20,12 +20,14 @@ from typing import Any, Callable
 from .config import CONFIG_DIR, ConfigError, build, read_yaml
 from .params import Config
 
-__all__ = ["GAIN_DIR", "LoadedGains", "CONTROLLERS", "load_gains", "gain_path", "make_controller"]
+__all__ = ["GAIN_DIR", "LoadedGains", "CONTROLLERS", "controllers", "load_gains", "gain_path", "gain_class", "make_controller",
+           "register_controller"]
 
 GAIN_DIR = CONFIG_DIR / "gains"
 
 
-#: controller name -> (module, gains class, factory(gains, vehicle, gravity))
+#: The one list of controllers: name -> (module, gains class, factory(gains, vehicle, gravity)).
+#: simulate, reproduce, tune, fly and replay take their --controller choices from it.
 _REGISTRY = {
     "smc": ("px4_smc.control.smc", "SmcGains", "smc_controller"),
     "pid-position": ("px4_smc.control.pid", "PidPositionGains", "pid_position_controller"),
@@ -41,7 +43,31 @@ def _lookup(name: str) -> tuple[type, Callable[..., Any]]:
     return getattr(m, cls), getattr(m, factory)
 
 
-CONTROLLERS = ("smc", "pid-position", "pid-rate")
+#: The shipped controllers (the command line's choices; :func:`controllers` adds any registered later).
+CONTROLLERS = tuple(_REGISTRY)
+
+
+def controllers() -> tuple[str, ...]:
+    """Every controller known now: the shipped ones and those of :func:`register_controller`."""
+    return tuple(_REGISTRY)
+
+
+def register_controller(name: str, module: str, gains_class: str, factory: str) -> None:
+    """Make a law in ``module`` known to gain files and :func:`make_controller` (a new law: one new file).
+
+    ``factory(gains, vehicle, gravity)`` returns a controller with ``initial_state()``
+    and ``step(state, est, sp, dt)`` (:mod:`px4_smc.control.base`); ``gains_class``
+    is a frozen dataclass of floats whose fields a gain file's ``gains:`` sets.
+    Names registered after start-up are not among the command line's choices.
+    """
+    if not name or name in _REGISTRY:
+        raise ValueError(f"controller: expected a new name, got {name!r}")
+    _REGISTRY[name] = (module, gains_class, factory)
+
+
+def gain_class(controller: str) -> type:
+    """The gains dataclass of a registered controller (KeyError if unknown)."""
+    return _lookup(controller)[0]
 
 
 @dataclass(frozen=True)

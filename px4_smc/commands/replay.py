@@ -14,6 +14,7 @@ import math
 import sys
 from pathlib import Path
 
+from ..gains import CONTROLLERS
 from .common import UserError, add_config_args, config_from_args, number, resolve_gains
 from ..scoring import format_table
 
@@ -33,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rerun", action="store_true",
                    help="feed the logged estimates and setpoints through the control law and compare its "
                         "commands with the logged ones")
-    p.add_argument("--controller", choices=("smc", "pid-position", "pid-rate"),
+    p.add_argument("--controller", choices=CONTROLLERS,
                    help="law to re-run (default: the one the log names, else smc)")
     p.add_argument("--gains", metavar="FILE",
                    help="paper | tuned | FILE (default: the law logged by the node, else paper)")

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..gains import CONTROLLERS
+
 __all__ = ["register", "write_gain_file", "plot_convergence"]
 
 
@@ -19,7 +21,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "every iteration.")
     from .common import add_config_args, number
 
-    p.add_argument("--controller", required=True, choices=("smc", "pid-position", "pid-rate"))
+    p.add_argument("--controller", required=True, choices=CONTROLLERS)
     p.add_argument("--iterations", type=number(int, ge=1), default=100, help="PSO iterations K, the initial swarm included "
                    "(default 100)")
     p.add_argument("--particles", type=number(int, ge=1), default=30, help="swarm size N (default 30)")

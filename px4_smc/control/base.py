@@ -14,7 +14,12 @@ Two layers, as in the paper's Figure 5 and in PX4:
   controls ``tau_R, tau_P, tau_Y``.
 
 :class:`CascadeController` composes the two into the full law used in-process.
-A new law is one new class with ``initial_state`` and ``step``.
+A new law is one new file: a position law (and, if it brings one, an attitude law)
+with ``initial_state`` and ``step``, a frozen gains dataclass and a factory
+``(gains, vehicle, gravity) -> CascadeController``, made known to gain files,
+``simulate`` and the offboard node with :func:`px4_smc.gains.register_controller`
+(``tests/example_law.py`` is a worked example). PSO tuning also needs a scalar
+kernel for the compiled rollout (:data:`px4_smc.tuning.rollout.CONTROLLER_KERNELS`).
 """
 
 from __future__ import annotations

@@ -15,6 +15,7 @@ from typing import Any
 
 from ..control.base import Setpoint, require_finite
 from ..estimate import StateEstimate
+from ..gains import CONTROLLERS, controllers
 from ..params import Config, VehicleParams
 from .profile import VehicleProfile, force_to_thrust, smc_gains_for, tau_to_force
 from .supervisor import SafeAttitude, SafetyLimits, supervise_attitude
@@ -22,8 +23,9 @@ from .supervisor import SafeAttitude, SafetyLimits, supervise_attitude
 __all__ = ["ATTITUDE_CONTROLLERS", "NODE_CONTROLLERS", "StepResult", "build_position_law", "control_step",
            "OuterAtRate", "OuterAtRateState"]
 
-#: Controllers whose outer loop runs in the node and streams SET_ATTITUDE_TARGET.
-ATTITUDE_CONTROLLERS = ("smc", "pid-position", "pid-rate")
+#: Controllers whose outer loop runs in the node and streams SET_ATTITUDE_TARGET: every shipped law
+#: (and any registered later, :func:`px4_smc.gains.register_controller`).
+ATTITUDE_CONTROLLERS = CONTROLLERS
 #: Everything ``px4-smc fly --controller`` accepts (px4-position: PX4's own position loop).
 NODE_CONTROLLERS = (*ATTITUDE_CONTROLLERS, "px4-position")
 
@@ -77,8 +79,8 @@ def build_position_law(controller: str, loaded_gains, cfg: Config, profile: Vehi
     """
     from ..gains import make_controller
 
-    if controller not in ATTITUDE_CONTROLLERS:
-        raise ValueError(f"controller: expected one of {', '.join(ATTITUDE_CONTROLLERS)}, got {controller!r}")
+    if controller not in controllers():
+        raise ValueError(f"controller: expected one of {', '.join(controllers())}, got {controller!r}")
     vcfg = replace(cfg, vehicle=profile.vehicle)
     if controller == "smc":
         loaded_gains = replace(loaded_gains, gains=smc_gains_for(loaded_gains.gains, profile.vehicle))

@@ -27,15 +27,9 @@ DEPENDENT = {"smc": ("k2", "k4", "k6", "k8")}
 
 
 def _gain_class(controller: str) -> type:
-    if controller == "smc":
-        from ..control.smc import SmcGains
+    from ..gains import gain_class
 
-        return SmcGains
-    if controller in ("pid-position", "pid-rate"):
-        from ..control import pid  # noqa: F401  (lands separately)
-
-        return pid.PidPositionGains if controller == "pid-position" else pid.PidRateGains
-    raise KeyError(controller)
+    return gain_class(controller)
 
 
 @dataclass(frozen=True)
@@ -98,14 +92,12 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
     for k in data:
         if k not in known:
             raise ConfigError(f, str(k), "a known key (one of: " + ", ".join(known) + ")", "unknown key")
+    from .rollout import CONTROLLER_KERNELS  # tunable = has a scalar kernel for the compiled rollout
+
     controller = data.get("controller")
-    if controller not in ("smc", "pid-position", "pid-rate"):
-        raise ConfigError(f, "controller", "one of smc, pid-position, pid-rate", controller)
-    try:
-        cls = _gain_class(controller)
-    except ImportError:
-        raise ConfigError(f, "controller", "a controller that is installed (px4_smc.control.pid is missing)",
-                          controller) from None
+    if not isinstance(controller, str) or controller not in CONTROLLER_KERNELS:
+        raise ConfigError(f, "controller", "one of " + ", ".join(CONTROLLER_KERNELS), controller)
+    cls = _gain_class(controller)
     gain_fields = {fl.name: fl for fl in fields(cls)}
     numeric = {n for n, fl in gain_fields.items() if fl.type in (float, "float")}
 
