@@ -51,7 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     clock.add_argument("--realtime", dest="lockstep", action="store_false", help="fake vehicle in real time")
     p.add_argument("--inner", default=None, choices=("px4", "smc"),
                    help="fake vehicle inner loop: px4 (PX4's attitude + rate PID, default) or smc (eq. 19-36, "
-                        "as px4-smc simulate flies it)")
+                        "as px4-smc simulate flies it: the --gains file's own with --controller smc, "
+                        "Table 7's otherwise)")
     p.add_argument("--estimator", choices=("truth", "ekf"),
                    help="fake vehicle estimator (overrides simulation.estimator, as for simulate)")
     p.add_argument("--duration", type=number(gt=0, le=3600), help="override the scenario's duration (s, at most 3600)")

@@ -21,7 +21,7 @@ from ..scenarios import Scenario
 from ..scoring import score_flight
 from .laws import ATTITUDE_CONTROLLERS, build_position_law
 from .node import UNUSED_STREAMS, FlightResult, NodeConfig, OffboardNode
-from .profile import VehicleProfile
+from .profile import VehicleProfile, smc_gains_for
 from .supervisor import SafetyLimits
 
 __all__ = ["FlightRequest", "run_flight", "score_result", "start_fake_vehicle"]
@@ -67,12 +67,14 @@ class FlightRequest:
 
 
 async def start_fake_vehicle(cfg: Config, scenario: Scenario, *, seed: int, lockstep: bool, inner: str | None,
-                             lockstep_period: float = 0.01, signing: Any = None) -> tuple[Any, str]:
+                             lockstep_period: float = 0.01, signing: Any = None,
+                             smc_gains: Any = None) -> tuple[Any, str]:
     """Start ``sitl.FakeVehicle`` on a free loopback UDP port (it listens, the node sends first).
 
     ``lockstep_period`` (s) is the vehicle's frame: one frame per telemetry period
     (100 Hz) keeps one control step per frame. ``signing`` (a SigningConfig) signs
-    the vehicle's link with the node's key.
+    the vehicle's link with the node's key. ``smc_gains`` (SmcGains): the attitude
+    law's gains with ``inner="smc"`` (None: Table 7's).
 
     Returns
     -------
@@ -91,7 +93,7 @@ async def start_fake_vehicle(cfg: Config, scenario: Scenario, *, seed: int, lock
                            f"{exc}; pass --connect URL to fly a running PX4 SITL") from None
     vehicle = FakeVehicle(cfg, urls=["udpin://127.0.0.1:0"], speed="lockstep" if lockstep else 1.0,
                           inner=inner or "px4", scenario=scenario, seed=seed, lockstep_period=lockstep_period,
-                          signing=signing)
+                          signing=signing, smc_gains=smc_gains)
     await vehicle.start()
     port = vehicle.local_addresses[0][1]
     return vehicle, f"udpout://127.0.0.1:{port}"
@@ -117,9 +119,13 @@ async def run_flight(req: FlightRequest, cfg: Config) -> tuple[FlightResult, dic
     vehicle = None
     node_cfg = req.node
     if req.fake_vehicle:
+        # --inner smc with the SMC flies the gain file's own attitude law, as `simulate --inner smc` does
+        inner_gains = None
+        if req.inner == "smc" and req.controller == "smc":
+            inner_gains = smc_gains_for(req.gains.gains, cfg.vehicle)
         vehicle, url = await start_fake_vehicle(cfg, req.scenario, seed=req.seed, lockstep=req.lockstep,
                                                 inner=req.inner, lockstep_period=1.0 / node_cfg.telemetry_rate_hz,
-                                                signing=node_cfg.signing)
+                                                signing=node_cfg.signing, smc_gains=inner_gains)
         node_cfg = replace(node_cfg, url=url, lockstep_answer=req.lockstep)
         if req.lockstep and not node_cfg.stop_streams:
             # nothing reads them: they would only cost the vehicle and the node time per frame

@@ -87,3 +87,29 @@ def test_fly_cli_json_schema(tmp_path):
     assert {"scenario", "controller", "seed", "axes", "extras"} <= set(d)
     assert d["extras"]["reason"] == "completed"
     assert (tmp_path / "step_smc_node.ulg").stat().st_size > 1000
+
+
+def test_inner_smc_flies_the_gain_files_own_attitude_law(monkeypatch):
+    """fly --controller smc --inner smc: the vehicle's attitude SMC takes the same file's gains (as
+    simulate --inner smc does); with another controller it stays Table 7's."""
+    import px4_smc.offboard.flight as flight
+
+    seen = []
+    original = flight.start_fake_vehicle
+
+    async def spy(*args, **kw):
+        seen.append(kw.get("smc_gains"))
+        return await original(*args, **kw)
+
+    monkeypatch.setattr(flight, "start_fake_vehicle", spy)
+    cfg = load_config()
+    tuned = load_gains(gain_path("smc", "tuned"))
+    req = dataclasses.replace(_req(cfg, duration=1.0), gains=tuned)
+    result, _ = asyncio.run(run_flight(req, cfg))
+    assert result.completed and seen[-1] is not None
+    assert (seen[-1].a3, seen[-1].k5, seen[-1].a4, seen[-1].k7) == (tuned.gains.a3, tuned.gains.k5,
+                                                                     tuned.gains.a4, tuned.gains.k7)
+    pid = dataclasses.replace(_req(cfg, duration=1.0, controller="pid-rate"),
+                              gains=load_gains(gain_path("pid-rate", "tuned")))
+    asyncio.run(run_flight(pid, cfg))
+    assert seen[-1] is None  # the vehicle falls back to Table 7's attitude SMC
