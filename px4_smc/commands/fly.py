@@ -16,12 +16,14 @@ from dataclasses import replace
 from pathlib import Path
 
 from .common import UserError, add_config_args, config_from_args, number
+from ..gains import CONTROLLERS
 from ..scenarios import list_scenarios, load_scenario
 from ..scoring import format_table
 
 __all__ = ["register"]
 
-CONTROLLER_CHOICES = ("smc", "pid-position", "pid-rate", "px4-position")
+#: The node's laws, and px4-position (PX4's own position loop: position setpoints).
+CONTROLLER_CHOICES = (*CONTROLLERS, "px4-position")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -14,7 +14,7 @@ import math
 import sys
 from pathlib import Path
 
-from ..gains import CONTROLLERS
+from ..gains import CONTROLLERS, controllers
 from .common import UserError, add_config_args, config_from_args, number, resolve_gains
 from ..scoring import format_table
 
@@ -169,9 +169,9 @@ def _setup_from_args(args, flight, logged):
 
     controller = args.controller or (logged.controller if logged is not None else None) or str(
         flight.info.get("controller") or "smc")
-    if controller not in ("smc", "pid-position", "pid-rate"):
+    if controller not in controllers():
         raise UserError(f"{args.log}: --rerun: the log's controller {controller!r} has no node-side law; "
-                        "pass --controller smc|pid-position|pid-rate")
+                        f"pass --controller {'|'.join(controllers())}")
     loaded = resolve_gains(controller, args.gains or "paper")
     cfg = config_from_args(args)
     if args.vehicle is not None:

@@ -19,7 +19,8 @@ import numpy as np
 from ..params import Config
 from ..scenarios import Scenario
 from ..scoring import score_flight
-from .laws import ATTITUDE_CONTROLLERS, build_position_law
+from ..gains import controllers
+from .laws import build_position_law
 from .node import UNUSED_STREAMS, FlightResult, NodeConfig, OffboardNode
 from .profile import VehicleProfile, smc_gains_for
 from .supervisor import SafetyLimits
@@ -110,12 +111,13 @@ async def run_flight(req: FlightRequest, cfg: Config) -> tuple[FlightResult, dic
     """
     law = None
     mode = "attitude"
-    if req.controller in ATTITUDE_CONTROLLERS:
+    if req.controller in controllers():
         law = build_position_law(req.controller, req.gains, cfg, req.profile, allow_unstable=req.allow_unstable)
     elif req.controller == "px4-position":
         mode = "position"
     else:
-        raise ValueError(f"controller: expected smc, pid-position, pid-rate or px4-position, got {req.controller!r}")
+        raise ValueError(f"controller: expected one of {', '.join((*controllers(), 'px4-position'))}, "
+                         f"got {req.controller!r}")
     vehicle = None
     node_cfg = req.node
     if req.fake_vehicle:
