@@ -1,16 +1,17 @@
 """A new law in one file: the worked example behind ``px4_smc.gains.register_controller``.
 
-A PD position law with feed-forward (desired acceleration -> eq. 13 attitude,
-thrust from eq. 5), flown with the paper's SMC attitude law as its inner loop.
+A PD position law with feed-forward (desired acceleration -> eq. 13 attitude and
+eq. 5 thrust, through the helper the PID baselines share), flown with the paper's
+SMC attitude law as its inner loop.
 Nothing in px4_smc names it; ``tests/test_new_law.py`` registers it and flies it.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from px4_smc.control.base import AttitudeTarget, CascadeController, attitude_from_u
+from px4_smc.control.base import AttitudeTarget, CascadeController
+from px4_smc.control.pid import thrust_and_attitude
 from px4_smc.control.smc import SmcAttitudeLaw
 from px4_smc.gains import gain_path, load_gains
 from px4_smc.params import quantity
@@ -38,13 +39,11 @@ class PdPositionLaw:
         # desired acceleration, NED (m/s^2): PD on the error plus the reference's own
         a = [sp.acceleration[i] - g.kp * (est.position[i] - sp.position[i])
              - g.kd * (est.velocity[i] - sp.velocity[i]) for i in range(3)]
-        f_up = max(0.1 * self.gravity, self.gravity - a[2])  # specific thrust along body -z
-        psi = float(est.euler[2])
-        # eq. (1): x-ddot = -(T/m) u1, y-ddot = -(T/m) u2  ->  u = -a m / T = -a / f_up
-        phi, theta = attitude_from_u(-a[0] / f_up, -a[1] / f_up, psi, g.tilt_max_deg)
-        thrust = v.mass * f_up / max(math.cos(phi) * math.cos(theta), 0.2)  # N
-        tau_t = 1.0 + thrust / (4.0 * v.T_max)  # eq. (5)
-        return AttitudeTarget(euler=(phi, theta, sp.yaw), tau_thrust=tau_t), None, {}
+        phi, theta, psi = (float(c) for c in est.euler)
+        # the shared acceleration -> tau_T (eq. 5) and attitude (eq. 13) step the PID baselines use
+        tau_t, des_phi, des_theta = thrust_and_attitude(*a, phi, theta, psi, v.mass, v.T_max, self.gravity,
+                                                        g.tilt_max_deg)
+        return AttitudeTarget(euler=(des_phi, des_theta, sp.yaw), tau_thrust=tau_t), None, {}
 
 
 def pd_controller(gains: PdGains, vehicle, gravity: float) -> CascadeController:
