@@ -30,6 +30,8 @@ from pymavlink import mavutil  # noqa: E402
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from sitl.core import STREAM_RATES_ONBOARD  # noqa: E402
 
+from px4_smc.commands.common import OneLineParser, number  # noqa: E402
+
 TICK = os.sysconf("SC_CLK_TCK")
 
 
@@ -124,9 +126,9 @@ def lockstep(seconds: float, physics: str = "compiled", estimator: str | None = 
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--realtime-seconds", type=float, default=60.0)
-    ap.add_argument("--lockstep-seconds", type=float, default=20.0)
+    ap = OneLineParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--realtime-seconds", type=number(gt=0), default=60.0)
+    ap.add_argument("--lockstep-seconds", type=number(gt=0), default=20.0)
     ap.add_argument("--no-reference", action="store_true", help="skip the reference-path lockstep runs")
     a = ap.parse_args()
     l0 = load()

@@ -41,6 +41,8 @@ from px4_smc.offboard import NodeConfig, OffboardNode, SafetyLimits, build_posit
 from px4_smc.offboard.flight import FlightRequest, run_flight
 from px4_smc.scenarios import load_scenario
 
+from px4_smc.commands.common import OneLineParser, number  # noqa: E402
+
 
 def _load() -> str:
     return f"load {os.getloadavg()[0]:.2f}"
@@ -136,12 +138,12 @@ async def _fly_inprocess_lockstep(duration: float, rate: float, estimator: str |
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--duration", type=float, default=10.0, help="flight length (s, simulated)")
-    p.add_argument("--rate", type=float, default=100.0, help="telemetry rate (Hz)")
+    p = OneLineParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--duration", type=number(gt=0, le=3600), default=10.0, help="flight length (s, simulated)")
+    p.add_argument("--rate", type=number(gt=0, le=1000), default=100.0, help="telemetry rate (Hz)")
     p.add_argument("--no-gc-tuning", action="store_true",
                    help="keep CPython's default GC (px4-smc fly freezes start-up objects and raises gen0)")
-    p.add_argument("--sched-fifo", type=int, metavar="PRIO", default=0,
+    p.add_argument("--sched-fifo", type=number(int, ge=0, le=99), metavar="PRIO", default=0,
                    help="run the node (this process) under SCHED_FIFO at PRIO for the real-time section")
     p.add_argument("--all-streams", action="store_true",
                    help="lockstep: keep PX4's default streams the node does not read (px4-smc fly stops them)")

@@ -18,14 +18,16 @@ import statistics
 import tempfile
 import time
 
+from px4_smc.commands.common import OneLineParser, number
+
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--iterations", type=int, default=100)
-    ap.add_argument("--particles", type=int, default=30)
-    ap.add_argument("--dask-workers", type=int, nargs="*", default=[1, 2, 4])
-    ap.add_argument("--dask-flights", type=int, default=480)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap = OneLineParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--iterations", type=number(int, ge=1), default=100)
+    ap.add_argument("--particles", type=number(int, ge=1), default=30)
+    ap.add_argument("--dask-workers", type=number(int, ge=1), nargs="*", default=[1, 2, 4])
+    ap.add_argument("--dask-flights", type=number(int, ge=1), default=480)
+    ap.add_argument("--repeats", type=number(int, ge=1), default=3)
     ap.add_argument("--no-budget", action="store_true")
     args = ap.parse_args()
 

@@ -16,11 +16,13 @@ import os
 import platform
 import time
 
+from px4_smc.commands.common import OneLineParser, number
+
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--duration", type=float, default=60.0)
+    ap = OneLineParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=number(int, ge=1), default=5)
+    ap.add_argument("--duration", type=number(gt=0, le=3600), default=60.0)
     args = ap.parse_args()
 
     from px4_smc.config import load_config

@@ -58,6 +58,8 @@ import argparse
 import asyncio
 import json
 import math
+
+from px4_smc.commands.common import OneLineParser, number  # noqa: E402
 import random
 import re
 import struct
@@ -934,10 +936,10 @@ def _print_target(rep: TargetReport, bad: list[str]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--frames", type=int, default=1_000_000, help="datagrams to send (default 1e6)")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--batch", type=int, default=64)
+    p = OneLineParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--frames", type=number(int, ge=1), default=1_000_000, help="datagrams to send (default 1e6)")
+    p.add_argument("--seed", type=number(int, ge=0), default=1)
+    p.add_argument("--batch", type=number(int, ge=1), default=64)
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--target", choices=("link", "vehicle", "node", "udp", "all"), default="link",
                    help="what to fuzz (default link; all = link, vehicle, node and udp, each --frames)")

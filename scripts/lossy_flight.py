@@ -31,6 +31,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from px4_smc.commands.common import OneLineParser, number  # noqa: E402
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 __all__ = ["short_step", "fly_through_proxy", "FlightOutcome"]
@@ -135,14 +137,14 @@ async def _compare(args) -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--loss", type=float, default=0.2)
-    p.add_argument("--delay", type=float, default=0.05)
-    p.add_argument("--jitter", type=float, default=0.025)
-    p.add_argument("--duplicate", type=float, default=0.0)
-    p.add_argument("--reorder", type=float, default=0.0)
-    p.add_argument("--duration", type=float, default=10.0)
-    p.add_argument("--seed", type=int, default=1)
+    p = OneLineParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--loss", type=number(ge=0, le=1), default=0.2)
+    p.add_argument("--delay", type=number(ge=0, le=5), default=0.05)
+    p.add_argument("--jitter", type=number(ge=0, le=5), default=0.025)
+    p.add_argument("--duplicate", type=number(ge=0, le=1), default=0.0)
+    p.add_argument("--reorder", type=number(ge=0, le=1), default=0.0)
+    p.add_argument("--duration", type=number(gt=0, le=3600), default=10.0)
+    p.add_argument("--seed", type=number(int, ge=0), default=1)
     p.add_argument("--delay-compensation", choices=("off", "auto"), default="off",
                    help="the node's state prediction over the estimated round trip (NodeConfig.delay_compensation)")
     p.add_argument("--gains", default="paper", help="SMC gains: paper (Table 7, default), tuned or a FILE")
