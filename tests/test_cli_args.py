@@ -46,3 +46,29 @@ def test_no_autopilot_on_the_link_says_so_in_one_line(capsys, monkeypatch):
     assert main(["fly", "--connect", "udpin://127.0.0.1:14999", "--duration", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no HEARTBEAT or telemetry from the autopilot within 10 s" in err, err
+
+
+def test_number_accepts_exactly_the_finite_values_in_range():
+    import argparse
+    import math
+
+    from hypothesis import given
+    from hypothesis import strategies as st
+
+    from px4_smc.commands.common import number
+
+    parse = number(gt=0.0, le=10.0)
+    parse_int = number(int, ge=0)
+
+    @given(st.one_of(st.text(max_size=12), st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                     st.integers(-10**20, 10**20).map(str)))
+    def check(text):
+        for p, ok in ((parse, lambda v: math.isfinite(v) and 0.0 < v <= 10.0), (parse_int, lambda v: v >= 0)):
+            try:
+                v = p(text)
+            except argparse.ArgumentTypeError as exc:
+                assert "expected" in str(exc) and "\n" not in str(exc)
+            else:
+                assert ok(v), (text, v)
+
+    check()
