@@ -51,6 +51,28 @@ def test_fast_pid_rollout_matches_reference_loop(cfg, controller, scenario, dura
     assert np.max(np.abs(fast.tau - ref.tau)) < 1e-9
 
 
+@pytest.mark.parametrize("controller", ["smc", "pid-rate"])
+def test_outer_delay_in_the_rollout_is_delayed_outer_in_the_reference(cfg, controller):
+    """The rollout's outer_delay_steps and px4_smc.offboard.laws.DelayedOuter are one model: within 1e-9
+    (tuning flight, 40 ms round trip = 10 control steps), and it is not a no-op."""
+    from px4_smc.control.base import CascadeController
+    from px4_smc.gains import make_controller
+    from px4_smc.offboard.laws import DelayedOuter
+
+    loaded = load_gains(gain_path(controller, "tuned"), controller)
+    sc = load_scenario("tuning")
+    ctl = make_controller(loaded, cfg)
+    delayed = CascadeController(DelayedOuter(ctl.outer, 10), ctl.inner, name=ctl.name)
+    ref = simulate(sc, delayed, cfg, estimator="truth", duration=4.0, compiled_plant=False)
+    fast = R.fly(R.prepare_flight(sc, cfg, 4.0, outer_delay=0.04), controller, loaded.gains)
+    assert R.prepare_flight(sc, cfg, 4.0, outer_delay=0.04).outer_delay_steps == 10
+    assert fast.state.shape == ref.state.shape and not fast.diverged
+    assert np.max(np.abs(fast.state - ref.state)) < 1e-9
+    assert np.max(np.abs(fast.tau - ref.tau)) < 1e-9
+    undelayed = R.fly(R.prepare_flight(sc, cfg, 4.0), controller, loaded.gains)
+    assert np.max(np.abs(undelayed.state[:, 0] - fast.state[:, 0])) > 1e-3
+
+
 def test_pid_laws_and_rollout_share_the_kernels():
     """No second copy of the PID laws: the rollout registers the very functions pid.py's laws call."""
     from px4_smc.control import pid as pid_mod
@@ -69,7 +91,7 @@ def test_plain_python_loop_is_the_same_loop(cfg, paper_gains):
     gk = pack_smc_gains(paper_gains)
     S, TAU = np.empty((prep.n_ctrl, 12)), np.empty((prep.n_ctrl, 4))
     j, div = loop(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab, prep.env_tab,
-                  np.zeros((0, 12)), 8, S, TAU)
+                  np.zeros((0, 12)), 8, S, TAU, 0)
     fast = R.fly(prep, "smc", paper_gains)
     assert j == prep.n_ctrl and not div
     assert np.max(np.abs(S - fast.state)) < 1e-12

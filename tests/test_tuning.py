@@ -170,8 +170,26 @@ def test_start_is_particle_zero_and_leaves_the_other_draws_alone():
     assert np.array_equal(xs[0], [0.1, 0.2, 1.0]) and np.array_equal(xs[1:], x[1:]) and np.array_equal(vs, v)
 
 
+def test_link_space_adds_a_delayed_step_and_tune_flies_it(tmp_path, capsys):
+    """configs/tuning/smc_link.yaml: a third flight with the outer law 40 ms late (10 control steps)."""
+    from px4_smc.cli import main
+
+    s = load_space(space_path("smc").parent / "smc_link.yaml")
+    assert s.flights == (("tuning", 30.0), ("step", None), ("step", None)) and s.delays == (0.0, 0.0, 0.04)
+    assert load_space(space_path("smc")).delays == (0.0, 0.0)
+    p = tmp_path / "link.yaml"
+    p.write_text(SHORT.replace("scenario: tuning\nduration: 2.0\n", "")
+                 + "flights: [{scenario: tuning, duration: 2.0}, {scenario: tuning, duration: 2.0, delay: 0.04}]\n")
+    out = tmp_path / "g.yaml"
+    assert main(["tune", "--controller", "smc", "--space", str(p), "--iterations", "2", "--particles", "3",
+                 "--executor", "serial", "--quiet", "--out", str(out)]) == 0
+    assert "outer loop 0.04 s late" in out.read_text()
+
+
 @pytest.mark.parametrize("extra,key", [
     ("flights: []\n", "flights"),
+    ("flights: [{scenario: tuning, delay: -0.1}]\n", "flights[0].delay"),
+    ("flights: [{scenario: tuning, delay: .nan}]\n", "flights[0].delay"),
     ("flights: [{scenario: tuning, duration: -1}]\n", "flights[0].duration"),
     ("flights: [{scenario: tuning}]\nscenario: step\n", "flights"),
     ("start: {a1: 1.0}\n", "start"),

@@ -36,6 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--outer-rate", type=number(gt=0), metavar="HZ",
                    help="step the outer (position) law at HZ and hold its output between, as the offboard "
                         "node does at its telemetry rate (px4-smc fly: 100); default: every control step")
+    p.add_argument("--outer-delay", type=number(ge=0, le=1), metavar="S",
+                   help="the outer (position) law sees the vehicle this round trip late (s, rounded to control "
+                        "steps), as over a MAVLink link; default 0, the paper's in-process loop")
     p.add_argument("--allow-unstable-gains", action="store_true",
                    help="fly SMC gains that break the section 2.2 stability conditions")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -44,9 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd)
 
 
-def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg):
-    """``ctl`` (a CascadeController) with its inner loop replaced and/or its outer loop at ``outer_rate`` Hz."""
-    if inner is None and outer_rate is None:
+def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg, outer_delay: float | None = None):
+    """``ctl`` (a CascadeController) with its inner loop replaced, its outer loop at ``outer_rate`` Hz
+    and/or seeing the vehicle ``outer_delay`` s late."""
+    if inner is None and outer_rate is None and not outer_delay:
         return ctl
     from ..control.base import CascadeController
 
@@ -68,6 +72,10 @@ def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg):
             outer = OuterAtRate(outer, outer_rate)
         except ValueError as exc:
             raise UserError(f"--outer-rate: {exc}") from None
+    if outer_delay:
+        from ..offboard.laws import DelayedOuter
+
+        outer = DelayedOuter(outer, int(round(outer_delay * cfg.simulation.control_rate)))
     name = getattr(ctl, "name", "")
     return CascadeController(outer, law, name=name)
 
@@ -75,7 +83,8 @@ def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg):
 def run_one(args: argparse.Namespace, cfg, sc, controller: str) -> tuple[dict, SimResult]:
     loaded = resolve_gains(controller, args.gains)
     ctl = make_controller(loaded, cfg, allow_unstable=args.allow_unstable_gains)
-    ctl = with_inner(ctl, getattr(args, "inner", None), getattr(args, "outer_rate", None), cfg)
+    ctl = with_inner(ctl, getattr(args, "inner", None), getattr(args, "outer_rate", None), cfg,
+                     getattr(args, "outer_delay", None))
     res = simulate(sc, ctl, cfg, estimator=args.estimator, seed=args.seed, duration=args.duration)
     scored = score_flight(sc, res.t, res.state[:, 0:3], res.state[:, 8], res.setpoint,
                           controller=controller, seed=res.seed, observers=res.outputs,
@@ -86,6 +95,8 @@ def run_one(args: argparse.Namespace, cfg, sc, controller: str) -> tuple[dict, S
         scored["extras"]["inner"] = args.inner
     if getattr(args, "outer_rate", None):
         scored["extras"]["outer_rate_hz"] = args.outer_rate
+    if getattr(args, "outer_delay", None):
+        scored["extras"]["outer_delay_s"] = args.outer_delay
     return scored, res
 
 

@@ -75,8 +75,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         raise UserError(str(exc)) from None
     from ..scenarios import load_scenario
 
-    on = " + ".join(f"{name} ({dur if dur is not None else load_scenario(name).duration} s)"
-                    for name, dur in space.flights)
+    on = " + ".join(f"{name} ({dur if dur is not None else load_scenario(name).duration} s"
+                    + (f", outer loop {delay:g} s late" if delay else "") + ")"
+                    for (name, dur), delay in zip(space.flights, space.delays))
     source = (f"PSO (px4-smc tune): {args.iterations} iterations x {args.particles} particles, seed "
               f"{args.seed}, on {on}, {space.weighting} eq. (45) score "
               f"{'(sum of the flights) ' if len(space.flights) > 1 else ''}{res.state.gbest_score:.4f}")

@@ -662,18 +662,19 @@ def _clip_tau(tau_t, tau_p, tau_r, tau_y):
             min(max(tau_r, _TAU_R_LO), _TAU_R_HI), min(max(tau_y, _TAU_Y_LO), _TAU_Y_HI))
 
 
-def _pid_position_controller_kernel(gk, vp, cs, est, sp, dt):
+def _pid_position_controller_kernel(gk, vp, cs, eo, sp, est, dt):
     """Figure 2 in scalar form for the compiled rollout: outer kernel then attitude kernel.
 
     ``cs`` (20 floats, updated in place): (integral, last, d) of x, y, z, started,
-    then of roll, pitch, yaw, started; ``est`` the 12-state seen; ``sp`` (x, y, z,
-    vx, vy, vz, ax, ay, az, yaw, yaw_rate, yaw_accel). Returns the clipped
-    (tau_T, tau_P, tau_R, tau_Y), as :class:`~px4_smc.control.base.CascadeController`.
+    then of roll, pitch, yaw, started; ``eo`` / ``sp`` the 12-state and reference
+    (x, y, z, vx, vy, vz, ax, ay, az, yaw, yaw_rate, yaw_accel) the outer law sees,
+    ``est`` the 12-state the attitude law sees (as :func:`px4_smc.control.smc._smc_kernel`).
+    Returns the clipped (tau_T, tau_P, tau_R, tau_Y), as :class:`~px4_smc.control.base.CascadeController`.
     """
     so = cs[9] != 0.0
     o = _pid_position_kernel(gk, vp, (cs[0], cs[1], cs[2], cs[3], cs[4], cs[5], cs[6], cs[7], cs[8]),
-                             (so, so, so), est[0], est[1], est[2], est[3], est[4], est[5], est[6], est[7],
-                             est[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
+                             (so, so, so), eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6], eo[7],
+                             eo[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
     si = cs[19] != 0.0
     i = _pid_attitude_kernel(_attitude_params(gk, PP_ATT[0], PP_ATT[1], PP_ATT[2]),
                              (cs[10], cs[11], cs[12], cs[13], cs[14], cs[15], cs[16], cs[17], cs[18]),
@@ -687,7 +688,7 @@ def _pid_position_controller_kernel(gk, vp, cs, est, sp, dt):
     return _clip_tau(o[0], i[0], i[1], i[2])
 
 
-def _pid_rate_controller_kernel(gk, vp, cs, est, sp, dt):
+def _pid_rate_controller_kernel(gk, vp, cs, eo, sp, est, dt):
     """Figure 3 in scalar form for the compiled rollout (as :func:`_pid_position_controller_kernel`).
 
     ``cs`` (29 floats): (integral, last, d) of x, y, z, vx, vy, vz, started, then of
@@ -696,8 +697,8 @@ def _pid_rate_controller_kernel(gk, vp, cs, est, sp, dt):
     so = cs[18] != 0.0
     o = _pid_rate_kernel(gk, vp, (cs[0], cs[1], cs[2], cs[3], cs[4], cs[5], cs[6], cs[7], cs[8], cs[9], cs[10],
                                   cs[11], cs[12], cs[13], cs[14], cs[15], cs[16], cs[17]),
-                         (so, so, so, so, so, so), est[0], est[1], est[2], est[3], est[4], est[5], est[6],
-                         est[7], est[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
+                         (so, so, so, so, so, so), eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6],
+                         eo[7], eo[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
     si = cs[28] != 0.0
     i = _pid_attitude_kernel(_attitude_params(gk, PR_ATT[0], PR_ATT[1], PR_ATT[2]),
                              (cs[19], cs[20], cs[21], cs[22], cs[23], cs[24], cs[25], cs[26], cs[27]),

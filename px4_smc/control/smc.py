@@ -449,16 +449,18 @@ def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
     return (tau_p, tau_r, tau_y, zp, zq, zr, s_phi, s_theta, s_psi, d_p, d_q, d_r)
 
 
-def _smc_kernel(gk, vp, cs, est, sp, dt):
+def _smc_kernel(gk, vp, cs, eo, sp, est, dt):
     """Figure 5 in scalar form: position kernel then attitude kernel, as :class:`CascadeController`.
 
     For the compiled rollout. ``cs`` is the 8-float controller state (z_in x, y,
-    z, started, z_in p, q, r, started), updated in place; ``est`` the 12-state
-    seen; ``sp`` (x, y, z, vx, vy, vz, ax, ay, az, yaw, yaw_rate, yaw_accel).
+    z, started, z_in p, q, r, started), updated in place; ``eo`` the 12-state the
+    position law sees and ``sp`` its reference (x, y, z, vx, vy, vz, ax, ay, az,
+    yaw, yaw_rate, yaw_accel), older than ``est``, the state the attitude law sees,
+    when the outer loop runs over a link (``eo is est`` without one).
     Returns the clipped (tau_T, tau_P, tau_R, tau_Y).
     """
     o = _smc_position_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0,
-                             est[0], est[1], est[2], est[3], est[4], est[5], est[6], est[7], est[8],
+                             eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6], eo[7], eo[8],
                              sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
     i = _smc_attitude_kernel(gk, vp, cs[4], cs[5], cs[6], cs[7] != 0.0,
                              est[9], est[10], est[11], est[6], est[7], est[8],

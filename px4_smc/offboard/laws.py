@@ -21,7 +21,7 @@ from .profile import VehicleProfile, force_to_thrust, smc_gains_for, tau_to_forc
 from .supervisor import SafeAttitude, SafetyLimits, supervise_attitude
 
 __all__ = ["ATTITUDE_CONTROLLERS", "NODE_CONTROLLERS", "StepResult", "build_position_law", "control_step",
-           "OuterAtRate", "OuterAtRateState"]
+           "OuterAtRate", "OuterAtRateState", "DelayedOuter", "DelayedOuterState"]
 
 #: Controllers whose outer loop runs in the node and streams SET_ATTITUDE_TARGET: every shipped law
 #: (and any registered later, :func:`px4_smc.gains.register_controller`).
@@ -203,3 +203,44 @@ class OuterAtRate:
         target, inner, outputs = self.law.step(state.law, est, sp, law_dt)
         next_due = (math.floor(clock / period + 1e-6) + 1) * period
         return target, OuterAtRateState(inner, target, outputs, clock, clock, next_due), outputs
+
+
+@dataclass(frozen=True)
+class DelayedOuterState:
+    """Internal state of :class:`DelayedOuter`: the law's state and the (estimate, setpoint) pairs seen."""
+
+    law: Any
+    seen: tuple = ()
+
+
+@dataclass(frozen=True)
+class DelayedOuter:
+    """A position law that sees the vehicle ``steps`` control steps late: a link's round trip.
+
+    Over MAVLink the node's telemetry is one downlink old and its setpoint reaches
+    the vehicle one uplink later; in-process, at the control rate, that is the law
+    running every step on the estimate (and reference) of ``steps`` steps ago, its
+    output applied now (before ``steps`` steps have passed: the first pair). The inner
+    law keeps the current state. No law is re-stated: ``law`` is called as is. The
+    compiled rollout's ``outer_delay_steps`` is the same model
+    (:func:`px4_smc.tuning.rollout.prepare_flight`).
+    """
+
+    law: Any
+    steps: int
+    name: str = ""
+
+    def __post_init__(self):
+        if not (isinstance(self.steps, int) and self.steps >= 0):
+            raise ValueError(f"steps: expected an integer >= 0, got {self.steps!r}")
+        if not self.name:
+            object.__setattr__(self, "name", getattr(self.law, "name", ""))
+
+    def initial_state(self) -> DelayedOuterState:
+        return DelayedOuterState(self.law.initial_state())
+
+    def step(self, state: DelayedOuterState, est: StateEstimate, sp: Setpoint, dt: float):
+        seen = state.seen + ((est, sp),) if len(state.seen) <= self.steps else state.seen[1:] + ((est, sp),)
+        old_est, old_sp = seen[0]
+        target, inner, outputs = self.law.step(state.law, old_est, old_sp, dt)
+        return target, DelayedOuterState(inner, seen), outputs

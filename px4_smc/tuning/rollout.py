@@ -134,6 +134,9 @@ class PreparedFlight:
     t: np.ndarray  # (n_ctrl,) control-step times
     sp_tab: np.ndarray  # (n_ctrl, 12): x y z vx vy vz ax ay az yaw yaw_rate yaw_accel
     env_tab: np.ndarray  # (n_phys, 9) or (1, 9) when constant
+    #: Control steps by which the outer (position) law lags the plant: a link's round trip
+    #: (telemetry down, setpoint up) as :class:`px4_smc.offboard.laws.DelayedOuter` models it.
+    outer_delay_steps: int = 0
 
     @property
     def n_ctrl(self) -> int:
@@ -151,8 +154,15 @@ class FastResult:
     diverged: bool
 
 
-def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = None) -> PreparedFlight:
-    """Tabulate a scenario for :func:`fly` (same timing rules as :func:`px4_smc.simulate.simulate`)."""
+def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = None,
+                   outer_delay: float = 0.0) -> PreparedFlight:
+    """Tabulate a scenario for :func:`fly` (same timing rules as :func:`px4_smc.simulate.simulate`).
+
+    ``outer_delay`` (s, rounded to control steps): the round trip over which the outer
+    law sees the vehicle, as a MAVLink link adds it (0: the paper's in-process loop).
+    """
+    if not (math.isfinite(outer_delay) and 0.0 <= outer_delay <= 1.0):
+        raise ValueError(f"outer_delay: expected 0 <= s <= 1, got {outer_delay!r}")
     sim = cfg.simulation
     duration = scenario.duration if duration is None else float(duration)
     dt = 1.0 / sim.physics_rate
@@ -185,7 +195,7 @@ def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = Non
                 env_tab[k, 3:6] = scenario.disturbances.force.at(tk)
                 env_tab[k, 6:9] = scenario.disturbances.torque.at(tk)
     return PreparedFlight(scenario, x0, n_phys, ratio, dt, _dyn.pack_vehicle(cfg.vehicle, cfg.home.gravity),
-                          t, sp_tab, env_tab)
+                          t, sp_tab, env_tab, int(round(outer_delay / (ratio * dt))))
 
 
 def _profile_is_zero(profile: Any) -> bool:
@@ -204,11 +214,12 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
     pmin, pmax = _dyn.VP_PMIN, _dyn.VP_PMAX
     limit = _dyn.DIVERGENCE_LIMIT
 
-    def loop(x0, n_phys, ratio, dt, gk, vp, sp_tab, env_tab, noise, n_cstate, S, TAU):
+    def loop(x0, n_phys, ratio, dt, gk, vp, sp_tab, env_tab, noise, n_cstate, S, TAU, delay):
         state = x0.copy()
         cs = np.zeros(n_cstate)
         motors = np.zeros(4)
         est = np.zeros(12)
+        seen = np.zeros((delay + 1, 12))  # the last delay + 1 states seen, for an outer loop over a link
         dt_ctrl = ratio * dt
         noisy = noise.shape[0] > 0
         env_const = env_tab.shape[0] == 1
@@ -218,7 +229,13 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
             if k % ratio == 0:
                 for i in range(12):
                     est[i] = state[i] + noise[j, i] if noisy else state[i]
-                tau = ctrl(gk, vp, cs, est, sp_tab[j], dt_ctrl)
+                if delay == 0:
+                    tau = ctrl(gk, vp, cs, est, sp_tab[j], est, dt_ctrl)
+                else:  # the outer law runs on what it saw ``delay`` steps ago (before that: the first)
+                    for i in range(12):
+                        seen[j % (delay + 1), i] = est[i]
+                    jo = j - delay if j >= delay else 0
+                    tau = ctrl(gk, vp, cs, seen[jo % (delay + 1)], sp_tab[jo], est, dt_ctrl)
                 v = mix(tau[0], tau[1], tau[2], tau[3], vp[pmin], vp[pmax], True)
                 motors[0], motors[1], motors[2], motors[3] = v[0], v[1], v[2], v[3]
                 for i in range(12):
@@ -313,6 +330,6 @@ def fly(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | No
     S = np.empty((n, 12))
     TAU = np.empty((n, 4))
     j, diverged = kern.loop(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab,
-                            prep.env_tab, nz, kern.n_state, S, TAU)
+                            prep.env_tab, nz, kern.n_state, S, TAU, int(prep.outer_delay_steps))
     sp = prep.sp_tab[:j][:, [0, 1, 2, 9]]
     return FastResult(t=prep.t[:j].copy(), state=S[:j], tau=TAU[:j], setpoint=sp, diverged=bool(diverged))

@@ -62,7 +62,8 @@ def _space_id(space: SearchSpace) -> dict[str, Any]:
             "high": space.high.tolist(), "fixed": space.fixed, "scenario": space.scenario,
             "duration": space.duration, "weighting": space.weighting,
             **({"flights": [list(f) for f in space.flights]} if len(space.flights) > 1 else {}),
-            **({"start": space.start.tolist()} if space.start is not None else {})}
+            **({"start": space.start.tolist()} if space.start is not None else {}),
+            **({"delays": list(space.delays)} if any(space.delays) else {})}
 
 
 def _meta(space: SearchSpace, cfg: Config, particles: int, seed: int, params: PsoParams,
@@ -126,10 +127,10 @@ def tune(
     if particles < 1 or iterations < 1:
         raise ValueError("particles and iterations: expected >= 1")
     preps = []
-    for name, dur in space.flights:
+    for (name, dur), delay in zip(space.flights, space.delays):
         scenario = load_scenario(name)
         dur = dur if dur is not None else scenario.duration
-        preps.append((prepare_flight(scenario, cfg, dur), dur))
+        preps.append((prepare_flight(scenario, cfg, dur, outer_delay=delay), dur))
     (prep, duration), more = preps[0], tuple(preps[1:])
     job = FlightJob(space.controller, prep, duration, noise, seed, space.weighting, more)
     meta = _meta(space, cfg, particles, seed, params, noise, duration)

@@ -50,10 +50,15 @@ class SearchSpace:
     flights: tuple[tuple[str, float | None], ...] = ()
     #: Particle 0 of the initial swarm (free-gain vector), or None: all uniform in the bounds.
     start: np.ndarray | None = None
+    #: Per flight: the round trip (s) by which the outer law sees the vehicle late (a MAVLink link's);
+    #: empty = all 0, the paper's in-process loop.
+    delays: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.flights:
             object.__setattr__(self, "flights", ((self.scenario, self.duration),))
+        if len(self.delays) != len(self.flights):
+            object.__setattr__(self, "delays", (0.0,) * len(self.flights))
 
     @property
     def dim(self) -> int:
@@ -140,6 +145,7 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
         return None if duration is None else float(duration)
 
     flights: list[tuple[str, float | None]] = []
+    delays: list[float] = []
     if "flights" in data:
         if "scenario" in data or "duration" in data:
             raise ConfigError(f, "flights", "either flights or scenario/duration, not both", "both given")
@@ -147,10 +153,14 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
         if not isinstance(fl, list) or not fl:
             raise ConfigError(f, "flights", "a non-empty list of {scenario: NAME, duration: S}", fl)
         for i, item in enumerate(fl):
-            if not isinstance(item, dict) or not set(item) <= {"scenario", "duration"} \
+            if not isinstance(item, dict) or not set(item) <= {"scenario", "duration", "delay"} \
                     or not isinstance(item.get("scenario"), str):
-                raise ConfigError(f, f"flights[{i}]", "a mapping {scenario: NAME, duration: S}", item)
+                raise ConfigError(f, f"flights[{i}]", "a mapping {scenario: NAME, duration: S, delay: S}", item)
             flights.append((item["scenario"], _duration(f"flights[{i}].duration", item.get("duration"))))
+            d = item.get("delay", 0.0)
+            if isinstance(d, bool) or not isinstance(d, (int, float)) or not (np.isfinite(d) and 0 <= d <= 1):
+                raise ConfigError(f, f"flights[{i}].delay", "a round trip in seconds, 0 <= s <= 1", d)
+            delays.append(float(d))
         scenario, duration = flights[0]
     else:
         scenario = data.get("scenario", "tuning")
@@ -172,7 +182,7 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
             if not a <= v <= c:
                 raise ConfigError(f, f"start.{n}", f"a value inside its bounds [{a:g}, {c:g}]", v)
     space = SearchSpace(controller, tuple(names), np.array(lo), np.array(hi), fixed, scenario,
-                        duration, f, weighting, tuple(flights), start)
+                        duration, f, weighting, tuple(flights), start, tuple(delays))
     # the bounds must respect each gain's own limits (e.g. c_x > 0 of section 2.2)
     for name, a, c in zip(names, lo, hi):
         meta = gain_fields[name].metadata
