@@ -448,13 +448,8 @@ def thrust_and_attitude(a_x: float, a_y: float, a_z: float, phi: float, theta: f
     return tau_t, des_phi, des_theta
 
 
-def _acc_limits(vehicle: VehicleParams, gravity: float, tilt_max_deg: float) -> tuple[float, float, float]:
-    """PID output limits (m/s^2): |a_xy| <= g tan(tilt); a_z in [g - 4 Tmax / m, g] (level, tau_T in [1, 2])."""
-    return _acc_limits_f(vehicle.mass, vehicle.T_max, gravity, tilt_max_deg)
-
-
 def _acc_limits_f(mass, t_max, gravity, tilt_max_deg):
-    """:func:`_acc_limits` in plain floats."""
+    """PID output limits (m/s^2): |a_xy| <= g tan(tilt); a_z in [g - 4 Tmax / m, g] (level, tau_T in [1, 2])."""
     a_xy = gravity * math.tan(math.radians(tilt_max_deg))
     return a_xy, gravity - 4.0 * t_max / mass, gravity
 
@@ -476,14 +471,6 @@ class PidPositionLaw:
     vehicle: VehicleParams
     gravity: float
     name: str = "pid-position"
-
-    @property
-    def pids(self) -> tuple[Pid, Pid, Pid]:
-        g = self.gains
-        a_xy, az_min, az_max = _acc_limits(self.vehicle, self.gravity, g.tilt_max_deg)
-        return (Pid(g.kp_x, g.ki_x, g.kd_x, -a_xy, a_xy),
-                Pid(g.kp_y, g.ki_y, g.kd_y, -a_xy, a_xy),
-                Pid(g.kp_z, g.ki_z, g.kd_z, az_min, az_max))
 
     def initial_state(self) -> PidPositionState:
         return PidPositionState()
@@ -573,18 +560,6 @@ class PidRateLaw:
     vehicle: VehicleParams
     gravity: float
     name: str = "pid-rate"
-
-    @property
-    def pids(self) -> tuple[Pid, Pid, Pid, Pid, Pid, Pid]:
-        g = self.gains
-        a_xy, az_min, az_max = _acc_limits(self.vehicle, self.gravity, g.tilt_max_deg)
-        fc = g.vel_d_cutoff_hz
-        return (Pid(g.kp_x, g.ki_x, g.kd_x, -g.vel_max_xy, g.vel_max_xy),
-                Pid(g.kp_y, g.ki_y, g.kd_y, -g.vel_max_xy, g.vel_max_xy),
-                Pid(g.kp_z, g.ki_z, g.kd_z, -g.vel_max_z, g.vel_max_z),
-                Pid(g.kp_vx, g.ki_vx, g.kd_vx, -a_xy, a_xy, fc),
-                Pid(g.kp_vy, g.ki_vy, g.kd_vy, -a_xy, a_xy, fc),
-                Pid(g.kp_vz, g.ki_vz, g.kd_vz, az_min, az_max, fc))
 
     def initial_state(self) -> PidRateState:
         return PidRateState()

@@ -8,13 +8,13 @@
 * :mod:`.flight` — one whole flight (optionally with the bundled fake vehicle) -> scored metrics.
 """
 
-from .laws import ATTITUDE_CONTROLLERS, NODE_CONTROLLERS, build_position_law, control_step
+from .laws import build_position_law, control_step
 from .node import FlightRecord, FlightResult, NodeConfig, OffboardNode, fly
 from .profile import VehicleProfile, list_profiles, load_profile
 from .supervisor import SafeAttitude, SafetyLimits, inside_geofence, supervise_attitude, supervise_position
 
 __all__ = [
-    "ATTITUDE_CONTROLLERS", "NODE_CONTROLLERS", "build_position_law", "control_step",
+    "build_position_law", "control_step",
     "FlightRecord", "FlightResult", "NodeConfig", "OffboardNode", "fly",
     "VehicleProfile", "list_profiles", "load_profile",
     "SafeAttitude", "SafetyLimits", "inside_geofence", "supervise_attitude", "supervise_position",

@@ -15,19 +15,14 @@ from typing import Any
 
 from ..control.base import Setpoint, require_finite
 from ..estimate import StateEstimate
-from ..gains import CONTROLLERS, controllers
+from ..gains import controllers
 from ..params import Config, VehicleParams
 from .profile import VehicleProfile, force_to_thrust, smc_gains_for, tau_to_force
 from .supervisor import SafeAttitude, SafetyLimits, supervise_attitude
 
-__all__ = ["ATTITUDE_CONTROLLERS", "NODE_CONTROLLERS", "StepResult", "build_position_law", "control_step",
+__all__ = ["StepResult", "build_position_law", "control_step",
            "OuterAtRate", "OuterAtRateState", "DelayedOuter", "DelayedOuterState"]
 
-#: Controllers whose outer loop runs in the node and streams SET_ATTITUDE_TARGET: every shipped law
-#: (and any registered later, :func:`px4_smc.gains.register_controller`).
-ATTITUDE_CONTROLLERS = CONTROLLERS
-#: Everything ``px4-smc fly --controller`` accepts (px4-position: PX4's own position loop).
-NODE_CONTROLLERS = (*ATTITUDE_CONTROLLERS, "px4-position")
 
 
 @dataclass(frozen=True)

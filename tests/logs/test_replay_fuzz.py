@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import random
-import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -20,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from px4_smc.cli import main
+from ulog_helpers import boundaries
 
 LOG = Path("/work/shared/ulog/px4_real_flight_small.ulg")
 N_TRUNCATE, N_FLIP, N_BLOCK = 110, 110, 60
@@ -27,20 +27,9 @@ N_TRUNCATE, N_FLIP, N_BLOCK = 110, 110, 60
 pytestmark = pytest.mark.skipif(not LOG.exists(), reason=f"{LOG} not available")
 
 
-def _boundaries(raw: bytes) -> tuple[set[int], int]:
-    out, off, defs_end = {16}, 16, None
-    while off < len(raw):
-        size, typ = struct.unpack_from("<HB", raw, off)
-        if defs_end is None and chr(typ) in "ALC":
-            defs_end = off
-        off += 3 + size
-        out.add(off)
-    return out, defs_end
-
-
 def mutants(raw: bytes, seed: int, n_trunc: int, n_flip: int, n_block: int):
     rng = random.Random(seed)
-    bounds, defs_end = _boundaries(raw)
+    bounds, defs_end = boundaries(raw)
     for i in range(n_trunc):
         cut = rng.randrange(0, defs_end) if i % 2 == 0 else rng.randrange(defs_end, len(raw))
         yield f"cut@{cut}", raw[:cut], cut not in bounds and cut > 16

@@ -10,7 +10,6 @@ for flips only the exception contract is checked.
 from __future__ import annotations
 
 import random
-import struct
 import time
 from pathlib import Path
 
@@ -18,23 +17,12 @@ import numpy as np
 import pytest
 
 from px4_smc.logs import Flight, ULogReadError, load_flight
+from ulog_helpers import boundaries
 
 LOG = Path("/work/shared/ulog/px4_real_flight_small.ulg")
 N_TRUNCATE, N_FLIP, N_BLOCK = 120, 120, 60
 
 pytestmark = pytest.mark.skipif(not LOG.exists(), reason=f"{LOG} not available")
-
-
-def boundaries(raw: bytes) -> tuple[set[int], int]:
-    """Message start offsets of a clean log, and the end of its definitions section."""
-    out, off, defs_end = {16}, 16, None
-    while off < len(raw):
-        size, typ = struct.unpack_from("<HB", raw, off)
-        if defs_end is None and chr(typ) in "ALC":
-            defs_end = off
-        off += 3 + size
-        out.add(off)
-    return out, defs_end
 
 
 def check(path: Path) -> Flight | None:
