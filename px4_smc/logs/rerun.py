@@ -102,6 +102,9 @@ class RerunInputs:
         The node's logged law signals ``s_x, s_y, s_z`` (sliding surfaces) and
         ``d_x, d_y, d_z`` (force observers, m/s^2), ``offboard_controller``
         (float32 in the log); None for other logs.
+    on_ground : ndarray of bool, shape (N,), or None
+        The steps the node ran in its ground phase (``FLAG_ON_GROUND`` in the logged
+        ``supervisor_flags``): the law is re-run from its initial state there, as the node did.
     """
 
     t: np.ndarray
@@ -114,6 +117,7 @@ class RerunInputs:
     source: str
     exact: bool
     observers: np.ndarray | None = None
+    on_ground: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -242,8 +246,13 @@ def rerun_inputs(flight: Flight, t_from: float | None = None, t_to: float | None
         obs = None
         if ctl is not None and len(ctl.t) == len(t) and all(k in ctl.fields for k in OBSERVER_KEYS):
             obs = np.column_stack([np.asarray(ctl.fields[k], dtype=np.float64) for k in OBSERVER_KEYS])
+        ground = None
+        if "supervisor_flags" in q:
+            from ..offboard.supervisor import FLAG_ON_GROUND
+
+            ground = (np.asarray(q["supervisor_flags"]).astype(np.int64) & FLAG_ON_GROUND) != 0
         inputs = RerunInputs(t, t_base, dt, est, sp, np.column_stack(logged), NODE_CHANNELS,
-                             "offboard_law_io (the node's own inputs, double)", True, obs)
+                             "offboard_law_io (the node's own inputs, double)", True, obs, ground)
     else:
         if any(k[0] == "offboard_estimate" for k in flight.extra):
             raise RerunError("this node log has no offboard_law_io (written by an older node or in "
@@ -286,7 +295,8 @@ def rerun_inputs(flight: Flight, t_from: float | None = None, t_to: float | None
     if not sel.all():
         inputs = replace(inputs, t=inputs.t[sel], t_base=inputs.t_base[sel], dt=inputs.dt[sel], est=inputs.est[sel],
                          sp=inputs.sp[sel], logged=inputs.logged[sel],
-                         observers=None if inputs.observers is None else inputs.observers[sel])
+                         observers=None if inputs.observers is None else inputs.observers[sel],
+                         on_ground=None if inputs.on_ground is None else inputs.on_ground[sel])
     if len(inputs.t) == 0:
         raise RerunError("no control step to re-run in the log (or in --from/--to)")
     return inputs
@@ -408,8 +418,9 @@ def rerun(inputs: RerunInputs, setup: RerunSetup) -> RerunResult:
         sp = Setpoint(position=(float(s[0]), float(s[1]), float(s[2])), velocity=(float(s[3]), float(s[4]),
                       float(s[5])), acceleration=(float(s[6]), float(s[7]), float(s[8])), yaw=float(s[9]),
                       yaw_rate=float(s[10]), yaw_accel=float(s[11]))
+        ground = bool(inputs.on_ground[i]) if inputs.on_ground is not None else False
         res = control_step(law, state, est, sp, float(inputs.dt[i]), vehicle=vehicle,
-                           full_thrust=setup.full_thrust, limits=setup.limits)
+                           full_thrust=setup.full_thrust, limits=setup.limits, on_ground=ground)
         state = res.state
         if "refused" in res.outputs:
             refused += 1

@@ -7,12 +7,29 @@ the position and velocity forward over them before the law runs, with the accele
 own recent setpoints command (``a = R(q_d) [0, 0, -T/m] + g``, NED), each applied from the
 vehicle time it is expected to arrive at. Attitude and rates are held. No law is changed.
 
-Clock offset: TIMESYNC (the node sends ``tc1 = 0, ts1 = its perf_counter_ns``; the vehicle
-answers with its own time in ``tc1``). The offset comes from the reply with the smallest round
-trip among the recent ones (NTP's minimum filter, error <= half that round trip's asymmetry);
-the uplink delay is half the mean recent round trip. Without TIMESYNC replies the offset is
-the running minimum of ``arrival - stamp`` (the zero-delay offset, biased by the link's
-minimum one-way delay) and the uplink delay is taken equal to the telemetry's age.
+The clock (:class:`ClockModel`)
+-------------------------------
+Vehicle time need not run at the node's rate: lockstep SITL on a loaded machine runs slower
+than real time (jMAVSim at 0.7x here), Gazebo or a replay faster; it jumps at a reboot. The
+model is ``V(w) = v_ref + rate * (w - w_ref)`` (``w`` node wall time, ``V`` vehicle time), fitted
+over the last ``window_s`` of wall time:
+
+* from TIMESYNC (the node sends ``tc1 = 0, ts1 = its perf_counter_ns``; the vehicle answers with
+  its own time in ``tc1``): each reply puts the vehicle's time at the round trip's midpoint, within
+  half the round trip; the replies within a few ms of the window's smallest round trip (NTP's
+  minimum filter) are fitted by least squares, so offset and rate come from the cleanest ones;
+* without replies, from the telemetry itself: the stamps are fitted against their arrival times
+  and the line is moved up to the freshest sample (the zero-delay envelope: an offset biased by
+  the link's smallest one-way delay, with the same rate).
+
+Trust: no prediction until the fit spans ``min_span_s`` of wall time with ``min_points``; a reply
+off the fitted line by more than ``jump_tol_s`` (plus its round trip) restarts the window (a clock
+jump, a reboot) and the prediction stays off until the fit is trustworthy again. The horizon is
+bounded by what the link can have: the window's largest round trip (in vehicle time) plus two
+telemetry periods (PX4 stamps a sample before its stream sends it). A horizon that the fit puts
+beyond that bound for ``untrust_after`` samples in a row means the clock model is wrong: the
+window is restarted and the prediction is off until it is rebuilt. Each change of trust is an
+event (:attr:`DelayCompensator.events`) the node logs.
 """
 
 from __future__ import annotations
@@ -24,9 +41,167 @@ import numpy as np
 
 from ..frames import quat_to_rotation
 
-__all__ = ["DELAY_COMPENSATION_MODES", "DelayCompensator"]
+__all__ = ["DELAY_COMPENSATION_MODES", "ClockModel", "DelayCompensator"]
 
 DELAY_COMPENSATION_MODES = ("off", "auto")
+
+
+class ClockModel:
+    """Vehicle time as a linear function of node wall time, fitted on a sliding window.
+
+    Parameters
+    ----------
+    window_s : float
+        Wall time over which points are kept (s).
+    min_span_s : float
+        The fit is trusted once its points span this much wall time (s).
+    min_points : int
+        ... and at least this many of them.
+    jump_tol_s : float
+        A TIMESYNC reply further than this (plus half its round trip) from the fit restarts
+        the window (s of vehicle time).
+    rate_bounds : (float, float)
+        Plausible vehicle-to-wall rates; a fit outside them is not trusted.
+    """
+
+    def __init__(self, *, window_s: float = 10.0, min_span_s: float = 1.0, min_points: int = 5,
+                 jump_tol_s: float = 0.05, rate_bounds: tuple[float, float] = (0.05, 50.0)):
+        self.window_s = float(window_s)
+        self.min_span_s = float(min_span_s)
+        self.min_points = int(min_points)
+        self.jump_tol_s = float(jump_tol_s)
+        self.rate_bounds = rate_bounds
+        self._sync: deque = deque()  # (w_mid, v, rtt) in s
+        self._tel: deque = deque()  # (w_arrival, stamp) in s
+        self._fit: tuple[float, float, float] | None = None  # (w_ref, v_ref, rate)
+        self._fit_from = ""
+        self._tel_fit_at = -math.inf
+        self.resets = 0
+        self.last_reset_reason = ""
+
+    # ----------------------------------------------------------- samples
+    def add_timesync(self, w_mid: float, v: float, rtt: float) -> bool:
+        """One TIMESYNC reply: the vehicle was at ``v`` at wall ``w_mid`` (within ``rtt / 2``).
+
+        Returns False when the reply disagreed with the fit and the window was restarted.
+        """
+        ok = True
+        if self._fit_from == "timesync" and self.trusted()[0]:  # before that the rate is not known yet
+            resid = v - self.vehicle_time(w_mid)
+            if abs(resid) > self.jump_tol_s + 0.5 * rtt:
+                self.reset(f"vehicle clock jumped by {resid:+.3f} s")
+                ok = False
+        self._sync.append((w_mid, v, rtt))
+        self._trim(self._sync, w_mid)
+        self._refit_sync()
+        return ok
+
+    def add_telemetry(self, w_arrival: float, stamp: float) -> None:
+        """A telemetry sample stamped ``stamp`` (vehicle s) that arrived at wall ``w_arrival``."""
+        tel = self._tel
+        if tel and stamp < tel[-1][1] - self.jump_tol_s:
+            tel.clear()  # the vehicle's clock went back: a reboot
+        tel.append((w_arrival, stamp))
+        self._trim(tel, w_arrival)
+        if not self._sync and w_arrival - self._tel_fit_at >= 0.1:
+            self._refit_telemetry()
+            self._tel_fit_at = w_arrival
+
+    def reset(self, why: str) -> None:
+        """Forget every point (the model is rebuilt from the next ones)."""
+        self._sync.clear()
+        self._tel.clear()
+        self._fit = None
+        self._fit_from = ""
+        self._tel_fit_at = -math.inf
+        self.resets += 1
+        self.last_reset_reason = why
+
+    def _trim(self, dq: deque, w_now: float) -> None:
+        while dq and dq[0][0] < w_now - self.window_s:
+            dq.popleft()
+
+    # ----------------------------------------------------------- fits
+    def _refit_sync(self) -> None:
+        pts = self._sync
+        if not pts:
+            self._fit = None
+            return
+        rtt_min = min(p[2] for p in pts)
+        sel = [p for p in pts if p[2] <= rtt_min + max(0.002, 0.5 * rtt_min)]
+        self._fit = _line(sel)
+        self._fit_from = "timesync"
+
+    def _refit_telemetry(self) -> None:
+        pts = self._tel
+        if len(pts) < 2:
+            self._fit = None
+            return
+        w = np.fromiter((p[0] for p in pts), float, len(pts))
+        v = np.fromiter((p[1] for p in pts), float, len(pts))
+        w_ref = float(w[-1])
+        dw = w - w_ref
+        span = float(dw[-1] - dw[0])
+        rate = float(np.polyfit(dw, v, 1)[0]) if span > 0 else 1.0
+        v_ref = float(np.max(v - rate * dw))  # the freshest sample as if it had no age
+        self._fit = (w_ref, v_ref, rate)
+        self._fit_from = "telemetry"
+
+    # ----------------------------------------------------------- answers
+    @property
+    def source(self) -> str:
+        """``timesync``, ``telemetry`` or ``""`` (no fit)."""
+        return self._fit_from if self._fit is not None else ""
+
+    @property
+    def rate(self) -> float:
+        """Vehicle seconds per wall second (1.0 before any fit)."""
+        return self._fit[2] if self._fit is not None else 1.0
+
+    def vehicle_time(self, w: float) -> float:
+        """The vehicle's time at node wall time ``w`` (s); NaN before any fit."""
+        if self._fit is None:
+            return math.nan
+        w_ref, v_ref, rate = self._fit
+        return v_ref + rate * (w - w_ref)
+
+    def span_s(self) -> float:
+        pts = self._sync if self._fit_from == "timesync" else self._tel
+        return pts[-1][0] - pts[0][0] if len(pts) >= 2 else 0.0
+
+    def trusted(self) -> tuple[bool, str]:
+        """Whether the fit can be used, and why not."""
+        if self._fit is None:
+            return False, "no clock samples"
+        pts = self._sync if self._fit_from == "timesync" else self._tel
+        if len(pts) < self.min_points or self.span_s() < self.min_span_s:
+            return False, f"clock fit spans {self.span_s():.2f} s with {len(pts)} points"
+        lo, hi = self.rate_bounds
+        if not lo <= self.rate <= hi:
+            return False, f"clock rate {self.rate:.3f} outside [{lo:g}, {hi:g}]"
+        return True, ""
+
+    def round_trip(self) -> tuple[float, float]:
+        """(mean, largest) TIMESYNC round trip in the window (wall s); (nan, nan) without replies."""
+        if not self._sync:
+            return math.nan, math.nan
+        r = [p[2] for p in self._sync]
+        return sum(r) / len(r), max(r)
+
+
+def _line(pts) -> tuple[float, float, float]:
+    """Least-squares ``v = v_ref + rate (w - w_ref)`` through (w, v, ...) points; rate 1 with one point."""
+    w_ref = pts[-1][0]
+    if len(pts) == 1 or pts[-1][0] - pts[0][0] <= 0.0:
+        w0, v0 = pts[-1][0], pts[-1][1]
+        return (w0, v0, 1.0)
+    n = len(pts)
+    mw = sum(p[0] - w_ref for p in pts) / n
+    mv = sum(p[1] for p in pts) / n
+    sww = sum((p[0] - w_ref - mw) ** 2 for p in pts)
+    swv = sum((p[0] - w_ref - mw) * (p[1] - mv) for p in pts)
+    rate = swv / sww if sww > 0 else 1.0
+    return (w_ref, mv - rate * mw, rate)
 
 
 class DelayCompensator:
@@ -41,23 +216,34 @@ class DelayCompensator:
     gravity : float
         m/s^2.
     max_horizon_s : float
-        The prediction horizon is clipped to [0, this].
-    window : int
-        TIMESYNC replies kept for the offset and round-trip estimates.
+        The prediction horizon is never longer than this (s of vehicle time).
+    sample_period_s : float
+        The telemetry's period (s): a sample may wait up to about one period in the vehicle
+        before its stream sends it, so the horizon's bound allows two.
+    untrust_after : int
+        Consecutive samples whose horizon exceeds what the link can have before the clock
+        model is declared wrong and rebuilt.
+    clock : ClockModel or None
+        The vehicle clock model (a default one when None).
     """
 
     def __init__(self, mass: float, full_thrust: float, gravity: float = 9.81, *, max_horizon_s: float = 0.25,
-                 window: int = 30):
+                 sample_period_s: float = 0.01, untrust_after: int = 20, clock: ClockModel | None = None):
         self.mass = float(mass)
         self.full_thrust = float(full_thrust)
         self.gravity = float(gravity)
         self.max_horizon_s = float(max_horizon_s)
-        self._sync: deque = deque(maxlen=window)  # (rtt_s, offset_s) offset = node - vehicle
-        self._min_arrival_offset: float | None = None
+        self.sample_period_s = float(sample_period_s)
+        self.untrust_after = int(untrust_after)
+        self.clock_model = clock if clock is not None else ClockModel()
         self._cmds: deque = deque(maxlen=200)  # (wall_s, accel NED (3,))
         self._pending: dict[int, None] = {}
+        self._excess = 0
+        self._trusted = False
         self.last_horizon_s = 0.0
-        self.stats = {"timesync_sent": 0, "timesync_replies": 0}
+        self.events: list[str] = []
+        self.stats = {"timesync_sent": 0, "timesync_replies": 0, "clock_resets": 0, "untrusted_steps": 0,
+                      "horizon_clipped": 0}
 
     # ---------------------------------------------------------------- clock
     def timesync_request(self, now_ns: int) -> int:
@@ -76,21 +262,28 @@ class DelayCompensator:
         rtt = (now_ns - ts1_ns) * 1e-9
         if not (0.0 <= rtt < 2.0):
             return False
-        offset = (ts1_ns + now_ns) * 0.5e-9 - tc1_ns * 1e-9
-        self._sync.append((rtt, offset))
+        if not self.clock_model.add_timesync((ts1_ns + now_ns) * 0.5e-9, tc1_ns * 1e-9, rtt):
+            self._note_reset()
         self.stats["timesync_replies"] += 1
         return True
 
-    def clock(self, stamp_s: float, arrival_ns: int) -> tuple[float, float]:
-        """(offset node - vehicle, uplink delay) estimates (s), for a sample stamped ``stamp_s``."""
-        d = arrival_ns * 1e-9 - stamp_s
-        if self._min_arrival_offset is None or d < self._min_arrival_offset:
-            self._min_arrival_offset = d
-        if self._sync:
-            _, offset = min(self._sync)
-            up = 0.5 * sum(r for r, _ in self._sync) / len(self._sync)
-            return offset, up
-        return self._min_arrival_offset, max(0.0, d - self._min_arrival_offset)
+    def _note_reset(self) -> None:
+        self.stats["clock_resets"] += 1
+        self._excess = 0
+        if self._trusted:
+            self._trusted = False
+            self.events.append(f"delay compensation off: {self.clock_model.last_reset_reason}")
+
+    def _uplink_wall(self) -> float:
+        mean_rtt, _ = self.clock_model.round_trip()
+        return 0.5 * mean_rtt if math.isfinite(mean_rtt) else 0.0
+
+    def horizon_bound(self) -> float:
+        """The longest horizon the link can have (s of vehicle time)."""
+        _, rtt_max = self.clock_model.round_trip()
+        if not math.isfinite(rtt_max):
+            return self.max_horizon_s
+        return min(self.max_horizon_s, self.clock_model.rate * rtt_max + 2.0 * self.sample_period_s)
 
     # ----------------------------------------------------------- commands
     def on_command(self, wall_ns: int, q, thrust: float) -> None:
@@ -102,6 +295,35 @@ class DelayCompensator:
             self._cmds.append((wall_ns * 1e-9, a))
 
     # ----------------------------------------------------------- predict
+    def horizon(self, stamp_s: float, arrival_ns: int, now_ns: int) -> float:
+        """The prediction horizon for a sample (s of vehicle time); 0 while the clock is not trusted."""
+        cm = self.clock_model
+        cm.add_telemetry(arrival_ns * 1e-9, stamp_s)
+        ok, why = cm.trusted()
+        if not ok:
+            if self._trusted:
+                self.events.append(f"delay compensation off: {why}")
+            self._trusted = False
+            self.stats["untrusted_steps"] += 1
+            return 0.0
+        if not self._trusted:
+            mean_rtt, _ = cm.round_trip()
+            rtt = f", round trip {mean_rtt * 1e3:.1f} ms" if math.isfinite(mean_rtt) else ""
+            self.events.append(f"delay compensation on: vehicle clock rate {cm.rate:.4f} from {cm.source}{rtt}")
+            self._trusted = True
+        h_raw = cm.vehicle_time(now_ns * 1e-9 + self._uplink_wall()) - stamp_s
+        bound = self.horizon_bound()
+        if h_raw > bound:
+            self._excess += 1
+            self.stats["horizon_clipped"] += 1
+            if self._excess >= self.untrust_after:
+                cm.reset(f"horizon {h_raw:.3f} s for {self._excess} samples, beyond the link's {bound:.3f} s")
+                self._note_reset()
+                return 0.0
+        else:
+            self._excess = 0
+        return min(bound, max(0.0, h_raw))
+
     def predict(self, stamp_s: float, arrival_ns: int, now_ns: int, pos, vel):
         """Position and velocity at the vehicle time the next setpoint is expected to act.
 
@@ -110,29 +332,29 @@ class DelayCompensator:
         (tuple, tuple, float)
             Predicted position, velocity (NED) and the horizon used (s).
         """
-        offset, up = self.clock(stamp_s, arrival_ns)
-        # vehicle time at which the command computed now takes effect
-        t_end = now_ns * 1e-9 - offset + up
-        h = min(self.max_horizon_s, max(0.0, t_end - stamp_s))
+        h = self.horizon(stamp_s, arrival_ns, now_ns)
         self.last_horizon_s = h
         if h <= 0.0 or not self._cmds:
             return tuple(pos), tuple(vel), h
+        cm = self.clock_model
+        up = self._uplink_wall()
         t_end = stamp_s + h
-        # command sent at wall w acts from vehicle time w - offset + up; before the first in the window
-        # the one sent just before it acts
         px, py, pz = (float(v) for v in pos)
         vx, vy, vz = (float(v) for v in vel)
         cmds = self._cmds
-        # find the command in effect at stamp_s
-        start_wall = stamp_s + offset - up
-        i = len(cmds) - 1
-        while i > 0 and cmds[i][0] > start_wall:
+        n = len(cmds)
+
+        def acts_at(k: int) -> float:  # vehicle time command k takes effect
+            return cm.vehicle_time(cmds[k][0] + up)
+
+        # the command in effect at stamp_s: the last one acting at or before it (else the first)
+        i = n - 1
+        while i > 0 and acts_at(i) > stamp_s:
             i -= 1
         t = stamp_s
-        n = len(cmds)
         while t < t_end:
             a = cmds[i][1]
-            t_next = cmds[i + 1][0] - offset + up if i + 1 < n else t_end
+            t_next = acts_at(i + 1) if i + 1 < n else t_end
             t_next = min(max(t_next, t), t_end)
             dt = t_next - t
             if dt > 0.0:

@@ -18,7 +18,7 @@ from ..estimate import StateEstimate
 from ..gains import controllers
 from ..params import Config, VehicleParams
 from .profile import VehicleProfile, force_to_thrust, smc_gains_for, tau_to_force
-from .supervisor import SafeAttitude, SafetyLimits, supervise_attitude
+from .supervisor import FLAG_ON_GROUND, SafeAttitude, SafetyLimits, supervise_attitude
 
 __all__ = ["StepResult", "build_position_law", "control_step",
            "OuterAtRate", "OuterAtRateState", "DelayedOuter", "DelayedOuterState"]
@@ -103,7 +103,7 @@ def _inputs_finite(est: StateEstimate, sp: Setpoint, dt: float) -> bool:
 
 
 def control_step(law, state, est: StateEstimate, sp: Setpoint, dt: float, *, vehicle: VehicleParams,
-                 full_thrust: float, limits: SafetyLimits) -> StepResult:
+                 full_thrust: float, limits: SafetyLimits, on_ground: bool = False) -> StepResult:
     """Run the outer law once and turn its AttitudeTarget into a safe SET_ATTITUDE_TARGET.
 
     Parameters
@@ -122,11 +122,20 @@ def control_step(law, state, est: StateEstimate, sp: Setpoint, dt: float, *, veh
     full_thrust : float
         N at normalised thrust 1 (the profile's thrust model).
     limits : SafetyLimits
+    on_ground : bool
+        The vehicle has not lifted off yet (the node's ground phase): the law is stepped
+        from its initial state, so that no observer or integrator winds up against the
+        ground's reaction (the z observer reads the ground as a disturbance of up to g), and
+        the attitude sent is level with the law's yaw and thrust (``FLAG_ON_GROUND``): a tilt
+        on the ground, at the low thrust a vehicle that looks above its reference is given,
+        tips it over (PX4 SIH, "Attitude failure (pitch)").
 
     Returns
     -------
     StepResult
     """
+    if on_ground:
+        state = law.initial_state()
     hover_u = vehicle.mass * 9.81 / full_thrust
     try:
         if not _inputs_finite(est, sp, dt):
@@ -140,8 +149,12 @@ def control_step(law, state, est: StateEstimate, sp: Setpoint, dt: float, *, veh
     u = force_to_thrust(force, full_thrust)
     psi_now = float(est.euler[2])
     phi, theta, psi = target.euler
+    if on_ground:
+        phi = theta = 0.0
     att = supervise_attitude(phi, theta, psi, u, limits, fallback_yaw=psi_now,
                              fallback_thrust=hover_u if math.isfinite(hover_u) else 0.0)
+    if on_ground:
+        att = replace(att, flags=att.flags | FLAG_ON_GROUND)
     return StepResult(att, nstate, outputs, float(target.tau_thrust), float(u))
 
 

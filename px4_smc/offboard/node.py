@@ -38,7 +38,9 @@ import contextlib
 import gc
 import logging
 import math
+import re
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,7 +57,7 @@ from . import px4
 from .delay import DELAY_COMPENSATION_MODES, DelayCompensator
 from .laws import control_step
 from .profile import VehicleProfile
-from .supervisor import SafetyLimits, inside_geofence, supervise_attitude, supervise_position
+from .supervisor import FLAG_ON_GROUND, SafetyLimits, inside_geofence, supervise_attitude, supervise_position
 
 __all__ = ["NodeConfig", "FlightRecord", "FlightResult", "OffboardNode", "fly", "UNUSED_STREAMS"]
 
@@ -69,6 +71,24 @@ UNUSED_STREAMS = ("GLOBAL_POSITION_INT", "ODOMETRY", "ALTITUDE", "ATTITUDE_TARGE
                   "HIGHRES_IMU")
 
 PREFLIGHT, STARTING, FLYING, LANDING, FAILSAFE, DONE = "preflight", "starting", "flying", "landing", "failsafe", "done"
+
+ORIGINS = ("takeoff", "local")
+#: Pre-flight estimates averaged for the take-off point (0.5 s at 100 Hz).
+REST_SAMPLES = 50
+#: STATUSTEXTs kept to explain a stop in PX4's own words, and how far back (wall s) they count.
+PX4_TEXTS_KEPT, PX4_TEXT_WINDOW_S = 8, 3.0
+#: After a stop the node waits this long (wall s) for PX4's STATUSTEXTs about it.
+PX4_TEXT_GRACE_S = 0.3
+_ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
+#: PX4 sets HEARTBEAT.system_status to CRITICAL while a failsafe is active, EMERGENCY beyond.
+_FAILSAFE_STATES = (mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_EMERGENCY)
+
+
+def clean_text(text) -> str:
+    """A STATUSTEXT's text without NULs and ANSI colour codes (PX4 colours some of its messages)."""
+    if not isinstance(text, str):
+        text = bytes(text).decode(errors="replace")
+    return _ANSI.sub("", text.rstrip("\x00")).strip()
 
 
 @dataclass(frozen=True)
@@ -129,6 +149,17 @@ class NodeConfig:
         sees the telemetry as it is. Meant for a real-time link, not for lockstep.
     timesync_rate_hz : float
         TIMESYNC requests per second with ``delay_compensation="auto"``.
+    origin : {"takeoff", "local"}
+        ``takeoff`` (default): the scenario's positions are relative to where the vehicle rests
+        before take-off (the mean of its last :data:`REST_SAMPLES` pre-flight estimates), as the
+        paper's "rise 0 -> 20 m" means; PX4's local frame need not start there (SIH at rest read
+        z = -0.35 m: a reference 0.35 m below the vehicle cut the thrust on the ground).
+        ``local``: the scenario in PX4's local frame as it is.
+    liftoff_height_m : float
+        The ground phase (level attitude, the law from its initial state: ``control_step``'s
+        ``on_ground``) lasts until the estimate has risen this far above the take-off point (m).
+        PX4's land detector is no guide: it reports take-off as soon as the thrust nears hover,
+        on the ground. 0 disables the ground phase.
     """
 
     url: str = "udpin://127.0.0.1:14540"
@@ -150,11 +181,17 @@ class NodeConfig:
     gc_after_send: bool = True
     delay_compensation: str = "off"
     timesync_rate_hz: float = 10.0
+    origin: str = "takeoff"
+    liftoff_height_m: float = 0.3
 
     def __post_init__(self):
         if self.delay_compensation not in DELAY_COMPENSATION_MODES:
             raise ValueError(f"delay_compensation: expected one of {', '.join(DELAY_COMPENSATION_MODES)}, "
                              f"got {self.delay_compensation!r}")
+        if self.origin not in ORIGINS:
+            raise ValueError(f"origin: expected one of {', '.join(ORIGINS)}, got {self.origin!r}")
+        if not (math.isfinite(self.liftoff_height_m) and self.liftoff_height_m >= 0.0):
+            raise ValueError(f"liftoff_height_m: expected a height >= 0, got {self.liftoff_height_m!r}")
 
 
 @dataclass
@@ -295,6 +332,12 @@ class OffboardNode:
         self._last_stamp_ms = -1
         self._gc_was_enabled: bool | None = None  # set while the node holds the collector
         self._delay: DelayCompensator | None = None
+        self._rest: deque = deque(maxlen=REST_SAMPLES)
+        self._origin = (0.0, 0.0, 0.0)
+        self._airborne = config.liftoff_height_m <= 0.0
+        self._px4_texts: deque = deque(maxlen=PX4_TEXTS_KEPT)  # (wall, severity, text)
+        self._stop_at: float | None = None
+        self._hb_status = mavlink.MAV_STATE_UNINIT
 
     # ------------------------------------------------------------------ public
     async def run(self) -> FlightResult:
@@ -340,7 +383,8 @@ class OffboardNode:
                 await self._request_streams()
                 await self._read_params()
                 if cfg.delay_compensation == "auto" and self.mode == "attitude":
-                    self._delay = DelayCompensator(self.profile.vehicle.mass, self._full_thrust, self.gravity)
+                    self._delay = DelayCompensator(self.profile.vehicle.mass, self._full_thrust, self.gravity,
+                                                   sample_period_s=1.0 / cfg.telemetry_rate_hz)
                     removers.append(conn.add_listener(self._on_timesync, "TIMESYNC"))
                     self._spawn(self._timesync_loop())
                 async with asyncio.timeout(cfg.connect_timeout_s):
@@ -608,6 +652,12 @@ class OffboardNode:
         if self.phase == FAILSAFE:
             # the failsafe already commanded HOLD/LAND; make sure it is acknowledged
             await asyncio.gather(*list(self._background), return_exceptions=True)
+            if self._stop_at is not None:
+                await asyncio.sleep(max(0.0, self._stop_at + PX4_TEXT_GRACE_S - self._loop.time()))
+                words = self._px4_words()
+                if words:
+                    self.reason = f"{self.reason} (PX4: {words})"
+                    self._event(f"stopped by the vehicle: {self.reason}")
             self.phase = DONE
             return
         was = self.phase
@@ -645,15 +695,43 @@ class OffboardNode:
         changed = (px4.is_armed(msg), msg.custom_mode) != (self._hb_armed, self._hb_mode)
         self._hb_armed = px4.is_armed(msg)
         self._hb_mode = msg.custom_mode
+        self._hb_status = msg.system_status
         if changed:
             self._log_status()
-        if self.phase == FLYING and px4.split_custom_mode(msg.custom_mode) != px4.MODE_OFFBOARD:
-            # PX4 left offboard (its own failsafe, RC override, a GCS): stop fighting it
-            self.phase = FAILSAFE
-            self.reason = self.reason or f"vehicle left OFFBOARD ({px4.mode_name(msg.custom_mode)})"
-            self._failsafe_at = self._loop.time()
-            self._event(self.reason)
-            self._finish()
+        if self.phase != FLYING:
+            return
+        # PX4 took over (its own failsafe, RC override, a GCS) or gave up: stop fighting it, at once
+        if not self._hb_armed:
+            self._vehicle_stopped("vehicle disarmed")
+        elif px4.split_custom_mode(msg.custom_mode) != px4.MODE_OFFBOARD:
+            self._vehicle_stopped(f"vehicle left OFFBOARD ({px4.mode_name(msg.custom_mode)})")
+        elif msg.system_status in _FAILSAFE_STATES:
+            state = mavlink.enums["MAV_STATE"][msg.system_status].name
+            self._vehicle_stopped(f"vehicle failsafe (HEARTBEAT system_status {state})")
+
+    def _vehicle_stopped(self, why: str) -> None:
+        """The vehicle ended the flight: stop the scenario now; PX4's own words join ``reason`` shortly."""
+        if self.phase in (FAILSAFE, DONE):
+            return
+        self.phase = FAILSAFE
+        self._failsafe_at = self._stop_at = self._loop.time()
+        self.reason = self.reason or why
+        self._event(f"STOP: {why}")
+        self._log_text("ERROR", f"stop: {why}")
+        self._finish()
+
+    def _px4_words(self) -> str:
+        """PX4's STATUSTEXTs around the stop (warnings and worse, and what speaks of a failure)."""
+        if self._stop_at is None:
+            return ""
+        t0 = self._stop_at - PX4_TEXT_WINDOW_S
+        keep = []
+        for w, sev, text in self._px4_texts:
+            if w >= t0 and (sev <= mavlink.MAV_SEVERITY_WARNING
+                            or re.search(r"fail|disarm|land|abort|lost", text, re.IGNORECASE)):
+                if text not in keep:
+                    keep.append(text)
+        return "; ".join(keep)
 
     def _on_timesync(self, msg) -> None:
         if self._delay is not None and msg.tc1 != 0:
@@ -671,8 +749,11 @@ class OffboardNode:
         self._landed_state = msg.landed_state
 
     def _on_statustext(self, msg) -> None:
-        text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
-        self._event(f"vehicle: {text.rstrip(chr(0))}")
+        text = clean_text(msg.text)
+        self._px4_texts.append((self._loop.time() if self._loop is not None else 0.0, msg.severity, text))
+        self._event(f"vehicle: {text}")
+        if self.phase == FLYING and re.search(r"failsafe activated", text, re.IGNORECASE):
+            self._vehicle_stopped("vehicle failsafe")
 
     def _on_attitude_quaternion(self, msg) -> None:
         q = (msg.q1, msg.q2, msg.q3, msg.q4)
@@ -756,6 +837,7 @@ class OffboardNode:
         if self._t0 is None:
             self._t0 = t
             dt = 0.0
+            self._set_origin(est)
         ts = t - self._t0
         sc = self.scenario
         if ts >= sc.duration:
@@ -765,14 +847,33 @@ class OffboardNode:
             self._finish()
             return
         sp = reference(sc, ts)
+        o = self._origin
+        if o != (0.0, 0.0, 0.0):
+            p = sp.position
+            sp = Setpoint(position=(p[0] + o[0], p[1] + o[1], p[2] + o[2]), velocity=sp.velocity,
+                          acceleration=sp.acceleration, yaw=sp.yaw, yaw_rate=sp.yaw_rate, yaw_accel=sp.yaw_accel)
+        if not self._airborne and o[2] - float(est.position[2]) >= self.config.liftoff_height_m:
+            self._airborne = True
+            self._event(f"liftoff at {ts:.2f} s ({o[2] - float(est.position[2]):.2f} m above the take-off point)")
         if self.mode == "position":
             self._step_position(est, sp, t, ts, t_arrival_ns)
         else:
             self._step_attitude(est, sp, t, ts, dt, t_arrival_ns)
 
+    def _set_origin(self, est: StateEstimate) -> None:
+        """The take-off point (``NodeConfig.origin``): the mean of the last pre-flight estimates."""
+        if self.config.origin != "takeoff":
+            return
+        pts = list(self._rest) or [tuple(est.position)]
+        o = tuple(float(sum(p[i] for p in pts) / len(pts)) for i in range(3))
+        if all(math.isfinite(v) for v in o):
+            self._origin = o
+            self._event("take-off point (local NED) " + ", ".join(f"{v:+.3f}" for v in o) + " m: the scenario's origin")
+
     def _send_idle(self, est: StateEstimate, t: float) -> None:
         """Pre-flight proof of life: level, current yaw, zero thrust (or hold position)."""
         tb = int(t * 1000)
+        self._rest.append(tuple(est.position))
         if self.mode == "position":
             sp = supervise_position(est.position, (0.0, 0.0, 0.0), float(est.euler[2]), self.limits,
                                     fallback_position=tuple(est.position))
@@ -792,20 +893,24 @@ class OffboardNode:
         dc = self._delay
         if dc is not None:
             pos, vel, h = dc.predict(t, t_arr, time.perf_counter_ns(), est.position, est.velocity)
+            if dc.events:
+                for text in dc.events:
+                    self._event(text)
+                dc.events.clear()
             est = StateEstimate(t=t, position=np.array(pos, dtype=float), velocity=np.array(vel, dtype=float),
                                 euler=est.euler, rates=est.rates)
             self.stats["delay_horizon_s_sum"] = self.stats.get("delay_horizon_s_sum", 0.0) + h
             if self._log is not None:
                 self._topics["dc"].write(int(t * 1e6), (h, *pos, *vel))
         res = control_step(self.law, self._law_state, est, sp, dt, vehicle=self.profile.vehicle,
-                           full_thrust=self._full_thrust, limits=self.limits)
+                           full_thrust=self._full_thrust, limits=self.limits, on_ground=not self._airborne)
         self._law_state = res.state
         att = res.attitude
         self._send_att(int(t * 1000), att.q, att.thrust)
         if dc is not None:
             dc.on_command(time.perf_counter_ns(), att.q, att.thrust)
         lat = time.perf_counter_ns() - t_arr
-        if att.flags:
+        if att.flags & ~FLAG_ON_GROUND:
             self.stats["supervisor_flags"] += 1
         self._record(measured, sp, ts, (*att.euler, att.thrust, res.tau_thrust), res.outputs, lat, t, t_arr)
         if self._log is not None:

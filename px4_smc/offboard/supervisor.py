@@ -30,6 +30,7 @@ __all__ = [
     "FLAG_TILT_LIMITED",
     "FLAG_THRUST_CLIPPED",
     "FLAG_GEOFENCE_CLIPPED",
+    "FLAG_ON_GROUND",
 ]
 
 FLAG_NONFINITE_ANGLE = 1
@@ -37,6 +38,9 @@ FLAG_NONFINITE_THRUST = 2
 FLAG_TILT_LIMITED = 4
 FLAG_THRUST_CLIPPED = 8
 FLAG_GEOFENCE_CLIPPED = 16
+#: Not a correction: the step ran in the node's ground phase (before liftoff: level attitude, the law
+#: from its initial state; :func:`px4_smc.offboard.laws.control_step`).
+FLAG_ON_GROUND = 32
 
 
 @dataclass(frozen=True)

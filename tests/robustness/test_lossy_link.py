@@ -83,32 +83,36 @@ def test_delay_compensator_clock_and_prediction():
     from px4_smc.offboard.delay import DelayCompensator
 
     g, m, full = 9.81, 1.5, 30.0
-    dc = DelayCompensator(m, full, g)
-    off = 100.0  # node clock = vehicle clock + 100 s
-    # TIMESYNC: 40 ms up, 60 ms down -> rtt 100 ms; one reply with 20/20 ms fixes the offset
-    for k, (up, down) in enumerate([(0.04, 0.06)] * 5 + [(0.02, 0.02)]):
-        w1 = int((off + k) * 1e9)
-        ts1 = dc.timesync_request(w1)
-        v_r = (w1 * 1e-9 + up) - off
-        assert dc.on_timesync(int(v_r * 1e9), ts1, int((w1 * 1e-9 + up + down) * 1e9))
+    dc = DelayCompensator(m, full, g, sample_period_s=0.01)
+    off = 100.0  # node clock = vehicle clock + 100 s, same rate
+    # TIMESYNC at 10 Hz for 2 s: 40 ms up, 60 ms down (rtt 100 ms), every fourth 20/20 ms
+    for k in range(20):
+        up, down = (0.02, 0.02) if k % 4 == 0 else (0.04, 0.06)
+        w1 = off + 0.1 * k
+        ts1 = dc.timesync_request(int(w1 * 1e9))
+        v_r = (w1 + up) - off
+        assert dc.on_timesync(int(v_r * 1e9), ts1, int((w1 + up + down) * 1e9))
     assert not dc.on_timesync(123, 456, 789)  # not ours
-    est_off, est_up = dc.clock(10.0, int((10.0 + off + 0.05) * 1e9))
-    assert abs(est_off - off) < 1e-6 and abs(est_up - (5 * 0.1 + 0.04) / 6 / 2) < 1e-9
+    cm = dc.clock_model
+    # the minimum filter keeps the symmetric 20/20 ms replies: offset exact, rate 1
+    assert abs(cm.vehicle_time(off + 5.0) - 5.0) < 1e-6 and abs(cm.rate - 1.0) < 1e-9
+    mean_rtt, max_rtt = cm.round_trip()
+    assert abs(mean_rtt - (5 * 0.04 + 15 * 0.1) / 20) < 1e-9 and abs(max_rtt - 0.1) < 1e-9
     # hover thrust, level: no acceleration -> constant velocity over the horizon
     hover = m * g / full
     stamp = 20.0
     dc.on_command(int((stamp + off - 1.0) * 1e9), (1.0, 0.0, 0.0, 0.0), hover)
     now = int((stamp + off + 0.05) * 1e9)  # the sample arrived 50 ms old
     pos, vel, h = dc.predict(stamp, now, now, (0.0, 0.0, -5.0), (1.0, 0.0, 0.0))
-    assert abs(h - (0.05 + est_up)) < 1e-6
+    assert abs(h - (0.05 + 0.5 * mean_rtt)) < 1e-6  # its age + the uplink's half round trip
     assert abs(pos[0] - h) < 1e-9 and abs(pos[2] + 5.0) < 1e-9 and vel == (1.0, 0.0, 0.0)
     # pitched forward at hover-ish thrust: accelerates north over the horizon
     dc.on_command(now, (math.cos(-0.1), 0.0, math.sin(-0.1), 0.0), hover / math.cos(0.2))
     pos2, vel2, _ = dc.predict(stamp + 0.01, now + 10**7, now + 10**7, (0.0, 0.0, -5.0), (0.0, 0.0, 0.0))
     assert vel2[0] > 0.0 and pos2[0] > 0.0 and abs(vel2[2]) < 1e-9
-    # the horizon is bounded
-    _, _, h3 = dc.predict(stamp, now + 10**10, now + 10**10, (0, 0, 0), (0, 0, 0))
-    assert h3 == dc.max_horizon_s
+    # the horizon is bounded by what the link can have: the largest round trip + two telemetry periods
+    _, _, h3 = dc.predict(stamp, now + 10**9, now + 10**9, (0, 0, 0), (0, 0, 0))
+    assert abs(h3 - (max_rtt + 0.02)) < 1e-9 and dc.stats["horizon_clipped"] == 1
 
 
 def test_tuned_smc_needs_the_delay_compensation_that_fly_turns_on_for_real_time_links():
