@@ -593,8 +593,7 @@ class VehicleCore:
         else:
             target = self._auto_target(est, dt)
         if rate_sp is not None:
-            u, integral = self._px4_att._rate_pid(self._rate_state, est, list(rate_sp), dt)
-            self._rate_state = Px4AttitudeState(integral, tuple(float(c) for c in est.rates))
+            u, self._rate_state = self._px4_att._rate_pid(self._rate_state, est, list(rate_sp), dt)
             s = self._px4_att.params.torque_scale
             tau = np.array([1.0 + thrust, -s * u[1], -s * u[0], s * u[2]])
         elif target is None:

@@ -27,6 +27,13 @@ negative q-dot, while a positive ``tau_Y`` gives a positive r-dot, so::
 quad X (a unit roll torque drives the motors +-0.5). The result is clipped to
 the section 2.1 ranges (+-0.05, +-0.1), far below what PX4 would allow: the
 paper's vehicle has little torque authority, which this law respects.
+
+A PX4 airframe (:mod:`px4_smc.model.px4_airframe`, ``paper_limits = 0``) takes
+PX4's own normalised torque ``u`` instead (clipped to [-1, 1], the integrator
+held at that saturation) and allocates it with PX4's control-allocation matrix
+for the airframe's rotor geometry; ``MC_YAW_TQ_CUTOFF`` low-passes the yaw
+torque as PX4's ``mc_rate_control`` does (first order; identified on the
+SITL logs, docs/px4-sitl.md).
 """
 
 from __future__ import annotations
@@ -62,6 +69,14 @@ class Px4AttitudeParams:
         Integrator limits (normalised torque): 0.3, 0.3, 0.3.
     torque_scale : float
         Normalised torque -> virtual control (see the module docstring).
+    MC_YAW_TQ_CUTOFF : float
+        Cutoff (Hz) of PX4's first-order low-pass on the yaw torque; 0 = off.
+        PX4's default is 2 Hz; 0 here keeps the paper-plant emulation as it was
+        (its yaw torque is clipped to the paper's range instead); an airframe
+        file sets PX4's value.
+    paper_limits : float
+        1: torques clipped to the paper's section 2.1 ranges (the paper's plant);
+        0: PX4's normalised torque in [-1, 1] (a PX4 airframe's allocation follows).
     """
 
     MC_ROLL_P: float = 6.5
@@ -90,20 +105,24 @@ class Px4AttitudeParams:
     MC_PR_INT_LIM: float = 0.3
     MC_YR_INT_LIM: float = 0.3
     torque_scale: float = 0.5
+    MC_YAW_TQ_CUTOFF: float = 0.0
+    paper_limits: float = 1.0
 
 
 @dataclass(frozen=True)
 class Px4AttitudeState:
-    """Rate integrators (normalised torque) and the previous body rates (rad/s)."""
+    """Rate integrators (normalised torque), the previous body rates (rad/s), the filtered yaw torque."""
 
     integral: tuple[float, float, float] = (0.0, 0.0, 0.0)
     prev_rates: tuple[float, float, float] | None = None
+    yaw_torque: float = 0.0
 
 
 PX4_ATT_PARAM_NAMES = tuple(f.name for f in fields(Px4AttitudeParams))
 (A_ROLL_P, A_PITCH_P, A_YAW_P, A_YAW_WEIGHT, A_ROLLRATE_MAX, A_PITCHRATE_MAX, A_YAWRATE_MAX,
  A_RR_P, A_RR_I, A_RR_D, A_RR_FF, A_RR_K, A_PR_P, A_PR_I, A_PR_D, A_PR_FF, A_PR_K,
- A_YR_P, A_YR_I, A_YR_D, A_YR_FF, A_YR_K, A_RR_ILIM, A_PR_ILIM, A_YR_ILIM, A_TORQUE_SCALE) = range(len(PX4_ATT_PARAM_NAMES))
+ A_YR_P, A_YR_I, A_YR_D, A_YR_FF, A_YR_K, A_RR_ILIM, A_PR_ILIM, A_YR_ILIM, A_TORQUE_SCALE,
+ A_YAW_TQ_CUTOFF, A_PAPER_LIMITS) = range(len(PX4_ATT_PARAM_NAMES))
 
 #: PX4 RateControl attenuates the integration for rate errors near 400 deg/s.
 _I_ATTEN_RATE = math.radians(400.0)
@@ -198,20 +217,33 @@ def _rate_axis(kp, ki, kd, kff, kk, ilim, sat_lim, rs, rate, prev, integral, dt)
     return u, _clip(integral + i_factor * ki * err * dt, -ilim, ilim)
 
 
-def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev_q, prev_r, dt):
-    """PX4's rate PID in scalar form -> (u_roll, u_pitch, u_yaw, integral roll, pitch, yaw)."""
-    s = pk[A_TORQUE_SCALE]
+def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev_q, prev_r, yf, dt):
+    """PX4's rate PID in scalar form -> (u_roll, u_pitch, u_yaw, integral roll, pitch, yaw, yaw filter).
+
+    ``yf`` is the state of the yaw-torque low-pass (``MC_YAW_TQ_CUTOFF``; unused when 0).
+    """
+    if pk[A_PAPER_LIMITS] != 0.0:
+        s = pk[A_TORQUE_SCALE]
+        lr, lp, ly = _TAU_R_HI / s, _TAU_P_HI / s, _TAU_Y_HI / s
+    else:  # a PX4 airframe: PX4's normalised torque saturates at +-1
+        lr, lp, ly = 1.0, 1.0, 1.0
     u0, i0 = _rate_axis(pk[A_RR_P], pk[A_RR_I], pk[A_RR_D], pk[A_RR_FF], pk[A_RR_K], pk[A_RR_ILIM],
-                        _TAU_R_HI / s, sp_p, p, prev_p, i0, dt)
+                        lr, sp_p, p, prev_p, i0, dt)
     u1, i1 = _rate_axis(pk[A_PR_P], pk[A_PR_I], pk[A_PR_D], pk[A_PR_FF], pk[A_PR_K], pk[A_PR_ILIM],
-                        _TAU_P_HI / s, sp_q, q, prev_q, i1, dt)
+                        lp, sp_q, q, prev_q, i1, dt)
     u2, i2 = _rate_axis(pk[A_YR_P], pk[A_YR_I], pk[A_YR_D], pk[A_YR_FF], pk[A_YR_K], pk[A_YR_ILIM],
-                        _TAU_Y_HI / s, sp_r, r, prev_r, i2, dt)
-    return (u0, u1, u2, i0, i1, i2)
+                        ly, sp_r, r, prev_r, i2, dt)
+    fc = pk[A_YAW_TQ_CUTOFF]
+    if fc > 0.0 and dt > 0.0:  # PX4 mc_rate_control: first-order low-pass of the yaw torque
+        yf += dt / (dt + 1.0 / (2.0 * math.pi * fc)) * (u2 - yf)
+        u2 = _clip(yf, -1.0, 1.0)
+    else:
+        yf = u2
+    return (u0, u1, u2, i0, i1, i2, yf)
 
 
 def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0, i1, i2,
-                         prev_p, prev_q, prev_r, dt):
+                         prev_p, prev_q, prev_r, yf, dt):
     """Attitude P + rate PID in scalar form (``pk`` = :func:`pack_px4_attitude_params`).
 
     Plain floats in and out, so :class:`Px4AttitudeLaw` and the fake vehicle's
@@ -219,8 +251,10 @@ def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0
 
     Returns
     -------
-    tuple of 12 floats
-        (tau_P, tau_R, tau_Y, integral roll, pitch, yaw, rate setpoint p, q, r, u_roll, u_pitch, u_yaw).
+    tuple of 13 floats
+        (tau_P, tau_R, tau_Y, integral roll, pitch, yaw, rate setpoint p, q, r, u_roll, u_pitch, u_yaw,
+        yaw-torque filter state). With ``paper_limits = 0`` tau is ``u`` scaled by ``torque_scale``
+        without the paper's clip; the airframe's allocation takes ``u``.
     """
     rs0, rs1, rs2 = _px4_rate_sp_kernel(pk, qw, qx, qy, qz, dw, dx, dy, dz)
     # yaw-rate feed-forward, in the body frame (PX4 adds it along the body z seen from NED)
@@ -235,13 +269,15 @@ def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0
     rs0 = _clip(rs0, -l0, l0)
     rs1 = _clip(rs1, -l1, l1)
     rs2 = _clip(rs2, -l2, l2)
-    u0, u1, u2, i0, i1, i2 = _px4_rate_pid_kernel(pk, p, q, r, rs0, rs1, rs2, i0, i1, i2,
-                                                  prev_p, prev_q, prev_r, dt)
+    u0, u1, u2, i0, i1, i2, yf = _px4_rate_pid_kernel(pk, p, q, r, rs0, rs1, rs2, i0, i1, i2,
+                                                      prev_p, prev_q, prev_r, yf, dt)
     s = pk[A_TORQUE_SCALE]
-    tau_r = _clip(-s * u0, _TAU_R_LO, _TAU_R_HI)
-    tau_p = _clip(-s * u1, _TAU_P_LO, _TAU_P_HI)
-    tau_y = _clip(s * u2, _TAU_Y_LO, _TAU_Y_HI)
-    return (tau_p, tau_r, tau_y, i0, i1, i2, rs0, rs1, rs2, u0, u1, u2)
+    tau_r, tau_p, tau_y = -s * u0, -s * u1, s * u2
+    if pk[A_PAPER_LIMITS] != 0.0:
+        tau_r = _clip(tau_r, _TAU_R_LO, _TAU_R_HI)
+        tau_p = _clip(tau_p, _TAU_P_LO, _TAU_P_HI)
+        tau_y = _clip(tau_y, _TAU_Y_LO, _TAU_Y_HI)
+    return (tau_p, tau_r, tau_y, i0, i1, i2, rs0, rs1, rs2, u0, u1, u2, yf)
 
 
 @dataclass(frozen=True)
@@ -295,20 +331,22 @@ class Px4AttitudeLaw:
         p, q, r = (float(c) for c in est.rates)
         pp, pq, pr = state.prev_rates if state.prev_rates is not None else (p, q, r)
         i0, i1, i2 = state.integral
-        (tau_p, tau_r, tau_y, i0, i1, i2, rs0, rs1, rs2, u0, u1, u2) = _px4_attitude_kernel(
+        (tau_p, tau_r, tau_y, i0, i1, i2, rs0, rs1, rs2, u0, u1, u2, yf) = _px4_attitude_kernel(
             self.packed, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, float(target.euler_rate[2]),
-            i0, i1, i2, pp, pq, pr, float(dt))
+            i0, i1, i2, pp, pq, pr, state.yaw_torque, float(dt))
         out = {"rate_sp_p": rs0, "rate_sp_q": rs1, "rate_sp_r": rs2,
                "u_roll": u0, "u_pitch": u1, "u_yaw": u2}
-        return (tau_p, tau_r, tau_y), Px4AttitudeState((i0, i1, i2), (p, q, r)), out
+        return (tau_p, tau_r, tau_y), Px4AttitudeState((i0, i1, i2), (p, q, r), yf), out
 
     def _rate_pid(self, state: Px4AttitudeState, est: StateEstimate, rs, dt: float):
+        """The rate PID alone (body-rate setpoints) -> ([u_roll, u_pitch, u_yaw], next state)."""
         p, q, r = (float(c) for c in est.rates)
         pp, pq, pr = state.prev_rates if state.prev_rates is not None else (p, q, r)
         i0, i1, i2 = state.integral
-        u0, u1, u2, i0, i1, i2 = _px4_rate_pid_kernel(self.packed, p, q, r, float(rs[0]), float(rs[1]),
-                                                      float(rs[2]), i0, i1, i2, pp, pq, pr, float(dt))
-        return [u0, u1, u2], (i0, i1, i2)
+        u0, u1, u2, i0, i1, i2, yf = _px4_rate_pid_kernel(self.packed, p, q, r, float(rs[0]), float(rs[1]),
+                                                          float(rs[2]), i0, i1, i2, pp, pq, pr,
+                                                          state.yaw_torque, float(dt))
+        return [u0, u1, u2], Px4AttitudeState((i0, i1, i2), (p, q, r), yf)
 
 
 #: Every scalar function of this law, for a caller that compiles them (``sitl.physics``).
