@@ -109,7 +109,7 @@ class QuatTarget(AttitudeTarget):
     quaternion: tuple[float, float, float, float] | None = None
 
 
-def _param_specs(cfg, hover: float) -> list[ParamSpec]:
+def _param_specs(cfg, hover: float, att=None) -> list[ParamSpec]:
     pos = Px4PositionParams()
     v, s = cfg.vehicle, cfg.sensors
     specs = [
@@ -126,7 +126,7 @@ def _param_specs(cfg, hover: float) -> list[ParamSpec]:
                  "MPC_Z_VEL_P_ACC", "MPC_Z_VEL_I_ACC", "MPC_Z_VEL_D_ACC", "MPC_XY_VEL_MAX", "MPC_Z_VEL_MAX_UP",
                  "MPC_Z_VEL_MAX_DN", "MPC_TILTMAX_AIR", "MPC_THR_MIN", "MPC_THR_MAX"):
         specs.append(ParamSpec(name, getattr(pos, name), REAL32, "", "PX4 position control"))
-    att = Px4AttitudeLaw().params
+    att = att if att is not None else Px4AttitudeLaw().params
     for name in ("MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P", "MC_ROLLRATE_P", "MC_ROLLRATE_I", "MC_ROLLRATE_D",
                  "MC_PITCHRATE_P", "MC_PITCHRATE_I", "MC_PITCHRATE_D", "MC_YAWRATE_P", "MC_YAWRATE_I",
                  "MC_YAWRATE_D"):
@@ -211,13 +211,28 @@ class VehicleCore:
     physics : {"compiled", "reference"}
         The compiled path of :mod:`sitl.physics` (default) or the readable reference
         path (see the module docstring); the same flight either way.
+    airframe : str or Px4Airframe, optional
+        A PX4 SITL airframe (:mod:`px4_smc.model.px4_airframe`, e.g. ``"sih_quadx"``): its
+        vehicle replaces ``cfg.vehicle``, PX4's logged parameters drive the ``px4`` inner loop
+        (unclipped normalised torques), PX4's allocation for its rotor geometry, its rotor lag
+        and linear drag. Default: the paper's plant and mixer.
     """
 
     def __init__(self, cfg=None, *, inner: str = "px4", scenario=None, seed: int | None = None,
                  smc_gains=None, log_dir=None, links: dict[str, dict[str, float]] | None = None,
-                 log_rate: float = 50.0, physics: str = "compiled"):
+                 log_rate: float = 50.0, physics: str = "compiled", airframe=None):
         if physics not in ("compiled", "reference"):
             raise ValueError(f"physics: expected compiled or reference, got {physics!r}")
+        cfg = cfg if cfg is not None else load_config()
+        if airframe is not None:
+            from px4_smc.model.px4_airframe import Px4Airframe, load_airframe
+
+            if inner != "px4":
+                raise ValueError(f"airframe: flies PX4's inner loop only (--inner px4), got inner {inner!r}")
+            airframe = airframe if isinstance(airframe, Px4Airframe) else load_airframe(airframe)
+            cfg = replace(cfg, vehicle=airframe.vehicle)
+        self.airframe = airframe
+        self._att_base = airframe.attitude_params() if airframe is not None else Px4AttitudeLaw().params
         self.physics = physics
         self._fast = physics == "compiled"
         if self._fast:
@@ -241,7 +256,7 @@ class VehicleCore:
         self.motors = np.zeros(4)
         self.tau = np.array([1.0, 0.0, 0.0, 0.0])
         self.hover = hover_tau_thrust(self.vehicle, self.g) - 1.0
-        self.params = ParamTable(_param_specs(cfg, self.hover))
+        self.params = ParamTable(_param_specs(cfg, self.hover, self._att_base))
         self.mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
         self.outbox: list[tuple[Any, str | None]] = []
         self.links: dict[str, _Link] = {}
@@ -270,7 +285,7 @@ class VehicleCore:
         if inner not in ("px4", "smc"):
             raise ValueError(f"inner: expected px4 or smc, got {inner!r}")
         self.inner_name = inner
-        self._px4_att = Px4AttitudeLaw()
+        self._px4_att = Px4AttitudeLaw(self._att_base)
         if inner == "smc":
             from px4_smc.control.smc import SmcAttitudeLaw
 
@@ -513,13 +528,18 @@ class VehicleCore:
                 self.wind_model.steady + (gust if gust is not None else 0.0) + self.extra_wind
             self.force_dist = self.extra_force.copy()
             self.torque_dist = self.extra_torque.copy()
+        if self.airframe is not None and (self.airframe.linear_drag or self.airframe.linear_rot_drag):
+            # the airframe's linear drag (SIH), held over the control period like the disturbances
+            acc, ang = self.airframe.drag(self.state, self.wind)
+            self.force_dist = self.force_dist + acc
+            self.torque_dist = self.torque_dist + ang
 
     # ------------------------------------------------------------- control
     def _rebuild_position_law(self) -> None:
         P = self.params
         names = [f for f in Px4PositionParams.__dataclass_fields__ if f in P]
         self._pos_law = Px4PositionLaw(Px4PositionParams(gravity=self.g, **{n: P[n] for n in names}))
-        att = Px4AttitudeLaw().params
+        att = self._att_base
         self._px4_att = Px4AttitudeLaw(replace(att, **{n: P[n] for n in att.__dataclass_fields__ if n in P}))
         if self.inner_name == "px4":
             self._inner = self._phys.compiled_inner(self._px4_att) if self._fast else self._px4_att
@@ -576,6 +596,7 @@ class VehicleCore:
             self.motors = np.zeros(4)
             self.target = self.rate_sp = None
             return
+        u_px4 = None
         dt = self.dt_ctrl
         target = None
         rate_sp = None
@@ -596,6 +617,7 @@ class VehicleCore:
             u, self._rate_state = self._px4_att._rate_pid(self._rate_state, est, list(rate_sp), dt)
             s = self._px4_att.params.torque_scale
             tau = np.array([1.0 + thrust, -s * u[1], -s * u[0], s * u[2]])
+            u_px4 = u
         elif target is None:
             tau = np.array([1.0, 0.0, 0.0, 0.0])
         else:
@@ -603,18 +625,37 @@ class VehicleCore:
             tau = np.array([target.tau_thrust, tp, tr, ty])
             if "rate_sp_p" in out:
                 rate_sp = (out["rate_sp_p"], out["rate_sp_q"], out["rate_sp_r"])
+                u_px4 = (out["u_roll"], out["u_pitch"], out["u_yaw"])
         if self.landed and not self.took_off and tau[0] - 1.0 < self.hover * 0.5:
             # on the ground below half hover thrust: idle, integrators held (PX4's maybe_landed)
             self._inner_state = self._inner.initial_state()
             tau[1:] = 0.0
+            u_px4 = None
         self.target, self.rate_sp = target, rate_sp
         self.tau = tau
-        if self._fast:  # the same mixer kernel, compiled
+        if self.airframe is not None:  # PX4's allocation for the airframe, then the rotors' lag
+            u = u_px4 if u_px4 is not None else (0.0, 0.0, 0.0)
+            cmd, sat = self.airframe.allocate(u[0], u[1], u[2], float(tau[0]) - 1.0)
+            self._set_saturation(sat)
+            a = self.airframe.motor_alpha(dt)
+            m = np.asarray(self.motors, dtype=float)
+            self.motors = m + a * (cmd - m)
+        elif self._fast:  # the same mixer kernel, compiled
             motors = np.empty(4)
             self._phys.mix(tau, float(self.vehicle.pwm_min), float(self.vehicle.pwm_max), motors)
             self.motors = motors
         else:
             self.motors = motors_from_virtual(tau, self.vehicle)
+
+    def _set_saturation(self, sat) -> None:
+        """The allocator's saturation, for the rate controller's next step (PX4's control_allocator_status)."""
+        for name in ("_inner_state", "_rate_state"):
+            st = getattr(self, name)
+            if isinstance(st, Px4AttitudeState):
+                if st.saturation != sat:
+                    setattr(self, name, replace(st, saturation=sat))
+            elif isinstance(st, np.ndarray) and st.shape == (11,):
+                st[8:11] = sat
 
     def _auto_target(self, est, dt):
         """HOLD, POSCTL, ALTCTL, TAKEOFF, LAND, RTL: PX4's position controller on a fixed target."""

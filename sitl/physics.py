@@ -127,14 +127,15 @@ def advance_physics(state, prev, motors, dt, vp, env, n, check_first):
 def px4_inner(pk, euler, rates, qsp, yaw_ff, cs, dt, out):
     """PX4's attitude P + rate PID (``_px4_attitude_kernel``) on a StateEstimate's euler / rates.
 
-    ``cs`` = (integral roll, pitch, yaw, previous p, q, r, has previous, yaw-torque filter), updated in
-    place; ``out`` receives the kernel's first 12 outputs.
+    ``cs`` = (integral roll, pitch, yaw, previous p, q, r, has previous, yaw-torque filter, allocator
+    saturation roll, pitch, yaw), updated in place (the saturation is the caller's to set); ``out``
+    receives the kernel's first 12 outputs.
     """
     q = euler_to_quat(euler[0], euler[1], euler[2])
     has_prev = cs[6] != 0.0
     o = _px4_kernel(pk, q[0], q[1], q[2], q[3], rates[0], rates[1], rates[2], qsp[0], qsp[1], qsp[2], qsp[3],
                     yaw_ff, cs[0], cs[1], cs[2], cs[3] if has_prev else rates[0],
-                    cs[4] if has_prev else rates[1], cs[5] if has_prev else rates[2], cs[7], dt)
+                    cs[4] if has_prev else rates[1], cs[5] if has_prev else rates[2], cs[7], cs[8], cs[9], cs[10], dt)
     cs[0], cs[1], cs[2] = o[3], o[4], o[5]
     cs[3], cs[4], cs[5], cs[6], cs[7] = rates[0], rates[1], rates[2], 1.0, o[12]
     for i in range(12):
@@ -170,7 +171,7 @@ def warm_up() -> None:
     advance_physics(s, p, m, 1e-3, vp, np.zeros(9), 1, True)
     out = np.zeros(12)
     px4_inner(np.array(_att.pack_px4_attitude_params(_att.Px4AttitudeParams())), np.zeros(3), np.zeros(3),
-              np.array([1.0, 0.0, 0.0, 0.0]), 0.0, np.zeros(8), 4e-3, out)
+              np.array([1.0, 0.0, 0.0, 0.0]), 0.0, np.zeros(11), 4e-3, out)
     smc_inner(np.ones(len(_smc.SMC_GAIN_NAMES)), vp, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
               np.zeros(3), np.zeros(4), 4e-3, out)
     mix(np.array([1.5, 0.0, 0.0, 0.0]), 1000.0, 2000.0, m)
@@ -182,7 +183,8 @@ def warm_up() -> None:
 class CompiledPx4Attitude:
     """:class:`~px4_smc.control.px4_attitude.Px4AttitudeLaw` on the compiled kernel, same interface.
 
-    The state is a float array (integrals, previous rates, has-previous flag, yaw-torque filter) instead
+    The state is a float array (integrals, previous rates, has-previous flag, yaw-torque filter,
+    allocator saturation) instead
     of a :class:`~px4_smc.control.px4_attitude.Px4AttitudeState`; ``step`` returns
     the same commands and logged signals as the law's.
     """
@@ -194,7 +196,7 @@ class CompiledPx4Attitude:
         self._out = np.zeros(12)
 
     def initial_state(self) -> np.ndarray:
-        return np.zeros(8)
+        return np.zeros(11)
 
     def step(self, state, est, target, dt):
         q_sp = getattr(target, "quaternion", None)

@@ -111,11 +111,14 @@ class Px4AttitudeParams:
 
 @dataclass(frozen=True)
 class Px4AttitudeState:
-    """Rate integrators (normalised torque), the previous body rates (rad/s), the filtered yaw torque."""
+    """Rate integrators (normalised torque), the previous body rates (rad/s), the filtered yaw torque,
+    and the allocator's saturation per axis (+1 / -1: the last torque was not achieved upwards /
+    downwards; 0: achieved), which the caller sets after allocating (PX4's control_allocator_status)."""
 
     integral: tuple[float, float, float] = (0.0, 0.0, 0.0)
     prev_rates: tuple[float, float, float] | None = None
     yaw_torque: float = 0.0
+    saturation: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 PX4_ATT_PARAM_NAMES = tuple(f.name for f in fields(Px4AttitudeParams))
@@ -203,8 +206,12 @@ def _px4_rate_sp_kernel(pk, qw, qx, qy, qz, dw, dx, dy, dz):
     return (2.0 * e[1] * pk[A_ROLL_P], 2.0 * e[2] * pk[A_PITCH_P], 2.0 * e[3] * gy)
 
 
-def _rate_axis(kp, ki, kd, kff, kk, ilim, sat_lim, rs, rate, prev, integral, dt):
-    """One axis of PX4 ``RateControl::update`` -> (u, next integral)."""
+def _rate_axis(kp, ki, kd, kff, kk, ilim, sat_lim, rs, rate, prev, integral, sat, dt):
+    """One axis of PX4 ``RateControl::update`` -> (u, next integral).
+
+    ``sat`` is the allocator's saturation of this axis (PX4 ``setSaturationStatus``): +1 stops
+    the integration upwards, -1 downwards.
+    """
     err = rs - rate
     accel = (rate - prev) / dt if dt > 0 else 0.0
     out = kk * (kp * err + integral - kd * accel + kff * rs)
@@ -214,13 +221,20 @@ def _rate_axis(kp, ki, kd, kff, kk, ilim, sat_lim, rs, rate, prev, integral, dt)
     # anti-windup: stop integrating towards the saturation of the paper's tau range
     if abs(out) >= sat_lim and err * out > 0:
         i_factor = 0.0
-    return u, _clip(integral + i_factor * ki * err * dt, -ilim, ilim)
+    e_i = err
+    if sat > 0.0 and e_i > 0.0:
+        e_i = 0.0
+    elif sat < 0.0 and e_i < 0.0:
+        e_i = 0.0
+    return u, _clip(integral + i_factor * ki * e_i * dt, -ilim, ilim)
 
 
-def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev_q, prev_r, yf, dt):
+def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev_q, prev_r, yf,
+                         s0, s1, s2, dt):
     """PX4's rate PID in scalar form -> (u_roll, u_pitch, u_yaw, integral roll, pitch, yaw, yaw filter).
 
-    ``yf`` is the state of the yaw-torque low-pass (``MC_YAW_TQ_CUTOFF``; unused when 0).
+    ``yf`` is the state of the yaw-torque low-pass (``MC_YAW_TQ_CUTOFF``; unused when 0);
+    ``s0, s1, s2`` the allocator's saturation per axis (see :class:`Px4AttitudeState`).
     """
     if pk[A_PAPER_LIMITS] != 0.0:
         s = pk[A_TORQUE_SCALE]
@@ -228,11 +242,11 @@ def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev
     else:  # a PX4 airframe: PX4's normalised torque saturates at +-1
         lr, lp, ly = 1.0, 1.0, 1.0
     u0, i0 = _rate_axis(pk[A_RR_P], pk[A_RR_I], pk[A_RR_D], pk[A_RR_FF], pk[A_RR_K], pk[A_RR_ILIM],
-                        lr, sp_p, p, prev_p, i0, dt)
+                        lr, sp_p, p, prev_p, i0, s0, dt)
     u1, i1 = _rate_axis(pk[A_PR_P], pk[A_PR_I], pk[A_PR_D], pk[A_PR_FF], pk[A_PR_K], pk[A_PR_ILIM],
-                        lp, sp_q, q, prev_q, i1, dt)
+                        lp, sp_q, q, prev_q, i1, s1, dt)
     u2, i2 = _rate_axis(pk[A_YR_P], pk[A_YR_I], pk[A_YR_D], pk[A_YR_FF], pk[A_YR_K], pk[A_YR_ILIM],
-                        ly, sp_r, r, prev_r, i2, dt)
+                        ly, sp_r, r, prev_r, i2, s2, dt)
     fc = pk[A_YAW_TQ_CUTOFF]
     if fc > 0.0 and dt > 0.0:  # PX4 mc_rate_control: first-order low-pass of the yaw torque
         yf += dt / (dt + 1.0 / (2.0 * math.pi * fc)) * (u2 - yf)
@@ -243,7 +257,7 @@ def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev
 
 
 def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0, i1, i2,
-                         prev_p, prev_q, prev_r, yf, dt):
+                         prev_p, prev_q, prev_r, yf, s0, s1, s2, dt):
     """Attitude P + rate PID in scalar form (``pk`` = :func:`pack_px4_attitude_params`).
 
     Plain floats in and out, so :class:`Px4AttitudeLaw` and the fake vehicle's
@@ -270,7 +284,7 @@ def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0
     rs1 = _clip(rs1, -l1, l1)
     rs2 = _clip(rs2, -l2, l2)
     u0, u1, u2, i0, i1, i2, yf = _px4_rate_pid_kernel(pk, p, q, r, rs0, rs1, rs2, i0, i1, i2,
-                                                      prev_p, prev_q, prev_r, yf, dt)
+                                                      prev_p, prev_q, prev_r, yf, s0, s1, s2, dt)
     s = pk[A_TORQUE_SCALE]
     tau_r, tau_p, tau_y = -s * u0, -s * u1, s * u2
     if pk[A_PAPER_LIMITS] != 0.0:
@@ -333,7 +347,7 @@ class Px4AttitudeLaw:
         i0, i1, i2 = state.integral
         (tau_p, tau_r, tau_y, i0, i1, i2, rs0, rs1, rs2, u0, u1, u2, yf) = _px4_attitude_kernel(
             self.packed, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, float(target.euler_rate[2]),
-            i0, i1, i2, pp, pq, pr, state.yaw_torque, float(dt))
+            i0, i1, i2, pp, pq, pr, state.yaw_torque, *state.saturation, float(dt))
         out = {"rate_sp_p": rs0, "rate_sp_q": rs1, "rate_sp_r": rs2,
                "u_roll": u0, "u_pitch": u1, "u_yaw": u2}
         return (tau_p, tau_r, tau_y), Px4AttitudeState((i0, i1, i2), (p, q, r), yf), out
@@ -345,7 +359,7 @@ class Px4AttitudeLaw:
         i0, i1, i2 = state.integral
         u0, u1, u2, i0, i1, i2, yf = _px4_rate_pid_kernel(self.packed, p, q, r, float(rs[0]), float(rs[1]),
                                                           float(rs[2]), i0, i1, i2, pp, pq, pr,
-                                                          state.yaw_torque, float(dt))
+                                                          state.yaw_torque, *state.saturation, float(dt))
         return [u0, u1, u2], Px4AttitudeState((i0, i1, i2), (p, q, r), yf)
 
 

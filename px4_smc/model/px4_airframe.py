@@ -1,0 +1,219 @@
+"""A PX4 airframe as data: PX4's inner-loop parameters, its control allocation, the simulator's vehicle.
+
+``configs/px4_airframes/NAME.yaml`` (written by ``scripts/px4_airframe_from_ulog.py`` from a PX4
+SITL log, so every PX4 number is the one PX4 flew with) holds
+
+* ``px4``: the PX4 parameters the inner loop acts on, as logged (``MC_*``, ``MPC_THR_HOVER``,
+  ``THR_MDL_FAC``, ``IMU_*GYRO*``, ``CA_*`` rotor geometry, ...);
+* ``vehicle``: the physical model the SITL simulator flies (SIH: its ``SIH_*`` parameters;
+  jMAVSim: its built-in quadrotor), in the plant's terms (Table 5's fields);
+* ``motor``: the rotor time constant (s) and the linear drag SIH applies (``SIH_KDV``, ``SIH_KDW``);
+* ``identified``: quantities measured on the log (the allocation check, the yaw-torque filter,
+  the setpoint-to-response delay), for the record.
+
+:func:`allocation_matrix` is PX4's control allocation for a multirotor
+(``ActuatorEffectivenessRotors`` + ``ControlAllocationPseudoInverse``): the rotor
+effectiveness, its pseudo-inverse, roll and pitch normalised together, yaw and thrust
+each on their own. On both SITL logs it reproduces the logged ``actuator_motors`` from
+``vehicle_torque_setpoint`` and ``vehicle_thrust_setpoint`` to three decimals.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..config import CONFIG_DIR, ConfigError, build, read_yaml
+from ..params import VehicleParams
+
+__all__ = ["AIRFRAME_DIR", "AIRFRAMES", "Px4Airframe", "allocation_matrix", "load_airframe", "airframe_path"]
+
+#: Where the shipped airframe files live.
+AIRFRAME_DIR = CONFIG_DIR / "px4_airframes"
+#: The shipped airframes (``--airframe`` choices).
+AIRFRAMES = ("jmavsim_iris", "sih_quadx")
+
+
+def allocation_matrix(px4: Mapping[str, float]) -> np.ndarray:
+    """PX4's normalised multirotor allocation from the ``CA_ROTOR*`` parameters.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 4)
+        Row i: motor i's command per unit of (roll torque, pitch torque, yaw torque,
+        collective thrust), PX4's normalised units; motors = A @ (u_r, u_p, u_y, T).
+    """
+    n = int(px4["CA_ROTOR_COUNT"])
+    if n < 1:
+        raise ValueError("CA_ROTOR_COUNT: expected at least 1 rotor")
+    B = np.zeros((6, n))
+    for i in range(n):
+        pos = np.array([float(px4[f"CA_ROTOR{i}_P{c}"]) for c in "XYZ"])
+        axis = np.array([float(px4[f"CA_ROTOR{i}_A{c}"]) for c in "XYZ"])
+        norm = np.linalg.norm(axis)
+        if not norm > 0:
+            raise ValueError(f"CA_ROTOR{i}_AX..AZ: expected a non-zero rotor axis")
+        axis = axis / norm
+        ct, km = float(px4[f"CA_ROTOR{i}_CT"]), float(px4[f"CA_ROTOR{i}_KM"])
+        B[0:3, i] = ct * np.cross(pos, axis) - ct * km * axis  # moment
+        B[3:6, i] = ct * axis  # thrust
+    mix = np.linalg.pinv(B)
+    # ControlAllocationPseudoInverse: one scale for roll and pitch, yaw and thrust their own
+    s_rp = math.sqrt(max(float(mix[:, 0] @ mix[:, 0]), float(mix[:, 1] @ mix[:, 1])) / (n / 2.0))
+    s_y = float(mix[:, 2].max())
+    s_t = float(np.mean([np.linalg.norm(mix[i, 3:6]) for i in range(n)]))
+    for j, sc in ((0, s_rp), (1, s_rp), (2, s_y), (3, s_t), (4, s_t), (5, s_t)):
+        if sc > 1e-9:
+            mix[:, j] /= sc
+    mix[np.abs(mix) < 1e-3] = 0.0
+    # collective thrust T >= 0 is thrust_body z = -T
+    return np.column_stack([mix[:, 0], mix[:, 1], mix[:, 2], -mix[:, 5]])
+
+
+@dataclass(frozen=True)
+class Px4Airframe:
+    """One PX4 SITL airframe (see the module docstring).
+
+    Attributes
+    ----------
+    name, description : str
+    px4 : Mapping[str, float]
+        PX4 parameters as logged.
+    vehicle : VehicleParams
+        The simulator's vehicle in the plant's terms (eq. 1, 3).
+    motor_time_constant : float
+        First-order rotor lag (s); 0 = none.
+    linear_drag, linear_rot_drag : float
+        Linear drag, N/(m/s) and N m/(rad/s) (SIH's model); 0 for jMAVSim (its drag is quadratic:
+        ``vehicle.K1``).
+    identified : Mapping
+        Measured on the log (for the record; the simulation does not read it).
+    source : Mapping
+        Where the numbers came from (log, PX4 version, airframe id).
+    """
+
+    name: str
+    description: str
+    px4: Mapping[str, float]
+    vehicle: VehicleParams
+    motor_time_constant: float = 0.0
+    linear_drag: float = 0.0
+    linear_rot_drag: float = 0.0
+    identified: Mapping[str, Any] = field(default_factory=dict)
+    source: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def allocation(self) -> np.ndarray:
+        """:func:`allocation_matrix` of ``px4`` (computed once)."""
+        a = self.__dict__.get("_allocation")
+        if a is None:
+            a = allocation_matrix(self.px4)
+            object.__setattr__(self, "_allocation", a)
+        return a
+
+    def attitude_params(self):
+        """PX4's attitude and rate-controller parameters of this airframe (``paper_limits`` off)."""
+        from ..control.px4_attitude import Px4AttitudeParams
+
+        names = {f.name for f in fields(Px4AttitudeParams)}
+        vals = {k: float(v) for k, v in self.px4.items() if k in names}
+        return replace(Px4AttitudeParams(), **vals, paper_limits=0.0)
+
+    def motors(self, u_roll: float, u_pitch: float, u_yaw: float, thrust: float) -> np.ndarray:
+        """PX4's allocation of normalised torques and collective thrust -> motor commands in [0, 1].
+
+        Saturation is a clip per motor (PX4's sequential desaturation, CA_METHOD 2, which gives
+        up yaw first, is not modelled: on a symmetric quad at hover thrust, a yaw demand beyond
+        the motors' range gives the same motors either way).
+        """
+        return self.allocate(u_roll, u_pitch, u_yaw, thrust)[0]
+
+    def allocate(self, u_roll: float, u_pitch: float, u_yaw: float,
+                 thrust: float) -> tuple[np.ndarray, tuple[float, float, float]]:
+        """:meth:`motors` and the saturation per torque axis (+1 / -1: torque not achieved upwards /
+        downwards), what PX4's control_allocator_status reports to the rate controller."""
+        req = np.array([u_roll, u_pitch, u_yaw, thrust])
+        A = self.allocation
+        m = A @ req
+        clipped = np.clip(m, 0.0, 1.0)
+        sat = (0.0, 0.0, 0.0)
+        if np.any(clipped != m):
+            pinv = self.__dict__.get("_alloc_pinv")
+            if pinv is None:
+                pinv = np.linalg.pinv(A)
+                object.__setattr__(self, "_alloc_pinv", pinv)
+            un = req[:3] - (pinv @ clipped)[:3]
+            sat = tuple(1.0 if x > 1e-6 else (-1.0 if x < -1e-6 else 0.0) for x in un)
+        return self._thrust_model(clipped), sat
+
+    def _thrust_model(self, m: np.ndarray) -> np.ndarray:
+        fac = float(self.px4.get("THR_MDL_FAC", 0.0))
+        if fac > 0.0:  # PX4's thrust model: command = f^-1(thrust), f(x) = (1 - fac) x + fac x^2
+            m = np.clip(m, 0.0, 1.0)
+            m = (-(1.0 - fac) + np.sqrt((1.0 - fac) ** 2 + 4.0 * fac * m)) / (2.0 * fac)
+        return np.clip(m, 0.0, 1.0)
+
+    def motor_alpha(self, dt: float) -> float:
+        """The exact first-order lag step over ``dt`` (s): ``m += alpha (cmd - m)``."""
+        tau = self.motor_time_constant
+        return 1.0 if tau <= 0.0 else 1.0 - math.exp(-dt / tau)
+
+    def drag(self, state: np.ndarray, wind) -> tuple[np.ndarray, np.ndarray]:
+        """Linear drag as (acceleration NED m/s^2, angular acceleration body rad/s^2)."""
+        v = self.vehicle
+        acc = -self.linear_drag / v.mass * (np.asarray(state[3:6], dtype=float) - np.asarray(wind, dtype=float))
+        w = np.asarray(state[9:12], dtype=float)
+        ang = -self.linear_rot_drag * w / np.array([v.Jx, v.Jy, v.Jz])
+        return acc, ang
+
+
+def airframe_path(name: str | Path) -> Path:
+    """A shipped airframe's file (``jmavsim_iris``) or a path as given."""
+    p = Path(name)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        return p
+    return AIRFRAME_DIR / f"{name}.yaml"
+
+
+def load_airframe(name: str | Path) -> Px4Airframe:
+    """Read an airframe file; any problem is a one-line :class:`~px4_smc.config.ConfigError`."""
+    path = airframe_path(name)
+    file = str(path)
+    if not path.exists():
+        raise ConfigError(file, "", f"an airframe file (shipped: {', '.join(AIRFRAMES)})", str(name))
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(file, "", "a mapping")
+    for key in ("name", "px4", "vehicle"):
+        if key not in data:
+            raise ConfigError(file, key, "this key")
+    px4 = data["px4"]
+    if not isinstance(px4, dict) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                            and math.isfinite(v) for v in px4.values()):
+        raise ConfigError(file, "px4", "a mapping of PX4 parameter names to finite numbers")
+    vehicle = build(VehicleParams, data["vehicle"], file, "vehicle")
+    motor = data.get("motor", {}) or {}
+    if not isinstance(motor, dict):
+        raise ConfigError(file, "motor", "a mapping")
+    vals = {}
+    for key, lo in (("time_constant", 0.0), ("linear_drag", 0.0), ("linear_rot_drag", 0.0)):
+        v = motor.get(key, 0.0)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= lo):
+            raise ConfigError(file, f"motor.{key}", "a finite number >= 0", v)
+        vals[key] = float(v)
+    af = Px4Airframe(name=str(data["name"]), description=str(data.get("description", "")),
+                     px4={str(k): float(v) for k, v in px4.items()}, vehicle=vehicle,
+                     motor_time_constant=vals["time_constant"], linear_drag=vals["linear_drag"],
+                     linear_rot_drag=vals["linear_rot_drag"], identified=data.get("identified") or {},
+                     source=data.get("source") or {})
+    try:
+        af.allocation
+    except KeyError as exc:
+        raise ConfigError(file, f"px4.{exc.args[0]}", "this PX4 parameter (rotor geometry)") from None
+    except ValueError as exc:
+        raise ConfigError(file, "px4", str(exc)) from None
+    return af

@@ -1,0 +1,116 @@
+"""The fake vehicle as a PX4 predictor: PX4's logged attitude setpoints replayed through the fake.
+
+The inner-loop identification flights of PX4 SITL (``../shared/px4-sitl-flights/sysid_*_px4.ulg.xz``,
+jMAVSim iris and SIH quadx, PX4 main f2471861) are decompressed into ``tmp_path``; their
+``vehicle_attitude_setpoint`` (q_d, thrust_body) is flown open loop by ``VehicleCore(airframe=...)``
+and both PX4's ``vehicle_attitude`` and the fake's attitude are measured the same way
+(:func:`sitl.calibration.step_responses`: 10-90 % rise, overshoot, 5 % settling from the step)
+for the roll +10, pitch +10, roll +20 and yaw +90 steps.
+
+Agreement: rise and settling within 15 % of PX4's; overshoot within 15 % of PX4's or
+1.5 percentage points, whichever is larger (jMAVSim's roll and pitch overshoot by under 1 %).
+Skipped when the logs are not there (a checkout without ../shared).
+"""
+
+from __future__ import annotations
+
+import lzma
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from px4_smc.model.px4_airframe import AIRFRAME_DIR, AIRFRAMES, allocation_matrix, load_airframe
+
+FLIGHTS = Path(__file__).resolve().parents[2].parent / "shared" / "px4-sitl-flights"
+LOGS = {"jmavsim_iris": "sysid_jmavsim_px4.ulg.xz", "sih_quadx": "sysid_sih_px4.ulg.xz"}
+REL_TOL = 0.15
+OVERSHOOT_FLOOR_PP = 1.5
+
+
+def _log(name: str, tmp_path: Path) -> Path:
+    src = FLIGHTS / LOGS[name]
+    if not src.exists():
+        pytest.skip(f"{src} not present")
+    out = tmp_path / src.name[:-3]
+    with lzma.open(src) as f, open(out, "wb") as g:
+        shutil.copyfileobj(f, g)
+    return out
+
+
+@pytest.mark.parametrize("name", AIRFRAMES)
+def test_fake_vehicle_predicts_px4_step_responses(name, tmp_path):
+    from sitl.calibration import read_sysid_log, replay, step_responses
+
+    flight = read_sysid_log(_log(name, tmp_path))
+    px4 = step_responses(flight, flight.t_att, flight.euler_att)
+    assert set(px4) == {"roll +10", "pitch +10", "roll +20", "yaw +90"}
+    t0 = flight.steps[0][1] - 1.0
+    t1 = max(s[1] for s in flight.steps if s[0] == 2) + 3.0
+    t, e = replay(name, flight, t0, t1)
+    fake = step_responses(flight, t, e)
+    bad = []
+    for label, (rise, os_, settle) in px4.items():
+        f_rise, f_os, f_settle = fake[label]
+        assert all(math.isfinite(x) for x in (rise, settle, f_rise, f_settle)), (label, px4[label], fake[label])
+        if abs(f_rise - rise) > REL_TOL * rise:
+            bad.append(f"{label} rise {f_rise:.3f} s vs PX4 {rise:.3f} s")
+        if abs(f_os - os_) > max(REL_TOL * os_, OVERSHOOT_FLOOR_PP):
+            bad.append(f"{label} overshoot {f_os:.1f} % vs PX4 {os_:.1f} %")
+        if abs(f_settle - settle) > REL_TOL * settle:
+            bad.append(f"{label} settling {f_settle:.2f} s vs PX4 {settle:.2f} s")
+    assert not bad, f"{name}: " + "; ".join(bad)
+
+
+@pytest.mark.parametrize("name", AIRFRAMES)
+def test_allocation_reproduces_logged_motors(name, tmp_path):
+    """PX4's allocation computed from the airframe file's CA_* parameters gives PX4's actuator_motors."""
+    from pyulog import ULog
+
+    u = ULog(str(_log(name, tmp_path)), ["actuator_motors", "vehicle_torque_setpoint", "vehicle_thrust_setpoint"])
+    d = {ds.name: ds.data for ds in u.data_list}
+    am, tq, th = d["actuator_motors"], d["vehicle_torque_setpoint"], d["vehicle_thrust_setpoint"]
+    j = np.searchsorted(tq["timestamp_sample"], am["timestamp_sample"])
+    k = np.searchsorted(th["timestamp_sample"], am["timestamp_sample"])
+    ok = (j < len(tq["timestamp"])) & (k < len(th["timestamp"]))
+    j, k = j[ok], k[ok]
+    same = (tq["timestamp_sample"][j] == am["timestamp_sample"][ok]) & (th["timestamp_sample"][k] == am["timestamp_sample"][ok])
+    X = np.stack([tq["xyz[0]"][j], tq["xyz[1]"][j], tq["xyz[2]"][j], -th["xyz[2]"][k]], 1)[same]
+    Y = np.stack([am[f"control[{i}]"][ok] for i in range(4)], 1)[same]
+    inside = (Y.min(1) > 0.02) & (Y.max(1) < 0.98)
+    assert inside.sum() > 100
+    af = load_airframe(name)
+    np.testing.assert_allclose(X[inside] @ allocation_matrix(af.px4).T, Y[inside], atol=2e-3)
+
+
+def test_airframe_compiled_and_reference_paths_agree():
+    """The airframe's allocation, lag and saturation feedback ride on both physics paths alike."""
+    from px4_smc.frames import euler_to_quat
+    from sitl.calibration import LoggedFlight, replay
+
+    q = np.array([euler_to_quat(0.0, 0.0, 0.0), euler_to_quat(math.radians(20), 0.0, math.radians(90))])
+    fl = LoggedFlight(t_sp=np.array([0.0, 0.5]), q_sp=q, thrust=np.array([0.49, 0.49]),
+                      t_att=np.array([0.0, 1.0]), euler_att=np.zeros((3, 2)), steps=[])
+    ta, ea = replay("sih_quadx", fl, 0.0, 1.5, lead=0.2, physics="compiled")
+    tb, eb = replay("sih_quadx", fl, 0.0, 1.5, lead=0.2, physics="reference")
+    np.testing.assert_allclose(ta, tb)
+    np.testing.assert_allclose(ea, eb, atol=1e-6)
+    assert ea[0].max() > 15.0 and ea[2].max() > 40.0  # it did fly the steps
+
+
+def test_bad_airframe_is_one_line(tmp_path):
+    from px4_smc.config import ConfigError
+
+    with pytest.raises(ConfigError, match="expected an airframe file"):
+        load_airframe("no_such_airframe")
+    bad = tmp_path / "bad.yaml"
+    src = (AIRFRAME_DIR / "sih_quadx.yaml").read_text()
+    bad.write_text(src.replace("  CA_ROTOR2_PX: 1.0\n", ""))
+    with pytest.raises(ConfigError, match=r"px4\.CA_ROTOR2_PX") as exc:
+        load_airframe(bad)
+    assert "\n" not in str(exc.value)
+    bad.write_text(src.replace("time_constant: 0.05", "time_constant: -1"))
+    with pytest.raises(ConfigError, match=r"motor\.time_constant"):
+        load_airframe(bad)
