@@ -40,6 +40,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="1 (real time, default), N (N times faster) or lockstep")
     p.add_argument("--inner", choices=("px4", "smc"), default="px4",
                    help="onboard attitude loop: PX4 attitude P + rate PID (default) or the paper's SMC + DOBs")
+    p.add_argument("--airframe", metavar="NAME|FILE",
+                   help="fly a PX4 SITL airframe instead of the paper's plant: jmavsim_iris | sih_quadx "
+                        "(configs/px4_airframes/) or an airframe YAML: its vehicle, PX4's logged inner-loop "
+                        "parameters and control allocation, rotor lag (with --inner px4)")
     p.add_argument("--scenario", help="scenario name or YAML path: its wind and disturbances")
     p.add_argument("--gains", default="paper", help="SMC gains for --inner smc: paper | tuned | FILE")
     p.add_argument("--seed", type=number(int, ge=0), help="noise seed (default simulation.seed)")
@@ -95,7 +99,7 @@ def _run(args: argparse.Namespace) -> int:
         vehicle = FakeVehicle(cfg, urls=urls, speed=args.speed, inner=args.inner, scenario=scenario,
                               seed=args.seed, log_dir=args.log, lockstep_period=args.lockstep_period,
                               smc_gains=gains, signing=signing, control_from=control_from,
-                              physics=args.physics)
+                              physics=args.physics, airframe=args.airframe)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     return asyncio.run(_serve(vehicle, args.duration))
