@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 __all__ = [
+    "tilt_at_yaw",
     "wrap_pi",
     "rotation_matrix",
     "euler_to_quat",
@@ -136,3 +137,23 @@ def quat_to_rotation(q: np.ndarray) -> np.ndarray:
             [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+def tilt_at_yaw(phi: float, theta: float, psi_from: float, psi_to: float) -> tuple[float, float]:
+    """Roll and pitch that point the body z axis where ``(phi, theta, psi_from)`` points it, at yaw ``psi_to``.
+
+    Eq. (13) gives the tilt for the vehicle's present yaw; an attitude setpoint carries the desired
+    yaw. PX4's attitude controller aligns the thrust axis of the quaternion it is sent first and
+    turns the yaw after (``AttitudeControl``, reduced attitude), so the quaternion must carry the
+    thrust direction eq. (13) asked for: during a yaw step R(phi, theta, psi_d) would otherwise
+    point it (psi_d - psi) away and push x and y. ZYX Euler, rad; the tilt's size is unchanged.
+    """
+    if psi_from == psi_to:
+        return phi, theta
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    # body z axis (third column of R) in NED, then seen from a frame yawed by psi_to
+    d = psi_from - psi_to
+    cd, sd = math.cos(d), math.sin(d)
+    bx, by, bz = cf * st, -sf, cf * ct  # at yaw 0
+    bx, by = cd * bx - sd * by, sd * bx + cd * by
+    return math.asin(max(-1.0, min(1.0, -by))), math.atan2(bx, bz)

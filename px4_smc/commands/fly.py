@@ -69,6 +69,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="auto: predict the state over the link's round trip (TIMESYNC) before the law runs. "
                         "Default: auto on a real-time link (--connect or --realtime), where the tuned SMC "
                         "loses its margin at 10-20 ms of one-way delay; off in lockstep, which has none")
+    p.add_argument("--yaw", choices=("controller", "px4"), default="controller",
+                   help="controller (default): the SMC's yaw law shapes the yaw setpoint on a model of the "
+                        "vehicle's yaw axis and sends its rate as PX4's yaw-rate feed-forward; px4: the "
+                        "scenario's yaw straight to PX4's yaw loop (the PIDs always)")
+    p.add_argument("--yaw-feedforward", action="store_true",
+                   help="with --yaw controller, also send the yaw reference's rate as body_yaw_rate (PX4's "
+                        "yaw-rate feed-forward; off by default: PX4's yaw-rate loop lags it and overshoots)")
+    p.add_argument("--origin", choices=("takeoff", "local"), default="takeoff",
+                   help="takeoff (default): the scenario relative to where the vehicle rests before take-off; "
+                        "local: in the vehicle's local frame as it is")
     p.add_argument("--tilt-max", type=number(gt=0, le=80), default=50.0, help="supervisor tilt limit (deg, default 50)")
     p.add_argument("--geofence", type=number(), nargs=6, metavar=("NMIN", "EMIN", "DMIN", "NMAX", "EMAX", "DMAX"),
                    default=(-50.0, -50.0, -60.0, 50.0, 50.0, 1.0), help="NED box (m)")
@@ -177,7 +187,8 @@ def _cmd(args: argparse.Namespace) -> int:
     node = NodeConfig(url=args.connect or "", target=_target(args.target), telemetry_rate_hz=args.rate,
                       position_source="odometry" if args.odometry else "local_position",
                       log_path=log_path, land=not args.no_land, signing=signing,
-                      delay_compensation=delay_compensation_for(args))
+                      delay_compensation=delay_compensation_for(args), yaw_law=args.yaw, origin=args.origin,
+                      yaw_feedforward=args.yaw_feedforward)
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
                         allow_unstable=args.allow_unstable_gains)

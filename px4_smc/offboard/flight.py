@@ -20,7 +20,7 @@ from ..params import Config
 from ..scenarios import Scenario
 from ..scoring import score_flight
 from ..gains import controllers
-from .laws import build_position_law
+from .laws import build_position_law, build_yaw_reference
 from .node import UNUSED_STREAMS, FlightResult, NodeConfig, OffboardNode
 from .profile import VehicleProfile, smc_gains_for
 from .supervisor import SafetyLimits
@@ -132,8 +132,9 @@ async def run_flight(req: FlightRequest, cfg: Config) -> tuple[FlightResult, dic
         if req.lockstep and not node_cfg.stop_streams:
             # nothing reads them: they would only cost the vehicle and the node time per frame
             node_cfg = replace(node_cfg, stop_streams=UNUSED_STREAMS)
+    yaw_ref = build_yaw_reference(req.controller, req.gains, cfg, req.profile) if law is not None else None
     node = OffboardNode(node_cfg, req.scenario, req.profile, req.limits, law, gravity=cfg.home.gravity,
-                        mode=mode, controller_name=req.controller)
+                        mode=mode, controller_name=req.controller, yaw_reference=yaw_ref)
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     try:

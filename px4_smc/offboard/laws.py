@@ -15,12 +15,13 @@ from typing import Any
 
 from ..control.base import Setpoint, require_finite
 from ..estimate import StateEstimate
+from ..frames import tilt_at_yaw
 from ..gains import controllers
 from ..params import Config, VehicleParams
 from .profile import VehicleProfile, force_to_thrust, smc_gains_for, tau_to_force
 from .supervisor import FLAG_ON_GROUND, SafeAttitude, SafetyLimits, supervise_attitude
 
-__all__ = ["StepResult", "build_position_law", "control_step",
+__all__ = ["StepResult", "build_position_law", "build_yaw_reference", "control_step",
            "OuterAtRate", "OuterAtRateState", "DelayedOuter", "DelayedOuterState"]
 
 
@@ -81,6 +82,21 @@ def build_position_law(controller: str, loaded_gains, cfg: Config, profile: Vehi
         loaded_gains = replace(loaded_gains, gains=smc_gains_for(loaded_gains.gains, profile.vehicle))
     cascade = make_controller(loaded_gains, vcfg, allow_unstable=allow_unstable)
     return cascade.outer
+
+
+def build_yaw_reference(controller: str, loaded_gains, cfg: Config, profile: VehicleProfile):
+    """The SMC's yaw law on a model of the profile's yaw axis (None for laws without one).
+
+    See :mod:`px4_smc.control.yaw_reference`: the gain file's attitude gains (a4, k7, k8 re-derived
+    for the profile's vehicle, as :func:`build_position_law` does for the outer law).
+    """
+    if controller != "smc":
+        return None
+    from ..control.smc import SmcAttitudeLaw
+    from ..control.yaw_reference import YawReference
+
+    gains = smc_gains_for(loaded_gains.gains, profile.vehicle)
+    return YawReference(SmcAttitudeLaw(gains, profile.vehicle), profile.vehicle, cfg.home.gravity)
 
 
 _isfinite = math.isfinite
@@ -151,6 +167,9 @@ def control_step(law, state, est: StateEstimate, sp: Setpoint, dt: float, *, veh
     phi, theta, psi = target.euler
     if on_ground:
         phi = theta = 0.0
+    elif math.isfinite(psi) and math.isfinite(psi_now):
+        # eq. (13)'s tilt is for the present yaw; the setpoint carries the desired one
+        phi, theta = tilt_at_yaw(phi, theta, psi_now, psi)
     att = supervise_attitude(phi, theta, psi, u, limits, fallback_yaw=psi_now,
                              fallback_thrust=hover_u if math.isfinite(hover_u) else 0.0)
     if on_ground:

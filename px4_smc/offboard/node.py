@@ -73,6 +73,7 @@ UNUSED_STREAMS = ("GLOBAL_POSITION_INT", "ODOMETRY", "ALTITUDE", "ATTITUDE_TARGE
 PREFLIGHT, STARTING, FLYING, LANDING, FAILSAFE, DONE = "preflight", "starting", "flying", "landing", "failsafe", "done"
 
 ORIGINS = ("takeoff", "local")
+YAW_LAWS = ("controller", "px4")
 #: Pre-flight estimates averaged for the take-off point (0.5 s at 100 Hz).
 REST_SAMPLES = 50
 #: STATUSTEXTs kept to explain a stop in PX4's own words, and how far back (wall s) they count.
@@ -160,6 +161,16 @@ class NodeConfig:
         ``on_ground``) lasts until the estimate has risen this far above the take-off point (m).
         PX4's land detector is no guide: it reports take-off as soon as the thrust nears hover,
         on the ground. 0 disables the ground phase.
+    yaw_law : {"controller", "px4"}
+        ``controller`` (default): when the node is given a yaw reference (the SMC's yaw law on a
+        model of the vehicle's yaw axis, :class:`~px4_smc.control.yaw_reference.YawReference`),
+        the attitude setpoint carries that model's yaw and, as ``body_yaw_rate``, its yaw rate
+        (PX4's ``yaw_sp_move_rate`` feed-forward); ``px4``: the scenario's yaw as it is, to PX4's
+        own yaw loop. Laws without a yaw reference (the PIDs) always do the latter.
+    yaw_feedforward : bool
+        Also send the yaw reference's rate as ``body_yaw_rate`` (PX4's yaw-rate feed-forward).
+        Off by default: measured on the fake vehicle calibrated to SIH, PX4's yaw-rate loop (its
+        yaw torque low-pass) lags the feed-forward and overshoots 14 %, the shaped yaw alone 6 %.
     """
 
     url: str = "udpin://127.0.0.1:14540"
@@ -183,6 +194,8 @@ class NodeConfig:
     timesync_rate_hz: float = 10.0
     origin: str = "takeoff"
     liftoff_height_m: float = 0.3
+    yaw_law: str = "controller"
+    yaw_feedforward: bool = False
 
     def __post_init__(self):
         if self.delay_compensation not in DELAY_COMPENSATION_MODES:
@@ -190,6 +203,8 @@ class NodeConfig:
                              f"got {self.delay_compensation!r}")
         if self.origin not in ORIGINS:
             raise ValueError(f"origin: expected one of {', '.join(ORIGINS)}, got {self.origin!r}")
+        if self.yaw_law not in YAW_LAWS:
+            raise ValueError(f"yaw_law: expected one of {', '.join(YAW_LAWS)}, got {self.yaw_law!r}")
         if not (math.isfinite(self.liftoff_height_m) and self.liftoff_height_m >= 0.0):
             raise ValueError(f"liftoff_height_m: expected a height >= 0, got {self.liftoff_height_m!r}")
 
@@ -281,10 +296,13 @@ class OffboardNode:
         SET_POSITION_TARGET_LOCAL_NED of the scenario (PX4's own position control).
     controller_name : str
         For logs and results.
+    yaw_reference : YawReference or None
+        The controller's yaw law on a model of the yaw axis (see ``NodeConfig.yaw_law``).
     """
 
     def __init__(self, config: NodeConfig, scenario: Scenario, profile: VehicleProfile, limits: SafetyLimits,
-                 law: Any = None, *, gravity: float = 9.81, mode: str = "attitude", controller_name: str = "smc"):
+                 law: Any = None, *, gravity: float = 9.81, mode: str = "attitude", controller_name: str = "smc",
+                 yaw_reference: Any = None):
         if mode not in ("attitude", "position"):
             raise ValueError("mode: expected attitude or position")
         if mode == "attitude" and law is None:
@@ -338,6 +356,8 @@ class OffboardNode:
         self._px4_texts: deque = deque(maxlen=PX4_TEXTS_KEPT)  # (wall, severity, text)
         self._stop_at: float | None = None
         self._hb_status = mavlink.MAV_STATE_UNINIT
+        self._yaw_ref = yaw_reference if (config.yaw_law == "controller" and mode == "attitude") else None
+        self._yaw_state = None
 
     # ------------------------------------------------------------------ public
     async def run(self) -> FlightResult:
@@ -572,11 +592,16 @@ class OffboardNode:
             self._send_att(0, att.q, att.thrust)
             await asyncio.sleep(0.05)
 
-    def _send_att(self, stamp_ms: int, q, thrust: float) -> None:
+    def _send_att(self, stamp_ms: int, q, thrust: float, yaw_rate: float | None = None) -> None:
+        """SET_ATTITUDE_TARGET; with ``yaw_rate`` (rad/s) as PX4's yaw-rate feed-forward (body_yaw_rate)."""
         conn = self._conn
+        if yaw_rate is None or not math.isfinite(yaw_rate):
+            mask, yaw_rate = px4.ATTITUDE_TYPE_MASK, 0.0
+        else:
+            mask = px4.ATTITUDE_TYPE_MASK_YAW_RATE
         conn.send(conn.mav.set_attitude_target_encode(stamp_ms & 0xFFFFFFFF, self._target[0], self._target[1],
-                                                      px4.ATTITUDE_TYPE_MASK, q, 0.0, 0.0, 0.0, thrust))
-        self._last_sp = ("att", q, thrust)
+                                                      mask, q, 0.0, 0.0, yaw_rate, thrust))
+        self._last_sp = ("att", q, thrust, yaw_rate if mask == px4.ATTITUDE_TYPE_MASK_YAW_RATE else None)
         if stamp_ms > self._last_stamp_ms:
             self._last_stamp_ms = stamp_ms
 
@@ -598,7 +623,7 @@ class OffboardNode:
             return
         sp = self._last_sp
         if sp[0] == "att":
-            self._send_att(mark, sp[1], sp[2])
+            self._send_att(mark, sp[1], sp[2], sp[3])
         else:
             self._send_pos(mark, sp[1], sp[2], sp[3])
 
@@ -890,6 +915,16 @@ class OffboardNode:
 
     def _step_attitude(self, est: StateEstimate, sp: Setpoint, t: float, ts: float, dt: float, t_arr: int) -> None:
         measured = est
+        scenario_sp = sp
+        yaw_rate_ff = None
+        yr = self._yaw_ref
+        if yr is not None:
+            if self._yaw_state is None:
+                self._yaw_state = yr.initial_state(float(est.euler[2]))
+            psi_m, r_m, self._yaw_state = yr.step(self._yaw_state, sp.yaw, sp.yaw_rate, sp.yaw_accel, dt)
+            sp = Setpoint(position=sp.position, velocity=sp.velocity, acceleration=sp.acceleration, yaw=psi_m,
+                          yaw_rate=r_m, yaw_accel=0.0)
+            yaw_rate_ff = r_m if self.config.yaw_feedforward else None
         dc = self._delay
         if dc is not None:
             pos, vel, h = dc.predict(t, t_arr, time.perf_counter_ns(), est.position, est.velocity)
@@ -906,13 +941,13 @@ class OffboardNode:
                            full_thrust=self._full_thrust, limits=self.limits, on_ground=not self._airborne)
         self._law_state = res.state
         att = res.attitude
-        self._send_att(int(t * 1000), att.q, att.thrust)
+        self._send_att(int(t * 1000), att.q, att.thrust, yaw_rate_ff)
         if dc is not None:
             dc.on_command(time.perf_counter_ns(), att.q, att.thrust)
         lat = time.perf_counter_ns() - t_arr
         if att.flags & ~FLAG_ON_GROUND:
             self.stats["supervisor_flags"] += 1
-        self._record(measured, sp, ts, (*att.euler, att.thrust, res.tau_thrust), res.outputs, lat, t, t_arr)
+        self._record(measured, scenario_sp, ts, (*att.euler, att.thrust, res.tau_thrust), res.outputs, lat, t, t_arr)
         if self._log is not None:
             tu = int(t * 1e6)
             self._topics["att"].write(tu, (*att.q, att.thrust, *att.euler, res.tau_thrust, res.thrust_raw, att.flags))

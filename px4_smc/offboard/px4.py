@@ -21,7 +21,7 @@ __all__ = [
     "SUB_AUTO_TAKEOFF", "SUB_AUTO_LOITER", "SUB_AUTO_MISSION", "SUB_AUTO_RTL", "SUB_AUTO_LAND",
     "MODE_OFFBOARD", "MODE_HOLD", "MODE_LAND",
     "custom_mode", "split_custom_mode", "mode_name", "nav_state", "is_armed",
-    "ATTITUDE_TYPE_MASK", "POSITION_TYPE_MASK", "param_id", "param_value",
+    "ATTITUDE_TYPE_MASK", "ATTITUDE_TYPE_MASK_YAW_RATE", "POSITION_TYPE_MASK", "param_id", "param_value",
 ]
 
 MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD = 1, 2, 3, 4, 5, 6
@@ -49,6 +49,10 @@ NAV_STATE_UNKNOWN = 31
 ATTITUDE_TYPE_MASK = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
                       | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
                       | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE)
+#: The same with the body yaw rate taken: PX4 reads it as ``yaw_sp_move_rate``, a yaw-rate
+#: feed-forward added to its attitude loop's rate setpoint (roll and pitch rates still ignored,
+#: so PX4 stays in attitude mode).
+ATTITUDE_TYPE_MASK_YAW_RATE = ATTITUDE_TYPE_MASK & ~mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
 
 #: Use x, y, z, vx, vy, vz and yaw; ignore acceleration and yaw rate.
 POSITION_TYPE_MASK = (mavlink.POSITION_TARGET_TYPEMASK_AX_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_AY_IGNORE
