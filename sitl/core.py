@@ -216,11 +216,13 @@ class VehicleCore:
         vehicle replaces ``cfg.vehicle``, PX4's logged parameters drive the ``px4`` inner loop
         (unclipped normalised torques), PX4's allocation for its rotor geometry, its rotor lag
         and linear drag. Default: the paper's plant and mixer.
+    local_offset : sequence of 3 float
+        The local frame's position of the vehicle at rest (NED, m), added to the reported position.
     """
 
     def __init__(self, cfg=None, *, inner: str = "px4", scenario=None, seed: int | None = None,
                  smc_gains=None, log_dir=None, links: dict[str, dict[str, float]] | None = None,
-                 log_rate: float = 50.0, physics: str = "compiled", airframe=None):
+                 log_rate: float = 50.0, physics: str = "compiled", airframe=None, local_offset=(0.0, 0.0, 0.0)):
         if physics not in ("compiled", "reference"):
             raise ValueError(f"physics: expected compiled or reference, got {physics!r}")
         cfg = cfg if cfg is not None else load_config()
@@ -253,6 +255,12 @@ class VehicleCore:
         self.home = cfg.home
         self.state = initial_state((cfg.home.init_north, cfg.home.init_east, cfg.home.init_down))
         self.origin = self.state[0:3].copy()
+        #: Where the estimator's local frame puts the vehicle at rest (NED, m): PX4's EKF2 does not start
+        #: its local frame at the vehicle (SIH at rest reads z = -0.35 m); LOCAL_POSITION_NED and ODOMETRY
+        #: carry it.
+        self.local_offset = np.array([float(v) for v in local_offset])
+        if self.local_offset.shape != (3,) or not np.all(np.isfinite(self.local_offset)):
+            raise ValueError(f"local_offset: expected 3 finite numbers (m), got {local_offset!r}")
         self.motors = np.zeros(4)
         self.tau = np.array([1.0, 0.0, 0.0, 0.0])
         self.hover = hover_tau_thrust(self.vehicle, self.g) - 1.0

@@ -49,7 +49,7 @@ def attitude_quaternion(c, t_us):
 
 
 def local_position_ned(c, t_us):
-    p, v = c.est.position - c.origin, c.est.velocity
+    p, v = c.est.position - c.origin + c.local_offset, c.est.velocity
     return c.mav.local_position_ned_encode(t_us // 1000, p[0], p[1], p[2], v[0], v[1], v[2])
 
 
@@ -66,7 +66,7 @@ def global_position_int(c, t_us):
 
 def odometry(c, t_us):
     est = c.est
-    p = est.position - c.origin
+    p = est.position - c.origin + c.local_offset
     q = _q(est)
     w, x, y, z = q
     v = est.velocity

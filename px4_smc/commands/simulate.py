@@ -59,8 +59,17 @@ def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg, outer_dela
     outer, law = ctl.outer, ctl.inner
     if inner == "px4":
         from ..control.px4_attitude import Px4AttitudeLaw
+        from ..offboard.laws import Px4Setpoint
 
         law = Px4AttitudeLaw()
+        # the setpoints the node sends PX4: eq. (13)'s tilt at the setpoint's yaw, the SMC's yaw law shaping
+        # the yaw (its own attitude gains on the vehicle's yaw axis)
+        yaw_ref = None
+        if getattr(ctl, "name", "") == "smc" and hasattr(ctl.inner, "gains"):
+            from ..control.yaw_reference import YawReference
+
+            yaw_ref = YawReference(ctl.inner, cfg.vehicle, cfg.home.gravity)
+        outer = Px4Setpoint(outer, yaw_ref)
     elif inner == "smc" and getattr(ctl, "name", "") != "smc":
         from ..control.smc import SmcAttitudeLaw
 

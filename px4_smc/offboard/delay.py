@@ -44,6 +44,10 @@ from ..frames import quat_to_rotation
 __all__ = ["DELAY_COMPENSATION_MODES", "ClockModel", "DelayCompensator"]
 
 DELAY_COMPENSATION_MODES = ("off", "auto")
+#: MAVLink's ``time_boot_ms`` is a uint32 of milliseconds: it wraps every 2^32 ms (49.7 days). PX4's
+#: lockstep SITL with jMAVSim counts from the Unix epoch, so its telemetry stamps are the TIMESYNC
+#: clock modulo this (s).
+TIME_BOOT_WRAP_S = 2**32 * 1e-3
 
 
 class ClockModel:
@@ -240,6 +244,7 @@ class DelayCompensator:
         self._pending: dict[int, None] = {}
         self._excess = 0
         self._trusted = False
+        self._wrap_shift = 0.0
         self.last_horizon_s = 0.0
         self.events: list[str] = []
         self.stats = {"timesync_sent": 0, "timesync_replies": 0, "clock_resets": 0, "untrusted_steps": 0,
@@ -312,6 +317,8 @@ class DelayCompensator:
             self.events.append(f"delay compensation on: vehicle clock rate {cm.rate:.4f} from {cm.source}{rtt}")
             self._trusted = True
         h_raw = cm.vehicle_time(now_ns * 1e-9 + self._uplink_wall()) - stamp_s
+        self._wrap_shift = -TIME_BOOT_WRAP_S * round(h_raw / TIME_BOOT_WRAP_S)  # time_boot_ms wrapped
+        h_raw += self._wrap_shift
         bound = self.horizon_bound()
         if h_raw > bound:
             self._excess += 1
@@ -344,8 +351,10 @@ class DelayCompensator:
         cmds = self._cmds
         n = len(cmds)
 
-        def acts_at(k: int) -> float:  # vehicle time command k takes effect
-            return cm.vehicle_time(cmds[k][0] + up)
+        shift = self._wrap_shift
+
+        def acts_at(k: int) -> float:  # vehicle time command k takes effect, on the telemetry's time base
+            return cm.vehicle_time(cmds[k][0] + up) + shift
 
         # the command in effect at stamp_s: the last one acting at or before it (else the first)
         i = n - 1

@@ -21,7 +21,8 @@ from ..params import Config, VehicleParams
 from .profile import VehicleProfile, force_to_thrust, smc_gains_for, tau_to_force
 from .supervisor import FLAG_ON_GROUND, SafeAttitude, SafetyLimits, supervise_attitude
 
-__all__ = ["StepResult", "build_position_law", "build_yaw_reference", "control_step",
+__all__ = ["StepResult", "build_position_law", "build_yaw_reference", "control_step", "Px4Setpoint",
+           "Px4SetpointState",
            "OuterAtRate", "OuterAtRateState", "DelayedOuter", "DelayedOuterState"]
 
 
@@ -271,3 +272,54 @@ class DelayedOuter:
         old_est, old_sp = seen[0]
         target, inner, outputs = self.law.step(state.law, old_est, old_sp, dt)
         return target, DelayedOuterState(inner, seen), outputs
+
+
+@dataclass(frozen=True)
+class Px4SetpointState:
+    """Internal state of :class:`Px4Setpoint`: the law's state and the yaw reference's (None before the first step)."""
+
+    law: Any
+    yaw: Any = None
+
+
+@dataclass(frozen=True)
+class Px4Setpoint:
+    """A position law's output as the node hands it to PX4, for the in-process simulation.
+
+    The node (a) re-expresses eq. (13)'s tilt at the setpoint's yaw (:func:`~px4_smc.frames.tilt_at_yaw`,
+    in :func:`control_step`) and (b) sends the yaw of a :class:`~px4_smc.control.yaw_reference.YawReference`
+    instead of the scenario's (``NodeConfig.yaw_law = "controller"``), and (c) no Euler-rate feed-forward
+    but the optional yaw rate (``NodeConfig.yaw_feedforward``). ``simulate --inner px4`` flies the
+    same two steps with this wrapper, so that in-process and over MAVLink the PX4 attitude loop is given
+    the same setpoints. No law is re-stated: ``law`` and ``yaw_reference`` are called as they are.
+    """
+
+    law: Any
+    yaw_reference: Any = None
+    yaw_feedforward: bool = False
+    name: str = ""
+
+    def __post_init__(self):
+        if not self.name:
+            object.__setattr__(self, "name", getattr(self.law, "name", ""))
+
+    def initial_state(self) -> Px4SetpointState:
+        return Px4SetpointState(self.law.initial_state())
+
+    def step(self, state: Px4SetpointState, est: StateEstimate, sp: Setpoint, dt: float):
+        yr, ys = self.yaw_reference, state.yaw
+        psi_now = float(est.euler[2])
+        if yr is not None:
+            if ys is None:
+                ys = yr.initial_state(psi_now)
+            psi_m, r_m, ys = yr.step(ys, sp.yaw, sp.yaw_rate, sp.yaw_accel, dt)
+            sp = Setpoint(position=sp.position, velocity=sp.velocity, acceleration=sp.acceleration, yaw=psi_m,
+                          yaw_rate=r_m, yaw_accel=0.0)
+        target, inner, outputs = self.law.step(state.law, est, sp, dt)
+        phi, theta, psi = target.euler
+        if math.isfinite(psi) and math.isfinite(psi_now):
+            phi, theta = tilt_at_yaw(phi, theta, psi_now, psi)
+        # SET_ATTITUDE_TARGET carries no Euler-rate feed-forward, only (optionally) the yaw rate
+        r_ff = sp.yaw_rate if (yr is not None and self.yaw_feedforward) else 0.0
+        target = replace(target, euler=(phi, theta, psi), euler_rate=(0.0, 0.0, r_ff), euler_accel=(0.0, 0.0, 0.0))
+        return target, Px4SetpointState(inner, ys), outputs

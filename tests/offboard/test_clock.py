@@ -107,3 +107,24 @@ def test_telemetry_envelope_without_timesync():
     v = cm.vehicle_time(9.99)
     assert -0.002 < v - (0.7 * 9.99 + 1.0) < 0.002
     assert math.isnan(ClockModel().vehicle_time(1.0))
+
+
+def test_time_boot_ms_wrapped_against_a_full_timesync_clock():
+    """jMAVSim lockstep: PX4's clock counts from the Unix epoch; TIMESYNC carries it whole (ns), while
+    time_boot_ms (uint32 ms) is it modulo 2^32 ms. The horizon is taken on the telemetry's time base."""
+    from px4_smc.offboard.delay import TIME_BOOT_WRAP_S
+
+    epoch = 1_797_000_000.0
+    v_of_w = lambda w: epoch + (w - 100.0)  # noqa: E731
+    dc = DelayCompensator(1.0, 20.0, sample_period_s=0.01)
+    for k in range(20):
+        _sync(dc, 100.0 + 0.1 * k, v_of_w, 0.0002, 0.0002)
+    w = 102.0
+    stamp = (v_of_w(w) - 0.003) % TIME_BOOT_WRAP_S
+    hs = [dc.horizon(stamp + 0.01 * i, int((w + 0.01 * i) * 1e9), int((w + 0.01 * i) * 1e9)) for i in range(30)]
+    assert all(abs(h - 0.0032) < 1e-4 for h in hs), hs[:3]
+    assert dc.stats["clock_resets"] == 0 and dc.stats["horizon_clipped"] == 0
+    # and the prediction replays the commands on the same base
+    dc.on_command(int((w + 0.28) * 1e9), (1.0, 0.0, 0.0, 0.0), 1.0 * 9.81 / 20.0)
+    pos, vel, h = dc.predict(stamp + 0.3, int((w + 0.3) * 1e9), int((w + 0.3) * 1e9), (0.0, 0.0, 0.0), (1.0, 0, 0))
+    assert abs(h - 0.0032) < 1e-4 and abs(pos[0] - h) < 1e-6

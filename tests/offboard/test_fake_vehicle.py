@@ -64,7 +64,7 @@ def test_lockstep_fly_matches_in_process_ekf_within_10pct():
             assert a["settling_time_s"] is None, ax
         else:
             assert a["settling_time_s"] == pytest.approx(b["settling_time_s"], rel=0.10), ax
-        if ax == "yaw":  # PX4's default yaw gains overshoot about 21 % on this airframe
+        if ax == "yaw":  # the SMC yaw reference through the paper-vehicle PX4 loop (tau_Y +-0.1) overshoots ~20 %
             assert b["overshoot_pct"] > 5.0
             assert a["overshoot_pct"] == pytest.approx(b["overshoot_pct"], rel=0.10), ax
         else:

@@ -116,8 +116,8 @@ def test_delay_compensator_clock_and_prediction():
 
 
 def test_tuned_smc_needs_the_delay_compensation_that_fly_turns_on_for_real_time_links():
-    """The tuned SMC through PX4's inner loop: 20 ms each way (no loss) and x never settles without the
-    prediction; with it (``fly``'s default on a real-time link) x and y settle, overshooting < 10 %."""
+    """The tuned SMC through PX4's inner loop: 20 ms each way (no loss) and x overshoots and settles late
+    without the prediction (it never settled before eq. (13)'s tilt was sent at the setpoint's yaw); with it (``fly``'s default on a real-time link) x and y settle, overshooting < 10 %."""
     async def three():
         sc = lf.short_step(10.0)
         clean = await lf.fly_through_proxy(sc, lockstep=True, seed=1, gains="tuned")
@@ -129,7 +129,9 @@ def test_tuned_smc_needs_the_delay_compensation_that_fly_turns_on_for_real_time_
 
     clean, raw, comp = run_async(three(), timeout=90)
     assert clean.result.completed and raw.result.completed and comp.result.completed
-    assert raw.ts("x") is None or raw.ts("x") > 2 * clean.ts("x")  # the margin is gone without it
+    # the margin is (nearly) gone without it: x overshoots and settles far later (measured 9.9 %, 1.7x)
+    assert raw.ts("x") is None or raw.ts("x") > 1.5 * clean.ts("x")
+    assert raw.scored["axes"]["x"]["overshoot_pct"] > 5.0
     for ax in ("x", "y"):
         assert comp.ts(ax) is not None and comp.ts(ax) <= 2.0 * clean.ts(ax), (ax, clean.ts(ax), comp.ts(ax))
         assert comp.scored["axes"][ax]["overshoot_pct"] < 10.0, ax

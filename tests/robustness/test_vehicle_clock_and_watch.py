@@ -1,0 +1,159 @@
+"""The node against vehicles that PX4 SITL is like: a clock at another rate, a local frame that does not
+start at the vehicle, a vehicle that disarms or fails safe in flight (issue 13, items 2-4)."""
+
+from __future__ import annotations
+
+import asyncio
+
+import numpy as np
+import pytest
+from rb_helpers import load_script, run_async
+
+pytest.importorskip("sitl.vehicle")
+
+from px4_smc.offboard.supervisor import FLAG_ON_GROUND, tilt_of  # noqa: E402
+
+lf = load_script("lossy_flight")
+
+
+def _metrics(out, ax):
+    a = out.scored["axes"][ax]
+    return a["overshoot_pct"] or 0.0, a["settling_time_s"]
+
+
+@pytest.mark.parametrize("speed", [0.7, 2.0])
+def test_vehicle_clock_slower_or_faster_than_the_node_flies_as_at_real_time(speed):
+    """fly --connect to a fake vehicle at 0.7x / 2x: the step as at 1x, Mp and Ts within 10 % per axis.
+
+    With the old offset-only clock 0.7x read as a delay growing 0.3 s per second: the horizon sat at its
+    clip and the prediction threw the law off (y Mp 304 %). Table 7's gains: the tuned set's x and y sit
+    at the edge of the 2 % band in real time (Ts 1.53 s or 2.4-2.5 s from run to run, at any clock rate),
+    which would test the band, not the clock; Table 7's z does not settle within 10 s (README), so z is
+    held to its overshoot.
+    """
+    import re
+
+    sc = lf.short_step(10.0)
+    kw = {"delay_compensation": "auto"}
+
+    async def both():
+        ref = await lf.fly_through_proxy(sc, speed=1.0, seed=1, gains="paper", node_kw=kw)
+        other = await lf.fly_through_proxy(sc, speed=speed, seed=1, gains="paper", node_kw=kw)
+        return ref, other
+
+    ref, other = run_async(both(), timeout=90)
+    assert ref.result.completed and other.result.completed, other.result.reason
+    for ax in ("x", "y", "z"):
+        (mp1, ts1), (mp2, ts2) = _metrics(ref, ax), _metrics(other, ax)
+        assert abs(mp2 - mp1) <= max(0.1 * mp1, 0.5), (ax, mp1, mp2)  # 0.5 percentage points at Mp near 0
+        if ax != "z":
+            assert ts1 is not None and ts2 is not None, (ax, ts1, ts2)
+            assert abs(ts2 - ts1) <= 0.1 * ts1, (ax, ts1, ts2)
+    texts = [t for _, t in other.result.events if t.startswith("delay compensation on")]
+    rate = float(re.search(r"rate ([0-9.]+)", texts[0]).group(1))
+    assert abs(rate - speed) < 0.02 * speed, texts
+    st = other.result.stats
+    assert st["delay_horizon_s_sum"] / st["steps"] < 0.02  # a loopback link: a few ms, never the clip
+
+
+def test_take_off_point_is_the_origin_and_the_ground_phase_is_level():
+    """A local frame that puts the vehicle at rest 0.35 m up (PX4 SIH): the scenario is flown from where
+    the vehicle rests, level until it is 0.3 m up, and the step's metrics are those of a zero offset."""
+    sc = lf.short_step(8.0)
+    offset = (0.1, -0.2, -0.35)
+
+    async def both():
+        a = await lf.fly_through_proxy(sc, lockstep=True, seed=2, gains="tuned")
+        b = await lf.fly_through_proxy(sc, lockstep=True, seed=2, gains="tuned",
+                                       vehicle_kw={"local_offset": offset})
+        return a, b
+
+    a, b = run_async(both(), timeout=60)
+    assert a.result.completed and b.result.completed, b.result.reason
+    origin = [t for _, t in b.result.events if t.startswith("take-off point")]
+    assert origin and "+0.100, -0.200, -0.350" in origin[0], origin
+    for ax in ("x", "y", "z"):
+        (mp1, ts1), (mp2, ts2) = _metrics(a, ax), _metrics(b, ax)
+        assert abs(ts2 - ts1) < 0.02 and abs(mp2 - mp1) < 0.05, (ax, ts1, ts2, mp1, mp2)
+    rec = b.result.record.arrays()
+    sent = rec["sent"]
+    ground = rec["position"][:, 2] > offset[2] - 0.3 + 1e-9  # below the lift-off height
+    first_air = int(np.argmax(~ground))
+    assert first_air > 0
+    assert np.all(np.abs(sent[:first_air, 0]) < 1e-12) and np.all(np.abs(sent[:first_air, 1]) < 1e-12)
+    assert any(t.startswith("liftoff at") for _, t in b.result.events)
+
+
+def test_ground_phase_keeps_the_law_at_rest():
+    """On the ground the law runs from its initial state each step: the z observer cannot wind up against
+    the ground's reaction (SIH: d_z reached -9.8 m/s^2 and the thrust fell to 0 while the tilt rose)."""
+    from px4_smc.commands.common import resolve_gains
+    from px4_smc.config import load_config
+    from px4_smc.control.base import Setpoint
+    from px4_smc.estimate import StateEstimate
+    from px4_smc.offboard import build_position_law, load_profile
+    from px4_smc.offboard.laws import control_step
+    from px4_smc.offboard.supervisor import SafetyLimits
+
+    cfg = load_config()
+    prof = load_profile("px4_sih_quadx")
+    law = build_position_law("smc", resolve_gains("smc", "tuned"), cfg, prof)
+    full = prof.full_thrust(9.81)
+    # the flip: the estimate 0.35 m above a zero reference, 0.15 m off in x, at rest on the ground
+    est = StateEstimate(t=0.0, position=np.array([-0.15, 0.05, -0.35]), velocity=np.zeros(3),
+                        euler=np.zeros(3), rates=np.zeros(3))
+    sp = Setpoint(position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0), acceleration=(0.0, 0.0, 0.0), yaw=0.0)
+
+    def run(on_ground):
+        state = law.initial_state()
+        tilts = []
+        res = None
+        for k in range(100):  # 1 s at 100 Hz, the vehicle held by the ground
+            res = control_step(law, state, est, sp, 0.01 if k else 0.0, vehicle=prof.vehicle, full_thrust=full,
+                               limits=SafetyLimits(), on_ground=on_ground)
+            state = res.state
+            tilts.append(tilt_of(*res.attitude.euler[:2]))
+        return res, max(tilts)
+
+    air, air_tilt = run(False)
+    gnd, gnd_tilt = run(True)
+    # what tipped SIH over: the observer reads the ground as a 5+ m/s^2 lift, the thrust falls to under a
+    # third of hover, and the same horizontal demand at that thrust is a tilt of more than 10 deg, growing
+    assert air.outputs["d_z"] < -5.0 and air.attitude.thrust < 0.3 * 0.5 and air_tilt > np.radians(10)
+    assert gnd_tilt == 0.0 and gnd.attitude.flags & FLAG_ON_GROUND
+    assert abs(gnd.outputs["d_z"]) < 1e-9 and gnd.attitude.thrust > 0.8 * 0.5
+
+
+def _stop_during(what: str):
+    async def during(node, vehicle, proxy):
+        from px4_smc.offboard.node import FLYING
+
+        while node.phase != FLYING or node._t0 is None:
+            await asyncio.sleep(0.01)
+        await asyncio.sleep(2.0)
+        core = vehicle.core
+        if what == "disarm":
+            core.say(4, "\x1b[33mPreflight Fail: Attitude failure (pitch)\x1b[0m")
+            core.say(4, "Failsafe activated")
+            core._disarm("")
+        else:  # PX4 takes over: HOLD
+            core._set_mode("HOLD")
+    return during
+
+
+@pytest.mark.parametrize("what", ["disarm", "mode"])
+def test_vehicle_that_ends_the_flight_stops_the_node_at_once_with_px4s_words(what):
+    """PX4 disarms by failsafe (or leaves OFFBOARD) mid-flight: the node stops streaming within a
+    telemetry period or two, reports why with PX4's own text (no ANSI codes) and does not complete."""
+    sc = lf.short_step(10.0)
+    out = run_async(lf.fly_through_proxy(sc, lockstep=False, seed=3, gains="tuned", during=_stop_during(what)),
+                    timeout=60)
+    r = out.result
+    assert not r.completed
+    t = r.record.arrays()["t"]
+    assert t[-1] < 4.0, t[-1]  # stopped right after the 2 s mark, not at the scenario's 10 s
+    if what == "disarm":
+        assert r.reason.startswith("vehicle failsafe") or r.reason.startswith("vehicle disarmed"), r.reason
+        assert "Attitude failure (pitch)" in r.reason and "\x1b" not in r.reason, r.reason
+    else:
+        assert r.reason.startswith("vehicle left OFFBOARD"), r.reason
