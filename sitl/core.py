@@ -109,7 +109,7 @@ class QuatTarget(AttitudeTarget):
     quaternion: tuple[float, float, float, float] | None = None
 
 
-def _param_specs(cfg, hover: float, att=None) -> list[ParamSpec]:
+def _param_specs(cfg, hover: float, att=None, airframe=None) -> list[ParamSpec]:
     pos = Px4PositionParams()
     v, s = cfg.vehicle, cfg.sensors
     specs = [
@@ -149,6 +149,15 @@ def _param_specs(cfg, hover: float, att=None) -> list[ParamSpec]:
         specs.append(ParamSpec(f"SIM_DIST_{axis}", 0.0, REAL32, "rad/s^2", "injected torque disturbance, body"))
     for axis in ("N", "E", "D"):
         specs.append(ParamSpec(f"SIM_WIND_{axis}", 0.0, REAL32, "m/s", "injected wind, NED"))
+    if airframe is not None:
+        # a PX4 airframe reports PX4's parameters as its log holds them (MPC_THR_HOVER 0.5, not the
+        # plant's m g / (4 T_max)), and every other logged parameter with PX4's type
+        px4 = airframe.px4
+        specs = [replace(s, default=px4[s.name]) if s.name in px4 else s for s in specs]
+        have = {s.name for s in specs}
+        specs += [ParamSpec(n, int(v) if n in airframe.int_params else v,
+                            INT32 if n in airframe.int_params else REAL32, "", f"PX4 parameter ({airframe.name})")
+                  for n, v in px4.items() if n not in have and len(n) <= 16]
     return [replace(s, min=lo, max=hi) for s in specs for lo, hi in (_param_bounds(s),)]
 
 
@@ -256,7 +265,7 @@ class VehicleCore:
         self.motors = np.zeros(4)
         self.tau = np.array([1.0, 0.0, 0.0, 0.0])
         self.hover = hover_tau_thrust(self.vehicle, self.g) - 1.0
-        self.params = ParamTable(_param_specs(cfg, self.hover, self._att_base))
+        self.params = ParamTable(_param_specs(cfg, self.hover, self._att_base, airframe))
         self.mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
         self.outbox: list[tuple[Any, str | None]] = []
         self.links: dict[str, _Link] = {}

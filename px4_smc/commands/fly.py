@@ -46,6 +46,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vehicle", default=None, metavar="PROFILE",
                    help="vehicle profile (configs/vehicles): paper, px4_sih_quadx, jmavsim_iris or a YAML path "
                         "(default: paper with the fake vehicle, px4_sih_quadx with --connect)")
+    p.add_argument("--airframe", metavar="NAME|FILE",
+                   help="the fake vehicle flies a PX4 SITL airframe: jmavsim_iris | sih_quadx (configs/px4_airframes/) "
+                        "or an airframe YAML, with PX4's logged inner loop and allocation (as fake-vehicle "
+                        "--airframe); without --vehicle the node takes the matching profile (jmavsim_iris, "
+                        "px4_sih_quadx). Not with --connect or --inner smc")
     p.add_argument("--seed", type=number(int, ge=0), help="fake vehicle noise seed (default simulation.seed)")
     clock = p.add_mutually_exclusive_group()
     clock.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
@@ -157,7 +162,22 @@ def _cmd(args: argparse.Namespace) -> int:
             raise UserError("--duration: expected a value > 0")
         sc = replace(sc, duration=args.duration)
     fake = args.connect is None
-    profile = load_profile(args.vehicle or ("paper" if fake else "px4_sih_quadx"))
+    airframe = None
+    if args.airframe is not None:
+        if not fake:
+            raise UserError("--airframe: chooses the fake vehicle's airframe; with --connect the vehicle is the "
+                            "one connected (choose the node's model with --vehicle)")
+        if args.inner == "smc":
+            raise UserError("--airframe: flies PX4's inner loop (--inner px4), not --inner smc")
+        from ..model.px4_airframe import load_airframe
+
+        airframe = load_airframe(args.airframe)
+    if args.vehicle is None and airframe is not None:
+        from ..offboard.profile import profile_for_airframe
+
+        profile = profile_for_airframe(airframe)
+    else:
+        profile = load_profile(args.vehicle or ("paper" if fake else "px4_sih_quadx"))
     gains = None
     if args.controller != "px4-position":
         from .common import resolve_gains
@@ -180,7 +200,7 @@ def _cmd(args: argparse.Namespace) -> int:
                       delay_compensation=delay_compensation_for(args))
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
-                        allow_unstable=args.allow_unstable_gains)
+                        allow_unstable=args.allow_unstable_gains, airframe=airframe)
     if args.sched_fifo:
         _sched_fifo(args.sched_fifo, fake and args.lockstep)
     import gc
@@ -196,6 +216,8 @@ def _cmd(args: argparse.Namespace) -> int:
                            "(is it sending to this address?)")
         raise UserError(f"{args.connect or 'fake vehicle'}: {why}") from None
     scored["extras"]["delay_compensation"] = node.delay_compensation
+    if airframe is not None:
+        scored["extras"]["airframe"] = airframe.name
     if log_path:
         scored["extras"]["node_ulog"] = log_path
     if out is not None:

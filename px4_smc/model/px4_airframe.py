@@ -94,6 +94,9 @@ class Px4Airframe:
         Measured on the log (for the record; the simulation does not read it).
     source : Mapping
         Where the numbers came from (log, PX4 version, airframe id).
+    int_params : frozenset of str
+        The ``px4`` names written as integers in the file (PX4's INT32 parameters: ``SYS_AUTOSTART``,
+        ``CA_ROTOR_COUNT``, ...), so that a fake vehicle reports them with PX4's type.
     """
 
     name: str
@@ -105,6 +108,7 @@ class Px4Airframe:
     linear_rot_drag: float = 0.0
     identified: Mapping[str, Any] = field(default_factory=dict)
     source: Mapping[str, Any] = field(default_factory=dict)
+    int_params: frozenset = frozenset()
 
     @property
     def allocation(self) -> np.ndarray:
@@ -209,7 +213,8 @@ def load_airframe(name: str | Path) -> Px4Airframe:
                      px4={str(k): float(v) for k, v in px4.items()}, vehicle=vehicle,
                      motor_time_constant=vals["time_constant"], linear_drag=vals["linear_drag"],
                      linear_rot_drag=vals["linear_rot_drag"], identified=data.get("identified") or {},
-                     source=data.get("source") or {})
+                     source=data.get("source") or {},
+                     int_params=frozenset(str(k) for k, v in px4.items() if isinstance(v, int)))
     try:
         af.allocation
     except KeyError as exc:

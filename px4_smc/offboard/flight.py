@@ -52,6 +52,8 @@ class FlightRequest:
     inner : str or None
         Fake vehicle inner loop (e.g. ``px4``); None = its default.
     allow_unstable : bool
+    airframe : str, Px4Airframe or None
+        The PX4 airframe the fake vehicle flies (``sitl.VehicleCore(airframe=...)``); None = the paper's plant.
     """
 
     scenario: Scenario
@@ -65,17 +67,19 @@ class FlightRequest:
     lockstep: bool = True
     inner: str | None = None
     allow_unstable: bool = False
+    airframe: Any = None
 
 
 async def start_fake_vehicle(cfg: Config, scenario: Scenario, *, seed: int, lockstep: bool, inner: str | None,
                              lockstep_period: float = 0.01, signing: Any = None,
-                             smc_gains: Any = None) -> tuple[Any, str]:
+                             smc_gains: Any = None, airframe: Any = None) -> tuple[Any, str]:
     """Start ``sitl.FakeVehicle`` on a free loopback UDP port (it listens, the node sends first).
 
     ``lockstep_period`` (s) is the vehicle's frame: one frame per telemetry period
     (100 Hz) keeps one control step per frame. ``signing`` (a SigningConfig) signs
     the vehicle's link with the node's key. ``smc_gains`` (SmcGains): the attitude
-    law's gains with ``inner="smc"`` (None: Table 7's).
+    law's gains with ``inner="smc"`` (None: Table 7's). ``airframe``: a PX4 airframe to fly
+    instead of the paper's plant (name, file or Px4Airframe).
 
     Returns
     -------
@@ -94,7 +98,7 @@ async def start_fake_vehicle(cfg: Config, scenario: Scenario, *, seed: int, lock
                            f"{exc}; pass --connect URL to fly a running PX4 SITL") from None
     vehicle = FakeVehicle(cfg, urls=["udpin://127.0.0.1:0"], speed="lockstep" if lockstep else 1.0,
                           inner=inner or "px4", scenario=scenario, seed=seed, lockstep_period=lockstep_period,
-                          signing=signing, smc_gains=smc_gains)
+                          signing=signing, smc_gains=smc_gains, airframe=airframe)
     await vehicle.start()
     port = vehicle.local_addresses[0][1]
     return vehicle, f"udpout://127.0.0.1:{port}"
@@ -127,7 +131,8 @@ async def run_flight(req: FlightRequest, cfg: Config) -> tuple[FlightResult, dic
             inner_gains = smc_gains_for(req.gains.gains, cfg.vehicle)
         vehicle, url = await start_fake_vehicle(cfg, req.scenario, seed=req.seed, lockstep=req.lockstep,
                                                 inner=req.inner, lockstep_period=1.0 / node_cfg.telemetry_rate_hz,
-                                                signing=node_cfg.signing, smc_gains=inner_gains)
+                                                signing=node_cfg.signing, smc_gains=inner_gains,
+                                                airframe=req.airframe)
         node_cfg = replace(node_cfg, url=url, lockstep_answer=req.lockstep)
         if req.lockstep and not node_cfg.stop_streams:
             # nothing reads them: they would only cost the vehicle and the node time per frame

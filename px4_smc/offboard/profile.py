@@ -26,7 +26,7 @@ from ..config import CONFIG_DIR, ConfigError, build, read_yaml
 from ..params import VehicleParams, quantity
 
 __all__ = ["VehicleProfile", "PROFILE_DIR", "list_profiles", "load_profile", "force_to_thrust",
-           "tau_to_force", "smc_gains_for"]
+           "tau_to_force", "smc_gains_for", "AIRFRAME_PROFILES", "profile_for_airframe"]
 
 PROFILE_DIR = CONFIG_DIR / "vehicles"
 
@@ -120,3 +120,27 @@ def load_profile(name_or_path: str | os.PathLike[str]) -> VehicleProfile:
         raise ConfigError(str(p), "", "a vehicle profile (one of: " + ", ".join(list_profiles()) + ")",
                           "no such file")
     return build(VehicleProfile, read_yaml(p), str(p))
+
+
+#: The node's profile for each shipped PX4 airframe (``fly --airframe NAME`` without ``--vehicle``).
+AIRFRAME_PROFILES = {"jmavsim_iris": "jmavsim_iris", "sih_quadx": "px4_sih_quadx"}
+
+
+def profile_for_airframe(airframe) -> VehicleProfile:
+    """The vehicle profile the node flies a PX4 airframe with.
+
+    A shipped airframe (by its ``name``) gets its shipped profile (:data:`AIRFRAME_PROFILES`);
+    any other airframe file a ``hover`` profile of its own vehicle, with the hover thrust read from
+    ``MPC_THR_HOVER`` (the airframe's logged value when the vehicle does not answer).
+
+    Parameters
+    ----------
+    airframe : px4_smc.model.px4_airframe.Px4Airframe
+    """
+    name = AIRFRAME_PROFILES.get(airframe.name)
+    if name is not None:
+        return load_profile(name)
+    hover = float(airframe.px4.get("MPC_THR_HOVER", 0.5))
+    return VehicleProfile(name=airframe.name, vehicle=airframe.vehicle, thrust_model="hover",
+                          hover_thrust=hover if 0.0 < hover <= 0.99 else 0.5, hover_param="MPC_THR_HOVER",
+                          description=f"PX4 airframe {airframe.name} (its own vehicle, hover thrust model)")

@@ -1,0 +1,76 @@
+"""fly --airframe: the node flies the fake vehicle's PX4 airframe (lockstep), with the matching profile."""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("sitl.vehicle")
+
+from px4_smc.commands.common import resolve_gains  # noqa: E402
+from px4_smc.config import load_config  # noqa: E402
+from px4_smc.model.px4_airframe import load_airframe  # noqa: E402
+from px4_smc.offboard import NodeConfig, SafetyLimits  # noqa: E402
+from px4_smc.offboard.flight import FlightRequest, run_flight  # noqa: E402
+from px4_smc.offboard.node import UNUSED_STREAMS  # noqa: E402
+from px4_smc.offboard.profile import profile_for_airframe  # noqa: E402
+from px4_smc.scenarios import RefTerm, load_scenario  # noqa: E402
+
+
+def short_step(duration: float = 10.0):
+    """scripts/lossy_flight.py's short_step: z -5 m at 0.5 s, x and y +4 m at 3 s, no yaw step."""
+    sc = load_scenario("step")
+    return dataclasses.replace(sc, duration=duration, z=(RefTerm("step", 0.5, -5.0),),
+                               x=(RefTerm("step", 3.0, 4.0),), y=(RefTerm("step", 3.0, 4.0),), yaw=())
+
+
+@pytest.mark.parametrize("name, profile", [("sih_quadx", "px4_sih_quadx"), ("jmavsim_iris", "jmavsim_iris")])
+def test_short_step_on_each_airframe_completes(name, profile):
+    cfg = load_config()
+    af = load_airframe(name)
+    prof = profile_for_airframe(af)
+    assert prof.name == profile and prof.hover_param == "MPC_THR_HOVER"
+    sc = short_step()
+    req = FlightRequest(scenario=sc, controller="smc", gains=resolve_gains("smc", "tuned"), profile=prof,
+                        node=NodeConfig(url="", land=False, stop_streams=UNUSED_STREAMS, connect_timeout_s=10.0),
+                        limits=SafetyLimits(), seed=0, fake_vehicle=True, lockstep=True, airframe=name)
+    result, scored = asyncio.run(asyncio.wait_for(run_flight(req, cfg), 120))
+    assert result.completed, result.reason
+    # the node read the airframe's PX4 parameter, not the plant's m g / (4 T_max)
+    assert result.params["MPC_THR_HOVER"] == pytest.approx(af.px4["MPC_THR_HOVER"])
+    a = result.record.arrays()
+    assert a["t"][-1] > sc.duration - 0.5
+    end = a["position"][-1]
+    assert np.allclose(end - a["position"][0], [4.0, 4.0, -5.0], atol=0.5)  # flew the steps
+    for axis in ("x", "y", "z"):
+        assert scored["axes"][axis]["settling_time_s"] is not None
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "px4_smc.cli", "fly", *args], capture_output=True, text=True,
+                          timeout=120)
+
+
+@pytest.mark.parametrize("args, what", [
+    (("--airframe", "no_such_airframe"), "no_such_airframe"),
+    (("--airframe", "sih_quadx", "--connect", "udpin://127.0.0.1:14599"), "--airframe"),
+    (("--airframe", "sih_quadx", "--inner", "smc"), "--airframe"),
+])
+def test_fly_airframe_bad_input_is_one_line_exit_2(args, what):
+    out = _cli(*args, "--duration", "1")
+    assert out.returncode == 2, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and what in out.stderr
+
+
+def test_fly_cli_airframe_picks_the_profile():
+    out = _cli("--airframe", "sih_quadx", "--duration", "4", "--no-land", "--json")
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert d["extras"]["vehicle_profile"] == "px4_sih_quadx" and d["extras"]["airframe"] == "sih_quadx"
+    assert d["extras"]["param_MPC_THR_HOVER"] == pytest.approx(0.5)
