@@ -4,6 +4,13 @@ This is the one simulation loop of the project (the paper's Simulink stage
 with ``estimator: truth``, its PX4 stage with ``estimator: ekf``). The plant
 runs at ``simulation.physics_rate`` (RK4, 1 kHz), the controller at
 ``simulation.control_rate`` with a zero-order hold on its motor commands.
+
+With ``airframe`` (a :class:`~px4_smc.model.px4_airframe.Px4Airframe`) the same loop flies
+a PX4 SITL airframe as the fake vehicle does (``sitl.VehicleCore(airframe=...)``): the
+airframe's vehicle as the plant, PX4's normalised torques (the inner law's ``u_roll``,
+``u_pitch``, ``u_yaw``) and the thrust through PX4's allocation for its rotors
+(:meth:`~px4_smc.model.px4_airframe.Px4Airframe.allocate`, its saturation fed back to the rate
+integrators), the rotor lag and the airframe's linear drag, both held over the control period.
 """
 
 from __future__ import annotations
@@ -83,6 +90,8 @@ def simulate(
     duration: float | None = None,
     estimation_factory: Callable[..., Any] | None = None,
     compiled_plant: bool | None = None,
+    airframe: Any = None,
+    thrust_scale: float = 1.0,
 ) -> SimResult:
     """Fly one scenario in-process.
 
@@ -107,6 +116,14 @@ def simulate(
         same numbers, about a quarter of the loop's time saved). None (default): when numba
         is available (see :func:`px4_smc.tuning.rollout.numba_available`); False: plain Python,
         the readable reference the fast-rollout tests compare with.
+    airframe : Px4Airframe, optional
+        Fly this PX4 airframe (see the module docstring); ``controller`` must be a cascade whose
+        inner law is PX4's (:class:`~px4_smc.control.px4_attitude.Px4AttitudeLaw`, e.g. with
+        ``airframe.attitude_params()``): its ``u_*`` outputs are allocated.
+    thrust_scale : float
+        With ``airframe``: PX4's normalised thrust = ``thrust_scale * (tau_T - 1)``, clipped to
+        [0, 1], ``tau_T`` the outer law's (the offboard node's thrust model,
+        :func:`px4_smc.offboard.profile.thrust_scale`; 1 = eq. 5 on the plant's own T_max).
 
     Returns
     -------
@@ -125,7 +142,14 @@ def simulate(
     rng = np.random.default_rng(seed)
     wind_model = WindModel(cfg.wind, scenario.wind)
     gust = np.zeros(3)
-    vehicle, g = cfg.vehicle, cfg.home.gravity
+    vehicle, g = (cfg.vehicle if airframe is None else airframe.vehicle), cfg.home.gravity
+    if airframe is not None:
+        from dataclasses import replace as _replace
+
+        cfg = _replace(cfg, vehicle=vehicle)  # the estimator's model is the airframe's too
+        alpha = airframe.motor_alpha(dt_ctrl)
+        drag_f = drag_t = np.zeros(3)
+        has_drag = bool(airframe.linear_drag or airframe.linear_rot_drag)
     home = (cfg.home.init_north, cfg.home.init_east, cfg.home.init_down)
     state = initial_state(tuple(a + b for a, b in zip(home, scenario.start)))
 
@@ -162,11 +186,16 @@ def simulate(
             est = estimate_from_state(t, state) if chain is None else chain.estimate(t)
             sp = reference(scenario, t)
             cmd, cstate = controller.step(cstate, est, sp, dt_ctrl)
-            motors = motors_from_virtual(cmd.tau, vehicle)
             wind = wind_model.at(t, gust if has_gust else None)
             if disturbed:
                 fd = scenario.disturbances.force.at(t)
                 td = scenario.disturbances.torque.at(t)
+            if airframe is None:
+                motors = motors_from_virtual(cmd.tau, vehicle)
+            else:
+                motors, cstate = _airframe_motors(airframe, cmd, cstate, motors, alpha, thrust_scale)
+                if has_drag:  # held over the control period, as the fake vehicle holds it
+                    drag_f, drag_t = airframe.drag(state, wind)
             T[j] = t
             S[j] = state
             E[j] = _estimate_row(est)
@@ -186,7 +215,10 @@ def simulate(
                 fd = scenario.disturbances.force.at(t)
                 td = scenario.disturbances.torque.at(t)
         state_prev = state
-        state = apply_ground(plant(state, motors, dt, wind, fd, td))
+        if airframe is not None and has_drag:
+            state = apply_ground(plant(state, motors, dt, wind, fd + drag_f, td + drag_t))
+        else:
+            state = apply_ground(plant(state, motors, dt, wind, fd, td))
         if has_gust:
             gust = gust_step(gust, dt, wind_model, rng)
         if chain is not None:
@@ -205,6 +237,24 @@ def simulate(
         outputs={k: cut(v) for k, v in outputs.items()},
         force_dist=cut(FD), torque_dist=cut(TD), wind=cut(W), diverged=diverged,
     )
+
+
+def _airframe_motors(airframe: Any, cmd: Any, cstate: Any, motors: np.ndarray, alpha: float,
+                     thrust_scale: float) -> tuple[np.ndarray, Any]:
+    """PX4's allocation of the inner law's torques and the thrust, the saturation fed back, the rotor lag."""
+    out = cmd.outputs
+    try:
+        u = (out["u_roll"], out["u_pitch"], out["u_yaw"])
+    except KeyError:
+        raise ValueError("airframe: the inner law must be PX4's (Px4AttitudeLaw: u_roll, u_pitch, u_yaw)") from None
+    thrust = min(1.0, max(0.0, thrust_scale * (float(cmd.target.tau_thrust) - 1.0)))
+    m_cmd, sat = airframe.allocate(float(u[0]), float(u[1]), float(u[2]), thrust)
+    inner = getattr(cstate, "inner", None)
+    if inner is not None and hasattr(inner, "saturation") and inner.saturation != sat:
+        from dataclasses import replace as _replace
+
+        cstate = _replace(cstate, inner=_replace(inner, saturation=sat))
+    return motors + alpha * (m_cmd - motors), cstate
 
 
 _COMPILED_RK4: list[Callable[..., Any]] = []

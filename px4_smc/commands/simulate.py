@@ -10,7 +10,7 @@ from ..gains import CONTROLLERS, make_controller
 from ..scenarios import list_scenarios, load_scenario
 from ..scoring import format_table, score_flight
 from ..simulate import SimResult, simulate
-from .common import add_config_args, config_from_args, number, resolve_gains
+from .common import UserError, add_config_args, config_from_args, number, resolve_gains
 
 __all__ = ["register", "run_one", "write_outputs"]
 
@@ -39,6 +39,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--outer-delay", type=number(ge=0, le=1), metavar="S",
                    help="the outer (position) law sees the vehicle this round trip late (s, rounded to control "
                         "steps), as over a MAVLink link; default 0, the paper's in-process loop")
+    p.add_argument("--airframe", metavar="NAME|FILE",
+                   help="fly a PX4 SITL airframe as fly --airframe does (jmavsim_iris | sih_quadx | an airframe "
+                        "YAML): its vehicle as the plant, PX4's inner loop with its logged parameters, PX4's "
+                        "allocation, rotor lag and drag; the outer law built for the node's profile of the "
+                        "airframe, its thrust through the node's thrust model, at --outer-rate (default 100 Hz, "
+                        "fly's telemetry rate). Implies --inner px4")
     p.add_argument("--allow-unstable-gains", action="store_true",
                    help="fly SMC gains that break the section 2.2 stability conditions")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -80,17 +86,63 @@ def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg, outer_dela
     return CascadeController(outer, law, name=name)
 
 
+def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: float | None = 100.0,
+                        outer_delay: float | None = None, allow_unstable: bool = False):
+    """What ``fly --airframe`` flies, as one in-process controller: (CascadeController, thrust scale).
+
+    The outer law of ``controller`` built for the node's profile of the airframe (as the node builds
+    it, :func:`px4_smc.offboard.laws.build_position_law`), at ``outer_rate`` Hz, and PX4's attitude
+    + rate loop with the airframe's logged parameters; the thrust scale is the node's thrust model
+    with the airframe's MPC_THR_HOVER (what the node reads from the fake vehicle).
+    """
+    from ..control.base import CascadeController
+    from ..control.px4_attitude import Px4AttitudeLaw
+    from ..offboard.laws import DelayedOuter, OuterAtRate, build_position_law
+    from ..offboard.profile import profile_for_airframe, thrust_scale
+
+    profile = profile_for_airframe(airframe)
+    outer = build_position_law(controller, loaded, cfg, profile, allow_unstable=allow_unstable)
+    if outer_rate is not None:
+        try:
+            outer = OuterAtRate(outer, outer_rate)
+        except ValueError as exc:
+            raise UserError(f"--outer-rate: {exc}") from None
+    if outer_delay:
+        outer = DelayedOuter(outer, int(round(outer_delay * cfg.simulation.control_rate)))
+    hover = airframe.px4.get(profile.hover_param) if profile.hover_param else None
+    ctl = CascadeController(outer, Px4AttitudeLaw(airframe.attitude_params()), name=controller)
+    return ctl, thrust_scale(profile, cfg.home.gravity, hover)
+
+
 def run_one(args: argparse.Namespace, cfg, sc, controller: str) -> tuple[dict, SimResult]:
     loaded = resolve_gains(controller, args.gains)
-    ctl = make_controller(loaded, cfg, allow_unstable=args.allow_unstable_gains)
-    ctl = with_inner(ctl, getattr(args, "inner", None), getattr(args, "outer_rate", None), cfg,
-                     getattr(args, "outer_delay", None))
-    res = simulate(sc, ctl, cfg, estimator=args.estimator, seed=args.seed, duration=args.duration)
+    airframe = None
+    if getattr(args, "airframe", None):
+        from ..model.px4_airframe import load_airframe
+
+        if getattr(args, "inner", None) == "smc":
+            raise UserError("--airframe: flies PX4's inner loop (--inner px4), not --inner smc")
+        airframe = load_airframe(args.airframe)
+        rate = args.outer_rate if getattr(args, "outer_rate", None) is not None else 100.0
+        ctl, scale = airframe_controller(controller, loaded, cfg, airframe, outer_rate=rate,
+                                         outer_delay=getattr(args, "outer_delay", None),
+                                         allow_unstable=args.allow_unstable_gains)
+        res = simulate(sc, ctl, cfg, estimator=args.estimator, seed=args.seed, duration=args.duration,
+                       airframe=airframe, thrust_scale=scale)
+    else:
+        ctl = make_controller(loaded, cfg, allow_unstable=args.allow_unstable_gains)
+        ctl = with_inner(ctl, getattr(args, "inner", None), getattr(args, "outer_rate", None), cfg,
+                         getattr(args, "outer_delay", None))
+        res = simulate(sc, ctl, cfg, estimator=args.estimator, seed=args.seed, duration=args.duration)
     scored = score_flight(sc, res.t, res.state[:, 0:3], res.state[:, 8], res.setpoint,
                           controller=controller, seed=res.seed, observers=res.outputs,
                           force_dist=res.force_dist, torque_dist=res.torque_dist, diverged=res.diverged)
     scored["extras"]["estimator"] = res.estimator
     scored["extras"]["gains"] = loaded.source or loaded.path
+    if airframe is not None:
+        scored["extras"]["airframe"] = airframe.name
+        scored["extras"]["inner"] = "px4"
+        scored["extras"]["outer_rate_hz"] = rate
     if getattr(args, "inner", None):
         scored["extras"]["inner"] = args.inner
     if getattr(args, "outer_rate", None):

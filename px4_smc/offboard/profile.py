@@ -26,7 +26,7 @@ from ..config import CONFIG_DIR, ConfigError, build, read_yaml
 from ..params import VehicleParams, quantity
 
 __all__ = ["VehicleProfile", "PROFILE_DIR", "list_profiles", "load_profile", "force_to_thrust",
-           "tau_to_force", "smc_gains_for", "AIRFRAME_PROFILES", "profile_for_airframe"]
+           "tau_to_force", "smc_gains_for", "AIRFRAME_PROFILES", "profile_for_airframe", "thrust_scale"]
 
 PROFILE_DIR = CONFIG_DIR / "vehicles"
 
@@ -84,6 +84,16 @@ def force_to_thrust(force: float, full_thrust: float) -> float:
         N at u = 1 (:meth:`VehicleProfile.full_thrust`).
     """
     return force / full_thrust
+
+
+def thrust_scale(profile: VehicleProfile, gravity: float, hover_thrust: float | None = None) -> float:
+    """The node's thrust model as one factor: normalised thrust u = scale * (tau_T - 1) (before the clip).
+
+    :func:`tau_to_force` then :func:`force_to_thrust` with the profile's
+    :meth:`~VehicleProfile.full_thrust` (``hover_thrust``: u_hover as read from the vehicle) is
+    linear in tau_T - 1; this is its slope, what the in-process loops use to fly as the node does.
+    """
+    return force_to_thrust(tau_to_force(2.0, profile.vehicle), profile.full_thrust(gravity, hover_thrust))
 
 
 def smc_gains_for(gains, vehicle: VehicleParams):
