@@ -49,10 +49,9 @@ COMPILED = _rollout.numba_available()
 
 if COMPILED:
     import numba as _numba
-    from numba.extending import register_jitable as _register_jitable
 
-    for _fn in (*_att.KERNELS, euler_to_quat):
-        _register_jitable(_fn)  # returns _fn itself: the Python API keeps calling the same object
+    # PX4's attitude kernels and euler_to_quat are registered jit-able by px4_smc.tuning.rollout (imported
+    # above), whose PX4 rollout compiles the same functions: registered once, one copy of each law
 
     def _cache_dir() -> str:
         h = hashlib.sha256(_numba.__version__.encode())

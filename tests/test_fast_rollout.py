@@ -150,3 +150,34 @@ def test_compiled_plant_in_the_reference_loop_is_bit_identical(cfg, paper_gains)
     b = simulate(sc, ctl, cfg, estimator="ekf", duration=8.0, compiled_plant=True)
     for k in ("state", "estimate", "tau", "target"):
         assert np.array_equal(getattr(a, k), getattr(b, k)), k
+
+
+@pytest.mark.parametrize("airframe", ["sih_quadx", "jmavsim_iris"])
+def test_px4_rollout_is_simulate_with_the_airframe(cfg, airframe):
+    """The PX4 rollout (outer SMC at 100 Hz, PX4's inner loop, allocation, rotor lag, drag on the airframe)
+    flies the trajectory of ``simulate --airframe`` (the one closed loop) within 1e-9, on the tuning flight
+    (every axis at once, the allocator saturating) and the step."""
+    from px4_smc.commands.simulate import airframe_controller
+    from px4_smc.model.px4_airframe import load_airframe
+    from px4_smc.offboard.profile import smc_gains_for
+
+    af = load_airframe(airframe)
+    tuned = load_gains(gain_path("smc", "tuned"))
+    for name, duration in (("tuning", 6.0), ("step", 20.0)):
+        sc = load_scenario(name)
+        prep = R.prepare_flight(sc, cfg, duration, airframe=af)
+        fast = R.fly(prep, "smc", smc_gains_for(tuned.gains, prep.px4.profile.vehicle))
+        ctl, scale = airframe_controller("smc", tuned, cfg, af, outer_rate=100.0)
+        assert scale == prep.px4.thrust_scale
+        ref = simulate(sc, ctl, cfg, duration=duration, airframe=af, thrust_scale=scale)
+        assert fast.state.shape == ref.state.shape and not fast.diverged
+        assert np.max(np.abs(fast.state - ref.state)) < 1e-9, name
+        assert np.array_equal(fast.t, ref.t)
+
+
+def test_px4_rollout_flies_the_outer_smc_only(cfg):
+    prep = R.prepare_flight(load_scenario("tuning"), cfg, 1.0, airframe="sih_quadx")
+    with pytest.raises(ValueError, match="outer SMC only"):
+        R.fly(prep, "pid-position", load_gains(gain_path("pid-position", "tuned")).gains)
+    with pytest.raises(ValueError, match="outer delay"):
+        R.prepare_flight(load_scenario("tuning"), cfg, 1.0, outer_delay=0.04, airframe="sih_quadx")

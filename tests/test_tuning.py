@@ -243,3 +243,37 @@ def test_tiny_pid_pso_runs_and_writes_a_loadable_gain_file(tmp_path, capsys):
     ck = json.loads((tmp_path / "pid_rate.tune" / "checkpoint.json").read_text())
     assert ck["meta"]["space"]["start"] == [1.0, 4.0, 0.975, 0.975]
     assert ck["state"]["x"][0] == [1.0, 4.0, 0.975, 0.975]  # particle 0 of iteration 0 at the start
+
+
+@pytest.mark.parametrize("airframe", ["sih_quadx", "jmavsim_iris"])
+def test_px4_airframe_spaces_load_and_tune_through_pxs_inner_loop(tmp_path, capsys, airframe):
+    """configs/tuning/smc_px4_<airframe>.yaml: the outer SMC's gains only, on the airframe with PX4's inner
+    loop at 100 Hz, particle 0 the default tuned set's outer gains."""
+    s = load_space(space_path("smc").parent / f"smc_px4_{airframe}.yaml")
+    assert s.airframe == airframe and s.outer_rate == 100.0 and s.flights == (("tuning", 30.0), ("step", None))
+    assert set(s.names) == {"a1", "a2", "b1x", "b2x", "b1y", "b2y", "c_x", "c_y", "b3", "b4"}
+    assert s.start is not None
+    p = tmp_path / "px4.yaml"
+    p.write_text(open(s.path).read().replace("duration: 30.0", "duration: 3.0")
+                 .replace("  - scenario: step", "  - scenario: tuning\n    duration: 2.0"))
+    out = tmp_path / "g.yaml"
+    assert main(["tune", "--controller", "smc", "--space", str(p), "--iterations", "2", "--particles", "3",
+                 "--executor", "serial", "--quiet", "--out", str(out), "--checkpoint", str(tmp_path / "ck")]) == 0
+    text = out.read_text()
+    assert f"PX4 airframe {airframe}" in text and load_gains(out, "smc").gains.a3 == pytest.approx(9.502946823187566)
+    meta, state = load_checkpoint(tmp_path / "ck")
+    assert meta["space"]["airframe"] == airframe and state.gbest_score > 0
+
+
+@pytest.mark.parametrize("extra,key", [
+    ("airframe: no_such_airframe\n", "no_such_airframe"),
+    ("airframe: 3\n", "airframe"),
+    ("airframe: sih_quadx\nouter_rate: 0\n", "outer_rate"),
+])
+def test_bad_airframe_in_a_space_is_a_config_error(tmp_path, extra, key):
+    from px4_smc.config import ConfigError
+
+    p = tmp_path / "bad.yaml"
+    p.write_text(SHORT + extra)
+    with pytest.raises(ConfigError, match=key):
+        load_space(p)

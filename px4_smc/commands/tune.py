@@ -78,6 +78,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     on = " + ".join(f"{name} ({dur if dur is not None else load_scenario(name).duration} s"
                     + (f", outer loop {delay:g} s late" if delay else "") + ")"
                     for (name, dur), delay in zip(space.flights, space.delays))
+    if space.airframe:
+        on += (f", PX4 airframe {space.airframe} with PX4's inner loop (outer SMC at {space.outer_rate:g} Hz, "
+               f"as simulate --airframe)")
     source = (f"PSO (px4-smc tune): {args.iterations} iterations x {args.particles} particles, seed "
               f"{args.seed}, on {on}, {space.weighting} eq. (45) score "
               f"{'(sum of the flights) ' if len(space.flights) > 1 else ''}{res.state.gbest_score:.4f}")

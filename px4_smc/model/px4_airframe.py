@@ -30,7 +30,8 @@ import numpy as np
 from ..config import CONFIG_DIR, ConfigError, build, read_yaml
 from ..params import VehicleParams
 
-__all__ = ["AIRFRAME_DIR", "AIRFRAMES", "Px4Airframe", "allocation_matrix", "load_airframe", "airframe_path"]
+__all__ = ["AIRFRAME_DIR", "AIRFRAMES", "Px4Airframe", "allocation_matrix", "load_airframe", "airframe_path",
+           "KERNELS"]
 
 #: Where the shipped airframe files live.
 AIRFRAME_DIR = CONFIG_DIR / "px4_airframes"
@@ -72,6 +73,50 @@ def allocation_matrix(px4: Mapping[str, float]) -> np.ndarray:
     mix[np.abs(mix) < 1e-3] = 0.0
     # collective thrust T >= 0 is thrust_body z = -T
     return np.column_stack([mix[:, 0], mix[:, 1], mix[:, 2], -mix[:, 5]])
+
+
+def _allocate_kernel(A, P, u0, u1, u2, thrust, fac, out):
+    """PX4's allocation in scalar form: ``out`` <- motor commands in [0, 1]; returns the saturation.
+
+    ``A`` (n, 4) is :func:`allocation_matrix`, ``P`` (4, n) its pseudo-inverse, ``fac`` THR_MDL_FAC.
+    The saturation per torque axis (+1 / -1: not achieved upwards / downwards, 0: achieved) is
+    what PX4's control_allocator_status gives the rate controller. :meth:`Px4Airframe.allocate`,
+    the in-process loop and the compiled rollout all run this function.
+    """
+    n = A.shape[0]
+    clipped = False
+    for i in range(n):
+        m = A[i, 0] * u0 + A[i, 1] * u1 + A[i, 2] * u2 + A[i, 3] * thrust
+        c = 0.0 if m < 0.0 else (1.0 if m > 1.0 else m)
+        if c != m:
+            clipped = True
+        out[i] = c
+    s0 = s1 = s2 = 0.0
+    if clipped:
+        a0 = a1 = a2 = 0.0
+        for i in range(n):
+            a0 += P[0, i] * out[i]
+            a1 += P[1, i] * out[i]
+            a2 += P[2, i] * out[i]
+        d0, d1, d2 = u0 - a0, u1 - a1, u2 - a2
+        s0 = 1.0 if d0 > 1e-6 else (-1.0 if d0 < -1e-6 else 0.0)
+        s1 = 1.0 if d1 > 1e-6 else (-1.0 if d1 < -1e-6 else 0.0)
+        s2 = 1.0 if d2 > 1e-6 else (-1.0 if d2 < -1e-6 else 0.0)
+    if fac > 0.0:  # PX4's thrust model: command = f^-1(thrust), f(x) = (1 - fac) x + fac x^2
+        for i in range(n):
+            m = (-(1.0 - fac) + math.sqrt((1.0 - fac) ** 2 + 4.0 * fac * out[i])) / (2.0 * fac)
+            out[i] = 0.0 if m < 0.0 else (1.0 if m > 1.0 else m)
+    return (s0, s1, s2)
+
+
+def _drag_kernel(kdv, kdw, mass, jx, jy, jz, vx, vy, vz, wn, we, wd, p, q, r):
+    """Linear drag (SIH's): (acceleration N, E, D in m/s^2, angular acceleration p, q, r in rad/s^2)."""
+    c = -kdv / mass
+    return (c * (vx - wn), c * (vy - we), c * (vz - wd), -kdw * p / jx, -kdw * q / jy, -kdw * r / jz)
+
+
+#: The scalar functions of this module, for a caller that compiles them (the compiled rollout).
+KERNELS = (_allocate_kernel, _drag_kernel)
 
 
 @dataclass(frozen=True)
@@ -140,26 +185,19 @@ class Px4Airframe:
                  thrust: float) -> tuple[np.ndarray, tuple[float, float, float]]:
         """:meth:`motors` and the saturation per torque axis (+1 / -1: torque not achieved upwards /
         downwards), what PX4's control_allocator_status reports to the rate controller."""
-        req = np.array([u_roll, u_pitch, u_yaw, thrust])
-        A = self.allocation
-        m = A @ req
-        clipped = np.clip(m, 0.0, 1.0)
-        sat = (0.0, 0.0, 0.0)
-        if np.any(clipped != m):
-            pinv = self.__dict__.get("_alloc_pinv")
-            if pinv is None:
-                pinv = np.linalg.pinv(A)
-                object.__setattr__(self, "_alloc_pinv", pinv)
-            un = req[:3] - (pinv @ clipped)[:3]
-            sat = tuple(1.0 if x > 1e-6 else (-1.0 if x < -1e-6 else 0.0) for x in un)
-        return self._thrust_model(clipped), sat
+        out = np.empty(self.allocation.shape[0])
+        sat = _allocate_kernel(self.allocation, self.allocation_pinv, float(u_roll), float(u_pitch), float(u_yaw),
+                               float(thrust), float(self.px4.get("THR_MDL_FAC", 0.0)), out)
+        return out, sat
 
-    def _thrust_model(self, m: np.ndarray) -> np.ndarray:
-        fac = float(self.px4.get("THR_MDL_FAC", 0.0))
-        if fac > 0.0:  # PX4's thrust model: command = f^-1(thrust), f(x) = (1 - fac) x + fac x^2
-            m = np.clip(m, 0.0, 1.0)
-            m = (-(1.0 - fac) + np.sqrt((1.0 - fac) ** 2 + 4.0 * fac * m)) / (2.0 * fac)
-        return np.clip(m, 0.0, 1.0)
+    @property
+    def allocation_pinv(self) -> np.ndarray:
+        """The pseudo-inverse of :attr:`allocation` (computed once): achieved torques from motors."""
+        p = self.__dict__.get("_alloc_pinv")
+        if p is None:
+            p = np.linalg.pinv(self.allocation)
+            object.__setattr__(self, "_alloc_pinv", p)
+        return p
 
     def motor_alpha(self, dt: float) -> float:
         """The exact first-order lag step over ``dt`` (s): ``m += alpha (cmd - m)``."""
@@ -169,10 +207,10 @@ class Px4Airframe:
     def drag(self, state: np.ndarray, wind) -> tuple[np.ndarray, np.ndarray]:
         """Linear drag as (acceleration NED m/s^2, angular acceleration body rad/s^2)."""
         v = self.vehicle
-        acc = -self.linear_drag / v.mass * (np.asarray(state[3:6], dtype=float) - np.asarray(wind, dtype=float))
-        w = np.asarray(state[9:12], dtype=float)
-        ang = -self.linear_rot_drag * w / np.array([v.Jx, v.Jy, v.Jz])
-        return acc, ang
+        st = [float(x) for x in state]
+        d = _drag_kernel(self.linear_drag, self.linear_rot_drag, v.mass, v.Jx, v.Jy, v.Jz, st[3], st[4], st[5],
+                         float(wind[0]), float(wind[1]), float(wind[2]), st[9], st[10], st[11])
+        return np.array(d[0:3]), np.array(d[3:6])
 
 
 def airframe_path(name: str | Path) -> Path:

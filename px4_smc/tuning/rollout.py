@@ -19,6 +19,17 @@ Differences from :func:`~px4_smc.simulate.simulate`, on purpose:
   scenario (they are the same for every particle); stochastic gusts are not
   supported (a :class:`ValueError` says so);
 * only the state and the applied virtual controls are recorded.
+
+With a PX4 airframe (``prepare_flight(..., airframe=...)``) the loop is the one of
+``simulate --airframe`` / ``fly --airframe``: the outer SMC (:func:`px4_smc.control.smc._smc_position_kernel`,
+built for the node's profile of the airframe) at the telemetry rate as
+:class:`px4_smc.offboard.laws.OuterAtRate` steps it, PX4's attitude + rate loop
+(:func:`px4_smc.control.px4_attitude._px4_attitude_kernel`, the kernel the fake vehicle's
+compiled path runs) with the airframe's logged parameters every control step, the node's
+thrust model, PX4's allocation (:func:`px4_smc.model.px4_airframe._allocate_kernel`, its
+saturation fed back to the rate integrators), the rotor lag and the airframe's linear drag
+(:func:`~px4_smc.model.px4_airframe._drag_kernel`) on the airframe's vehicle.
+``tests/test_fast_rollout.py`` holds it to :func:`px4_smc.simulate.simulate` with the airframe.
 """
 
 from __future__ import annotations
@@ -33,11 +44,13 @@ import numpy as np
 from ..control import base as _base
 from ..control import observer as _observer
 from ..control import pid as _pid
+from ..control import px4_attitude as _att
 from ..control import smc as _smc
-from ..frames import wrap_pi
+from ..frames import euler_to_quat, wrap_pi
 from ..model import dynamics as _dyn
 from ..model import ground as _ground
 from ..model import mixer as _mixer
+from ..model import px4_airframe as _airframe
 from ..model.wind import WindModel
 from ..params import Config
 from ..scenarios import Scenario, reference
@@ -45,6 +58,7 @@ from ..scenarios import Scenario, reference
 __all__ = [
     "NoiseSpec",
     "PreparedFlight",
+    "Px4Inner",
     "FastResult",
     "prepare_flight",
     "fly",
@@ -97,6 +111,9 @@ _SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _pid._clip_tau,
     _pid._pid_position_controller_kernel,
     _pid._pid_rate_controller_kernel,
+    euler_to_quat,
+    *_att.KERNELS,
+    *_airframe.KERNELS,
 )
 
 if _numba is not None:
@@ -122,6 +139,28 @@ class NoiseSpec:
 
 
 @dataclass(frozen=True)
+class Px4Inner:
+    """PX4's inner loop and a PX4 airframe for the rollout (what ``simulate --airframe`` flies).
+
+    ``vp`` of the :class:`PreparedFlight` is then the airframe's vehicle (the plant); the outer law
+    is built for ``vp_outer``, the node's profile of the airframe.
+    """
+
+    airframe: str
+    pk: tuple  # pack_px4_attitude_params of the airframe's attitude params
+    alloc: np.ndarray  # (4, 4) PX4's allocation matrix
+    alloc_pinv: np.ndarray  # (4, 4) its pseudo-inverse
+    thr_mdl_fac: float
+    motor_alpha: float  # rotor lag over one control period
+    linear_drag: float
+    linear_rot_drag: float
+    vp_outer: tuple  # pack_vehicle of the profile's vehicle
+    thrust_scale: float  # the node's thrust model: u = scale * (tau_T - 1)
+    outer_rate: float  # Hz, the node's telemetry rate
+    profile: Any = None  # the VehicleProfile (dependent gains are derived for its vehicle)
+
+
+@dataclass(frozen=True)
 class PreparedFlight:
     """What is the same for every particle: timing, vehicle, tabulated references and environment."""
 
@@ -137,6 +176,8 @@ class PreparedFlight:
     #: Control steps by which the outer (position) law lags the plant: a link's round trip
     #: (telemetry down, setpoint up) as :class:`px4_smc.offboard.laws.DelayedOuter` models it.
     outer_delay_steps: int = 0
+    #: PX4's inner loop on a PX4 airframe (None: the paper's controller on the paper's plant).
+    px4: Px4Inner | None = None
 
     @property
     def n_ctrl(self) -> int:
@@ -154,15 +195,47 @@ class FastResult:
     diverged: bool
 
 
+def px4_inner(airframe: Any, cfg: Config, outer_rate: float = 100.0) -> Px4Inner:
+    """:class:`Px4Inner` of a PX4 airframe (name, file or Px4Airframe) as ``simulate --airframe`` flies it."""
+    from ..offboard.profile import profile_for_airframe, thrust_scale
+
+    af = airframe if isinstance(airframe, _airframe.Px4Airframe) else _airframe.load_airframe(airframe)
+    if af.allocation.shape[0] != 4:
+        raise ValueError(f"airframe {af.name}: the plant has 4 rotors, the airframe {af.allocation.shape[0]}")
+    if not (math.isfinite(outer_rate) and outer_rate > 0):
+        raise ValueError(f"outer_rate: expected a rate > 0 (Hz), got {outer_rate!r}")
+    profile = profile_for_airframe(af)
+    sim = cfg.simulation
+    dt_ctrl = max(1, int(round(sim.physics_rate / sim.control_rate))) / sim.physics_rate
+    hover = af.px4.get(profile.hover_param) if profile.hover_param else None
+    return Px4Inner(af.name, _att.pack_px4_attitude_params(af.attitude_params()),
+                    np.ascontiguousarray(af.allocation, dtype=float),
+                    np.ascontiguousarray(af.allocation_pinv, dtype=float), float(af.px4.get("THR_MDL_FAC", 0.0)),
+                    af.motor_alpha(dt_ctrl), af.linear_drag, af.linear_rot_drag,
+                    _dyn.pack_vehicle(profile.vehicle, cfg.home.gravity),
+                    thrust_scale(profile, cfg.home.gravity, hover), float(outer_rate), profile)
+
+
 def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = None,
-                   outer_delay: float = 0.0) -> PreparedFlight:
+                   outer_delay: float = 0.0, airframe: Any = None, outer_rate: float = 100.0) -> PreparedFlight:
     """Tabulate a scenario for :func:`fly` (same timing rules as :func:`px4_smc.simulate.simulate`).
 
     ``outer_delay`` (s, rounded to control steps): the round trip over which the outer
     law sees the vehicle, as a MAVLink link adds it (0: the paper's in-process loop).
+    ``airframe`` (name, file or Px4Airframe): fly it with PX4's inner loop, the outer law at
+    ``outer_rate`` Hz (see the module docstring).
     """
     if not (math.isfinite(outer_delay) and 0.0 <= outer_delay <= 1.0):
         raise ValueError(f"outer_delay: expected 0 <= s <= 1, got {outer_delay!r}")
+    px4 = None
+    if airframe is not None:
+        if outer_delay:
+            raise ValueError("fast rollout: an airframe with an outer delay is not supported")
+        px4 = px4_inner(airframe, cfg, outer_rate)
+        af = airframe if isinstance(airframe, _airframe.Px4Airframe) else _airframe.load_airframe(airframe)
+        from dataclasses import replace as _replace
+
+        cfg = _replace(cfg, vehicle=af.vehicle)
     sim = cfg.simulation
     duration = scenario.duration if duration is None else float(duration)
     dt = 1.0 / sim.physics_rate
@@ -195,7 +268,7 @@ def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = Non
                 env_tab[k, 3:6] = scenario.disturbances.force.at(tk)
                 env_tab[k, 6:9] = scenario.disturbances.torque.at(tk)
     return PreparedFlight(scenario, x0, n_phys, ratio, dt, _dyn.pack_vehicle(cfg.vehicle, cfg.home.gravity),
-                          t, sp_tab, env_tab, int(round(outer_delay / (ratio * dt))))
+                          t, sp_tab, env_tab, int(round(outer_delay / (ratio * dt))), px4)
 
 
 def _profile_is_zero(profile: Any) -> bool:
@@ -257,6 +330,118 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
         return j, diverged
 
     return loop
+
+
+def _make_px4_loop() -> Callable[..., Any]:
+    """The closed loop of :func:`px4_smc.simulate.simulate` with an airframe, around the outer SMC."""
+    rk4, ground = _dyn._rk4_kernel, _ground.apply_ground
+    outer_law, inner_law = _smc._smc_position_kernel, _att._px4_attitude_kernel
+    allocate, drag = _airframe._allocate_kernel, _airframe._drag_kernel
+    e2q = euler_to_quat
+    limit = _dyn.DIVERGENCE_LIMIT
+    vm, vjx, vjy, vjz = _dyn.VP_M, _dyn.VP_JX, _dyn.VP_JY, _dyn.VP_JZ
+
+    def loop(x0, n_phys, ratio, dt, gk, vp, sp_tab, env_tab, noise, S, TAU, pk, A, P, fac, alpha, kdv, kdw,
+             vpo, scale, period):
+        state = x0.copy()
+        motors = np.zeros(4)
+        mcmd = np.zeros(4)
+        est = np.zeros(12)
+        env = np.zeros(9)
+        dt_ctrl = ratio * dt
+        noisy = noise.shape[0] > 0
+        env_const = env_tab.shape[0] == 1
+        has_drag = kdv != 0.0 or kdw != 0.0
+        # the outer law as OuterAtRate holds it: its state, held target, clocks
+        zx = zy = zz = 0.0
+        started = False
+        have = False
+        clock = last = next_due = 0.0
+        des_phi = des_theta = des_psi = yaw_ff = 0.0
+        tau_t = 1.0
+        # PX4's rate loop: integrals, previous rates, yaw-torque filter, allocator saturation
+        i0 = i1 = i2 = 0.0
+        pp = pq = pr = 0.0
+        has_prev = False
+        yf = 0.0
+        s0 = s1 = s2 = 0.0
+        f0 = f1 = f2 = t0 = t1 = t2 = 0.0
+        j = 0
+        diverged = False
+        for k in range(n_phys):
+            row = env_tab[0] if env_const else env_tab[k]
+            if k % ratio == 0:
+                for i in range(12):
+                    est[i] = state[i] + noise[j, i] if noisy else state[i]
+                sp = sp_tab[j]
+                clock = clock + dt_ctrl if have else 0.0
+                if not have or clock + 1e-9 >= next_due:
+                    law_dt = clock - last if have else dt_ctrl
+                    o = outer_law(gk, vpo, zx, zy, zz, started, est[0], est[1], est[2], est[3], est[4], est[5],
+                                  est[6], est[7], est[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7],
+                                  sp[8], law_dt)
+                    des_phi, des_theta, tau_t = o[0], o[1], o[2]
+                    zx, zy, zz = o[3], o[4], o[5]
+                    started = True
+                    des_psi, yaw_ff = sp[9], sp[10]
+                    last = clock
+                    next_due = (math.floor(clock / period + 1e-6) + 1.0) * period
+                    have = True
+                q = e2q(est[6], est[7], est[8])
+                qd = e2q(des_phi, des_theta, des_psi)
+                if not has_prev:
+                    pp, pq, pr = est[9], est[10], est[11]
+                a = inner_law(pk, q[0], q[1], q[2], q[3], est[9], est[10], est[11], qd[0], qd[1], qd[2], qd[3],
+                              yaw_ff, i0, i1, i2, pp, pq, pr, yf, s0, s1, s2, dt_ctrl)
+                i0, i1, i2, yf = a[3], a[4], a[5], a[12]
+                pp, pq, pr = est[9], est[10], est[11]
+                has_prev = True
+                thrust = scale * (tau_t - 1.0)
+                thrust = 0.0 if thrust < 0.0 else (1.0 if thrust > 1.0 else thrust)
+                s0, s1, s2 = allocate(A, P, a[9], a[10], a[11], thrust, fac, mcmd)
+                for i in range(4):
+                    motors[i] += alpha * (mcmd[i] - motors[i])
+                if has_drag:  # held over the control period
+                    d = drag(kdv, kdw, vp[vm], vp[vjx], vp[vjy], vp[vjz], state[3], state[4], state[5],
+                             row[0], row[1], row[2], state[9], state[10], state[11])
+                    f0, f1, f2, t0, t1, t2 = d[0], d[1], d[2], d[3], d[4], d[5]
+                for i in range(12):
+                    S[j, i] = state[i]
+                TAU[j, 0], TAU[j, 1], TAU[j, 2], TAU[j, 3] = 1.0 + thrust, a[0], a[1], a[2]
+                j += 1
+            for i in range(9):
+                env[i] = row[i]
+            env[3] += f0
+            env[4] += f1
+            env[5] += f2
+            env[6] += t0
+            env[7] += t1
+            env[8] += t2
+            nxt = rk4(state, motors, dt, vp, env)
+            for i in range(12):
+                state[i] = nxt[i]
+            state = ground(state, 0.0)
+            finite = True
+            for i in range(12):
+                if not math.isfinite(state[i]):
+                    finite = False
+            if not (finite and abs(state[0]) + abs(state[1]) + abs(state[2]) < limit):
+                diverged = True
+                break
+        return j, diverged
+
+    return loop
+
+
+_PX4_LOOP: list[Callable[..., Any]] = []
+
+
+def px4_loop() -> Callable[..., Any]:
+    """The (compiled when possible) loop of the PX4 inner loop on an airframe; compiled once per process."""
+    if not _PX4_LOOP:
+        loop = _make_px4_loop()
+        _PX4_LOOP.append(_numba.njit(nogil=True)(loop) if _numba is not None else loop)
+    return _PX4_LOOP[0]
 
 
 @dataclass(frozen=True)
@@ -329,6 +514,15 @@ def fly(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | No
         nz = np.random.default_rng(seed).standard_normal((n, 12)) * noise.vector()
     S = np.empty((n, 12))
     TAU = np.empty((n, 4))
+    if prep.px4 is not None:
+        if controller != "smc":
+            raise ValueError(f"fast rollout: PX4's inner loop flies the outer SMC only, not {controller!r}")
+        x = prep.px4
+        j, diverged = px4_loop()(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab, prep.env_tab,
+                                 nz, S, TAU, x.pk, x.alloc, x.alloc_pinv, x.thr_mdl_fac, x.motor_alpha,
+                                 x.linear_drag, x.linear_rot_drag, x.vp_outer, x.thrust_scale, 1.0 / x.outer_rate)
+        sp = prep.sp_tab[:j][:, [0, 1, 2, 9]]
+        return FastResult(t=prep.t[:j].copy(), state=S[:j], tau=TAU[:j], setpoint=sp, diverged=bool(diverged))
     j, diverged = kern.loop(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab,
                             prep.env_tab, nz, kern.n_state, S, TAU, int(prep.outer_delay_steps))
     sp = prep.sp_tab[:j][:, [0, 1, 2, 9]]

@@ -63,12 +63,17 @@ def _space_id(space: SearchSpace) -> dict[str, Any]:
             "duration": space.duration, "weighting": space.weighting,
             **({"flights": [list(f) for f in space.flights]} if len(space.flights) > 1 else {}),
             **({"start": space.start.tolist()} if space.start is not None else {}),
-            **({"delays": list(space.delays)} if any(space.delays) else {})}
+            **({"delays": list(space.delays)} if any(space.delays) else {}),
+            **({"airframe": space.airframe, "outer_rate": space.outer_rate} if space.airframe else {})}
 
 
 def _meta(space: SearchSpace, cfg: Config, particles: int, seed: int, params: PsoParams,
-          noise: NoiseSpec | None, duration: float) -> dict[str, Any]:
+          noise: NoiseSpec | None, duration: float, px4: Any = None) -> dict[str, Any]:
     vehicle = json.dumps(asdict(cfg.vehicle), sort_keys=True)
+    if px4 is not None:  # the airframe's PX4 loop, plant and the node's profile instead of cfg.vehicle
+        vehicle = json.dumps({"pk": list(px4.pk), "alloc": px4.alloc.tolist(), "fac": px4.thr_mdl_fac,
+                              "alpha": px4.motor_alpha, "drag": [px4.linear_drag, px4.linear_rot_drag],
+                              "vp_outer": list(px4.vp_outer), "scale": px4.thrust_scale}, sort_keys=True)
     sim = (cfg.simulation.physics_rate, cfg.simulation.control_rate, cfg.home.gravity)
     return {"space": _space_id(space), "particles": particles, "seed": seed, "pso": asdict(params),
             "noise": None if noise is None else asdict(noise), "duration": duration,
@@ -130,10 +135,14 @@ def tune(
     for (name, dur), delay in zip(space.flights, space.delays):
         scenario = load_scenario(name)
         dur = dur if dur is not None else scenario.duration
-        preps.append((prepare_flight(scenario, cfg, dur, outer_delay=delay), dur))
+        preps.append((prepare_flight(scenario, cfg, dur, outer_delay=delay, airframe=space.airframe,
+                                     outer_rate=space.outer_rate), dur))
     (prep, duration), more = preps[0], tuple(preps[1:])
     job = FlightJob(space.controller, prep, duration, noise, seed, space.weighting, more)
-    meta = _meta(space, cfg, particles, seed, params, noise, duration)
+    meta = _meta(space, cfg, particles, seed, params, noise, duration, prep.px4)
+    if prep.px4 is not None:  # the plant in the meta's model hash is the airframe's
+        meta["model"] = hashlib.sha256((meta["model"] + json.dumps(asdict(prep.px4.profile.vehicle), sort_keys=True)
+                                        + repr(prep.vp)).encode()).hexdigest()[:16]
     ckpt = Path(checkpoint_dir) if checkpoint_dir is not None else None
 
     state: SwarmState | None = None
@@ -149,7 +158,9 @@ def tune(
     if ckpt is not None:
         ckpt.mkdir(parents=True, exist_ok=True)
 
-    vehicle = cfg.vehicle
+    # the dependent gains of section 2.2 for the vehicle the outer law is built for: with an airframe the
+    # node's profile of it (as build_position_law re-derives them when the file is flown)
+    vehicle = cfg.vehicle if prep.px4 is None else prep.px4.profile.vehicle
 
     def packed(x: np.ndarray) -> list[tuple]:
         return [pack_gains(space.controller, space.gains(row, vehicle)) for row in x]

@@ -53,6 +53,10 @@ class SearchSpace:
     #: Per flight: the round trip (s) by which the outer law sees the vehicle late (a MAVLink link's);
     #: empty = all 0, the paper's in-process loop.
     delays: tuple[float, ...] = ()
+    #: A PX4 airframe (name or file): every flight flies it with PX4's inner loop and the outer law at
+    #: ``outer_rate`` Hz, as ``simulate --airframe`` (None: the paper's plant and the controller's own loop).
+    airframe: str | None = None
+    outer_rate: float = 100.0
 
     def __post_init__(self) -> None:
         if not self.flights:
@@ -93,7 +97,8 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
     data = read_yaml(path)
     if not isinstance(data, dict):
         raise ConfigError(f, "", "a mapping with keys controller, bounds", data)
-    known = ("controller", "scenario", "duration", "flights", "score", "fixed", "bounds", "start")
+    known = ("controller", "scenario", "duration", "flights", "score", "fixed", "bounds", "start", "airframe",
+             "outer_rate")
     for k in data:
         if k not in known:
             raise ConfigError(f, str(k), "a known key (one of: " + ", ".join(known) + ")", "unknown key")
@@ -181,8 +186,23 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
         for n, v, a, c in zip(names, start, lo, hi):
             if not a <= v <= c:
                 raise ConfigError(f, f"start.{n}", f"a value inside its bounds [{a:g}, {c:g}]", v)
+    airframe = data.get("airframe")
+    outer_rate = data.get("outer_rate", 100.0)
+    if airframe is not None:
+        if not isinstance(airframe, str):
+            raise ConfigError(f, "airframe", "a PX4 airframe name (configs/px4_airframes) or file", airframe)
+        if controller != "smc":
+            raise ConfigError(f, "airframe", "controller smc (PX4's inner loop flies the outer SMC)", controller)
+        if any(delays):
+            raise ConfigError(f, "airframe", "flights without a delay (not supported with an airframe)", delays)
+        from ..model.px4_airframe import load_airframe
+
+        load_airframe(airframe)  # a bad airframe is a one-line ConfigError now, not in the first flight
+    if isinstance(outer_rate, bool) or not isinstance(outer_rate, (int, float)) or not (
+            np.isfinite(outer_rate) and outer_rate > 0):
+        raise ConfigError(f, "outer_rate", "a rate > 0 (Hz)", outer_rate)
     space = SearchSpace(controller, tuple(names), np.array(lo), np.array(hi), fixed, scenario,
-                        duration, f, weighting, tuple(flights), start, tuple(delays))
+                        duration, f, weighting, tuple(flights), start, tuple(delays), airframe, float(outer_rate))
     # the bounds must respect each gain's own limits (e.g. c_x > 0 of section 2.2)
     for name, a, c in zip(names, lo, hi):
         meta = gain_fields[name].metadata
