@@ -87,6 +87,12 @@ def gain_path(controller: str, which: str) -> Path:
     return Path(which)
 
 
+def px4_gain_path(controller: str, airframe: str) -> Path:
+    """The gains tuned for ``controller`` through PX4's inner loop on a PX4 airframe (``smc_px4_<airframe>.yaml``;
+    it may not exist)."""
+    return GAIN_DIR / f"{controller.replace('-', '_')}_px4_{airframe}.yaml"
+
+
 def load_gains(path: str | os.PathLike[str], controller: str | None = None) -> LoadedGains:
     """Load and validate a gain file.
 

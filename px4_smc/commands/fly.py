@@ -42,7 +42,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "line): sign what is sent, reject unsigned or wrongly signed telemetry")
     p.add_argument("--scenario", default="step", help="scenario name or YAML path (default step)")
     p.add_argument("--controller", default="smc", choices=CONTROLLER_CHOICES)
-    p.add_argument("--gains", default="tuned", help="tuned | paper | FILE (default tuned; see README, Gains)")
+    p.add_argument("--gains", default="tuned",
+                   help="tuned | paper | FILE (default tuned; see README, Gains). With the SMC, tuned is "
+                        "configs/gains/smc_px4_<airframe>.yaml for a PX4 airframe (--airframe) or profile "
+                        "(--vehicle px4_sih_quadx, jmavsim_iris, the --connect default px4_sih_quadx) when "
+                        "that file ships: tuned through PX4's inner loop on that airframe")
     p.add_argument("--vehicle", default=None, metavar="PROFILE",
                    help="vehicle profile (configs/vehicles): paper, px4_sih_quadx, jmavsim_iris or a YAML path "
                         "(default: paper with the fake vehicle, px4_sih_quadx with --connect)")
@@ -85,6 +89,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="write the node's ULog and the metrics JSON here")
     add_config_args(p)
     p.set_defaults(func=_cmd)
+
+
+def _px4_gains(args: argparse.Namespace, profile, airframe):
+    """``--gains tuned`` for a PX4 airframe or profile: its ``smc_px4_<airframe>.yaml`` if that ships, else None.
+
+    The airframe the fake vehicle flies decides (``--airframe``), else the node's profile
+    (``PROFILE_AIRFRAMES``: px4_sih_quadx -> sih_quadx, jmavsim_iris -> jmavsim_iris).
+    """
+    if args.gains != "tuned":
+        return None
+    from ..gains import px4_gain_path
+    from ..offboard.profile import PROFILE_AIRFRAMES
+
+    name = airframe.name if airframe is not None else PROFILE_AIRFRAMES.get(profile.name)
+    if name is None:
+        return None
+    path = px4_gain_path(args.controller, name)
+    return path if path.exists() else None
 
 
 def _sched_fifo(prio: int, lockstep_fake: bool) -> None:
@@ -182,7 +204,8 @@ def _cmd(args: argparse.Namespace) -> int:
     if args.controller != "px4-position":
         from .common import resolve_gains
 
-        gains = resolve_gains(args.controller, args.gains)
+        px4_gains = _px4_gains(args, profile, airframe)
+        gains = resolve_gains(args.controller, str(px4_gains) if px4_gains is not None else args.gains)
     try:
         limits = SafetyLimits(tilt_max_deg=args.tilt_max, geofence_min=tuple(args.geofence[:3]),
                               geofence_max=tuple(args.geofence[3:]), failsafe_action=args.failsafe)

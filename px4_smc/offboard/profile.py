@@ -26,7 +26,7 @@ from ..config import CONFIG_DIR, ConfigError, build, read_yaml
 from ..params import VehicleParams, quantity
 
 __all__ = ["VehicleProfile", "PROFILE_DIR", "list_profiles", "load_profile", "force_to_thrust",
-           "tau_to_force", "smc_gains_for", "AIRFRAME_PROFILES", "profile_for_airframe", "thrust_scale"]
+           "tau_to_force", "smc_gains_for", "AIRFRAME_PROFILES", "PROFILE_AIRFRAMES", "profile_for_airframe", "thrust_scale"]
 
 PROFILE_DIR = CONFIG_DIR / "vehicles"
 
@@ -134,6 +134,8 @@ def load_profile(name_or_path: str | os.PathLike[str]) -> VehicleProfile:
 
 #: The node's profile for each shipped PX4 airframe (``fly --airframe NAME`` without ``--vehicle``).
 AIRFRAME_PROFILES = {"jmavsim_iris": "jmavsim_iris", "sih_quadx": "px4_sih_quadx"}
+#: The PX4 airframe of each shipped PX4 profile (its gains: configs/gains/smc_px4_<airframe>.yaml).
+PROFILE_AIRFRAMES = {v: k for k, v in AIRFRAME_PROFILES.items()}
 
 
 def profile_for_airframe(airframe) -> VehicleProfile:

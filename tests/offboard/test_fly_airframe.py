@@ -74,3 +74,33 @@ def test_fly_cli_airframe_picks_the_profile():
     d = json.loads(out.stdout)
     assert d["extras"]["vehicle_profile"] == "px4_sih_quadx" and d["extras"]["airframe"] == "sih_quadx"
     assert d["extras"]["param_MPC_THR_HOVER"] == pytest.approx(0.5)
+
+
+def test_tuned_gains_for_the_px4_profiles_are_the_px4_tuned_sets():
+    """--gains tuned (the default) with the SMC: configs/gains/smc_px4_<airframe>.yaml for a PX4 airframe or
+    PX4 profile when it ships, smc_tuned.yaml otherwise; --gains paper / FILE as given."""
+    import argparse
+
+    from px4_smc.commands.fly import _px4_gains
+    from px4_smc.gains import px4_gain_path
+    from px4_smc.offboard import load_profile
+
+    def pick(gains="tuned", vehicle="paper", airframe=None, controller="smc"):
+        args = argparse.Namespace(gains=gains, controller=controller)
+        return _px4_gains(args, load_profile(vehicle), load_airframe(airframe) if airframe else None)
+
+    for af, prof in (("sih_quadx", "px4_sih_quadx"), ("jmavsim_iris", "jmavsim_iris")):
+        path = px4_gain_path("smc", af)
+        assert path.exists(), path
+        assert pick(vehicle=prof) == path
+        assert pick(airframe=af, vehicle=prof) == path
+        assert pick(airframe=af) == path  # the airframe flown decides
+        assert pick(gains="paper", vehicle=prof) is None
+        assert pick(vehicle=prof, controller="pid-rate") is None  # none ship for the PIDs
+    assert pick(vehicle="paper") is None
+
+
+def test_fly_airframe_default_gains_are_the_airframes():
+    out = _cli("--airframe", "jmavsim_iris", "--duration", "2", "--no-land", "--json")
+    assert out.returncode == 0, out.stderr
+    assert "PX4 airframe jmavsim_iris" in json.loads(out.stdout)["extras"]["gains"]
