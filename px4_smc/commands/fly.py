@@ -42,10 +42,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "line): sign what is sent, reject unsigned or wrongly signed telemetry")
     p.add_argument("--scenario", default="step", help="scenario name or YAML path (default step)")
     p.add_argument("--controller", default="smc", choices=CONTROLLER_CHOICES)
-    p.add_argument("--gains", default="tuned", help="tuned | paper | FILE (default tuned; see README, Gains)")
+    p.add_argument("--gains", default="tuned",
+                   help="tuned | paper | FILE (default tuned; see README, Gains). With the SMC, tuned is "
+                        "configs/gains/smc_px4_<airframe>.yaml for a PX4 airframe (--airframe) or profile "
+                        "(--vehicle px4_sih_quadx, jmavsim_iris, the --connect default px4_sih_quadx) when "
+                        "that file ships: tuned through PX4's inner loop on that airframe")
     p.add_argument("--vehicle", default=None, metavar="PROFILE",
                    help="vehicle profile (configs/vehicles): paper, px4_sih_quadx, jmavsim_iris or a YAML path "
                         "(default: paper with the fake vehicle, px4_sih_quadx with --connect)")
+    p.add_argument("--airframe", metavar="NAME|FILE",
+                   help="the fake vehicle flies a PX4 SITL airframe: jmavsim_iris | sih_quadx (configs/px4_airframes/) "
+                        "or an airframe YAML, with PX4's logged inner loop and allocation (as fake-vehicle "
+                        "--airframe); without --vehicle the node takes the matching profile (jmavsim_iris, "
+                        "px4_sih_quadx). Not with --connect or --inner smc")
     p.add_argument("--seed", type=number(int, ge=0), help="fake vehicle noise seed (default simulation.seed)")
     clock = p.add_mutually_exclusive_group()
     clock.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
@@ -90,6 +99,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="write the node's ULog and the metrics JSON here")
     add_config_args(p)
     p.set_defaults(func=_cmd)
+
+
+def _px4_gains(args: argparse.Namespace, profile, airframe):
+    """``--gains tuned`` for a PX4 airframe or profile: its ``smc_px4_<airframe>.yaml`` if that ships, else None.
+
+    The airframe the fake vehicle flies decides (``--airframe``), else the node's profile
+    (``PROFILE_AIRFRAMES``: px4_sih_quadx -> sih_quadx, jmavsim_iris -> jmavsim_iris).
+    """
+    if args.gains != "tuned":
+        return None
+    from ..gains import px4_gain_path
+    from ..offboard.profile import PROFILE_AIRFRAMES
+
+    name = airframe.name if airframe is not None else PROFILE_AIRFRAMES.get(profile.name)
+    if name is None:
+        return None
+    path = px4_gain_path(args.controller, name)
+    return path if path.exists() else None
 
 
 def _sched_fifo(prio: int, lockstep_fake: bool) -> None:
@@ -167,12 +194,28 @@ def _cmd(args: argparse.Namespace) -> int:
             raise UserError("--duration: expected a value > 0")
         sc = replace(sc, duration=args.duration)
     fake = args.connect is None
-    profile = load_profile(args.vehicle or ("paper" if fake else "px4_sih_quadx"))
+    airframe = None
+    if args.airframe is not None:
+        if not fake:
+            raise UserError("--airframe: chooses the fake vehicle's airframe; with --connect the vehicle is the "
+                            "one connected (choose the node's model with --vehicle)")
+        if args.inner == "smc":
+            raise UserError("--airframe: flies PX4's inner loop (--inner px4), not --inner smc")
+        from ..model.px4_airframe import load_airframe
+
+        airframe = load_airframe(args.airframe)
+    if args.vehicle is None and airframe is not None:
+        from ..offboard.profile import profile_for_airframe
+
+        profile = profile_for_airframe(airframe)
+    else:
+        profile = load_profile(args.vehicle or ("paper" if fake else "px4_sih_quadx"))
     gains = None
     if args.controller != "px4-position":
         from .common import resolve_gains
 
-        gains = resolve_gains(args.controller, args.gains)
+        px4_gains = _px4_gains(args, profile, airframe)
+        gains = resolve_gains(args.controller, str(px4_gains) if px4_gains is not None else args.gains)
     try:
         limits = SafetyLimits(tilt_max_deg=args.tilt_max, geofence_min=tuple(args.geofence[:3]),
                               geofence_max=tuple(args.geofence[3:]), failsafe_action=args.failsafe)
@@ -191,7 +234,7 @@ def _cmd(args: argparse.Namespace) -> int:
                       yaw_feedforward=args.yaw_feedforward)
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
-                        allow_unstable=args.allow_unstable_gains)
+                        allow_unstable=args.allow_unstable_gains, airframe=airframe)
     if args.sched_fifo:
         _sched_fifo(args.sched_fifo, fake and args.lockstep)
     import gc
@@ -207,6 +250,8 @@ def _cmd(args: argparse.Namespace) -> int:
                            "(is it sending to this address?)")
         raise UserError(f"{args.connect or 'fake vehicle'}: {why}") from None
     scored["extras"]["delay_compensation"] = node.delay_compensation
+    if airframe is not None:
+        scored["extras"]["airframe"] = airframe.name
     if log_path:
         scored["extras"]["node_ulog"] = log_path
     if out is not None:

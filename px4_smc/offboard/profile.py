@@ -26,7 +26,7 @@ from ..config import CONFIG_DIR, ConfigError, build, read_yaml
 from ..params import VehicleParams, quantity
 
 __all__ = ["VehicleProfile", "PROFILE_DIR", "list_profiles", "load_profile", "force_to_thrust",
-           "tau_to_force", "smc_gains_for"]
+           "tau_to_force", "smc_gains_for", "AIRFRAME_PROFILES", "PROFILE_AIRFRAMES", "profile_for_airframe", "thrust_scale"]
 
 PROFILE_DIR = CONFIG_DIR / "vehicles"
 
@@ -86,6 +86,16 @@ def force_to_thrust(force: float, full_thrust: float) -> float:
     return force / full_thrust
 
 
+def thrust_scale(profile: VehicleProfile, gravity: float, hover_thrust: float | None = None) -> float:
+    """The node's thrust model as one factor: normalised thrust u = scale * (tau_T - 1) (before the clip).
+
+    :func:`tau_to_force` then :func:`force_to_thrust` with the profile's
+    :meth:`~VehicleProfile.full_thrust` (``hover_thrust``: u_hover as read from the vehicle) is
+    linear in tau_T - 1; this is its slope, what the in-process loops use to fly as the node does.
+    """
+    return force_to_thrust(tau_to_force(2.0, profile.vehicle), profile.full_thrust(gravity, hover_thrust))
+
+
 def smc_gains_for(gains, vehicle: VehicleParams):
     """SMC gains with k2, k4, k6, k8 re-derived from a1..a4 for ``vehicle`` (section 2.2 equalities).
 
@@ -120,3 +130,29 @@ def load_profile(name_or_path: str | os.PathLike[str]) -> VehicleProfile:
         raise ConfigError(str(p), "", "a vehicle profile (one of: " + ", ".join(list_profiles()) + ")",
                           "no such file")
     return build(VehicleProfile, read_yaml(p), str(p))
+
+
+#: The node's profile for each shipped PX4 airframe (``fly --airframe NAME`` without ``--vehicle``).
+AIRFRAME_PROFILES = {"jmavsim_iris": "jmavsim_iris", "sih_quadx": "px4_sih_quadx"}
+#: The PX4 airframe of each shipped PX4 profile (its gains: configs/gains/smc_px4_<airframe>.yaml).
+PROFILE_AIRFRAMES = {v: k for k, v in AIRFRAME_PROFILES.items()}
+
+
+def profile_for_airframe(airframe) -> VehicleProfile:
+    """The vehicle profile the node flies a PX4 airframe with.
+
+    A shipped airframe (by its ``name``) gets its shipped profile (:data:`AIRFRAME_PROFILES`);
+    any other airframe file a ``hover`` profile of its own vehicle, with the hover thrust read from
+    ``MPC_THR_HOVER`` (the airframe's logged value when the vehicle does not answer).
+
+    Parameters
+    ----------
+    airframe : px4_smc.model.px4_airframe.Px4Airframe
+    """
+    name = AIRFRAME_PROFILES.get(airframe.name)
+    if name is not None:
+        return load_profile(name)
+    hover = float(airframe.px4.get("MPC_THR_HOVER", 0.5))
+    return VehicleProfile(name=airframe.name, vehicle=airframe.vehicle, thrust_model="hover",
+                          hover_thrust=hover if 0.0 < hover <= 0.99 else 0.5, hover_param="MPC_THR_HOVER",
+                          description=f"PX4 airframe {airframe.name} (its own vehicle, hover thrust model)")
