@@ -106,11 +106,13 @@ def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: f
     """
     from ..control.base import CascadeController
     from ..control.px4_attitude import Px4AttitudeLaw
-    from ..offboard.laws import DelayedOuter, OuterAtRate, build_position_law
+    from ..offboard.laws import DelayedOuter, OuterAtRate, Px4Setpoint, build_position_law, build_yaw_reference
     from ..offboard.profile import profile_for_airframe, thrust_scale
 
     profile = profile_for_airframe(airframe)
     outer = build_position_law(controller, loaded, cfg, profile, allow_unstable=allow_unstable)
+    # the setpoints the node sends PX4 (tilt at the setpoint's yaw, the SMC yaw reference)
+    outer = Px4Setpoint(outer, build_yaw_reference(controller, loaded, cfg, profile))
     if outer_rate is not None:
         try:
             outer = OuterAtRate(outer, outer_rate)
