@@ -156,7 +156,9 @@ def test_compiled_plant_in_the_reference_loop_is_bit_identical(cfg, paper_gains)
 def test_px4_rollout_is_simulate_with_the_airframe(cfg, airframe):
     """The PX4 rollout (outer SMC at 100 Hz, PX4's inner loop, allocation, rotor lag, drag on the airframe)
     flies the trajectory of ``simulate --airframe`` (the one closed loop) within 1e-9, on the tuning flight
-    (every axis at once, the allocator saturating) and the step."""
+    (every axis at once, the allocator saturating) and the step. Both without the node's setpoint
+    shaping (``node_setpoints=False``: eq. (13)'s tilt at the setpoint's yaw, the SMC yaw reference), which
+    the compiled rollout does not have (docs/paper-deviations.md, "PSO tuning")."""
     from px4_smc.commands.simulate import airframe_controller
     from px4_smc.model.px4_airframe import load_airframe
     from px4_smc.offboard.profile import smc_gains_for
@@ -167,7 +169,7 @@ def test_px4_rollout_is_simulate_with_the_airframe(cfg, airframe):
         sc = load_scenario(name)
         prep = R.prepare_flight(sc, cfg, duration, airframe=af)
         fast = R.fly(prep, "smc", smc_gains_for(tuned.gains, prep.px4.profile.vehicle))
-        ctl, scale = airframe_controller("smc", tuned, cfg, af, outer_rate=100.0)
+        ctl, scale = airframe_controller("smc", tuned, cfg, af, outer_rate=100.0, node_setpoints=False)
         assert scale == prep.px4.thrust_scale
         ref = simulate(sc, ctl, cfg, duration=duration, airframe=af, thrust_scale=scale)
         assert fast.state.shape == ref.state.shape and not fast.diverged

@@ -82,9 +82,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="controller (default): the SMC's yaw law shapes the yaw setpoint on a model of the "
                         "vehicle's yaw axis and sends its rate as PX4's yaw-rate feed-forward; px4: the "
                         "scenario's yaw straight to PX4's yaw loop (the PIDs always)")
-    p.add_argument("--yaw-feedforward", action="store_true",
+    p.add_argument("--yaw-feedforward", action=argparse.BooleanOptionalAction, default=True,
                    help="with --yaw controller, also send the yaw reference's rate as body_yaw_rate (PX4's "
-                        "yaw-rate feed-forward; off by default: PX4's yaw-rate loop lags it and overshoots)")
+                        "yaw-rate feed-forward; default on: the PX4 gain files' yaw reference is tuned with it)")
     p.add_argument("--origin", choices=("takeoff", "local"), default="takeoff",
                    help="takeoff (default): the scenario relative to where the vehicle rests before take-off; "
                         "local: in the vehicle's local frame as it is")

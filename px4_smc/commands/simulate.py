@@ -96,7 +96,8 @@ def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg, outer_dela
 
 
 def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: float | None = 100.0,
-                        outer_delay: float | None = None, allow_unstable: bool = False):
+                        outer_delay: float | None = None, allow_unstable: bool = False,
+                        yaw_feedforward: bool = True, node_setpoints: bool = True):
     """What ``fly --airframe`` flies, as one in-process controller: (CascadeController, thrust scale).
 
     The outer law of ``controller`` built for the node's profile of the airframe (as the node builds
@@ -111,8 +112,10 @@ def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: f
 
     profile = profile_for_airframe(airframe)
     outer = build_position_law(controller, loaded, cfg, profile, allow_unstable=allow_unstable)
-    # the setpoints the node sends PX4 (tilt at the setpoint's yaw, the SMC yaw reference)
-    outer = Px4Setpoint(outer, build_yaw_reference(controller, loaded, cfg, profile))
+    # the setpoints the node sends PX4 (tilt at the setpoint's yaw, the SMC yaw reference); without
+    # ``node_setpoints`` the law's attitude as it is (what the compiled PX4 rollout flies)
+    if node_setpoints:
+        outer = Px4Setpoint(outer, build_yaw_reference(controller, loaded, cfg, profile), yaw_feedforward)
     if outer_rate is not None:
         try:
             outer = OuterAtRate(outer, outer_rate)

@@ -296,7 +296,7 @@ class Px4Setpoint:
 
     law: Any
     yaw_reference: Any = None
-    yaw_feedforward: bool = False
+    yaw_feedforward: bool = True
     name: str = ""
 
     def __post_init__(self):

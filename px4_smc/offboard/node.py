@@ -168,9 +168,10 @@ class NodeConfig:
         (PX4's ``yaw_sp_move_rate`` feed-forward); ``px4``: the scenario's yaw as it is, to PX4's
         own yaw loop. Laws without a yaw reference (the PIDs) always do the latter.
     yaw_feedforward : bool
-        Also send the yaw reference's rate as ``body_yaw_rate`` (PX4's yaw-rate feed-forward).
-        Off by default: measured on the fake vehicle calibrated to SIH, PX4's yaw-rate loop (its
-        yaw torque low-pass) lags the feed-forward and overshoots 14 %, the shaped yaw alone 6 %.
+        Also send the yaw reference's rate as ``body_yaw_rate`` (PX4's yaw-rate feed-forward; default).
+        PX4's P-only yaw loop lags a shaped yaw by its rate / MC_YAW_P: without the feed-forward no
+        yaw reference settles a 90 deg step on jMAVSim in under 3.16 s (scripts/tune_yaw_reference.py);
+        with it and the PX4 gain files' a4, k7 (tuned for it) 2.24 s at 0.6 % on the calibrated fake.
     """
 
     url: str = "udpin://127.0.0.1:14540"
@@ -195,7 +196,7 @@ class NodeConfig:
     origin: str = "takeoff"
     liftoff_height_m: float = 0.3
     yaw_law: str = "controller"
-    yaw_feedforward: bool = False
+    yaw_feedforward: bool = True
 
     def __post_init__(self):
         if self.delay_compensation not in DELAY_COMPENSATION_MODES:

@@ -11,7 +11,9 @@ outer loop maps to PX4's normalised thrust ``u`` in [0, 1]:
   value when the vehicle does not answer).
 
 Whatever the model gets wrong (mass, thrust scale, thrust curve) is a
-constant force error along z that the z observer of eq. (38) absorbs.
+constant force error along z that the z observer of eq. (38) absorbs. With the
+``hover`` model the law's T_max is the one the model implies, m g / (4 u_hover)
+(the YAML's T_max is the airframe's nominal rotor thrust, e.g. SIH_T_MAX).
 """
 
 from __future__ import annotations
@@ -29,6 +31,8 @@ __all__ = ["VehicleProfile", "PROFILE_DIR", "list_profiles", "load_profile", "fo
            "tau_to_force", "smc_gains_for", "AIRFRAME_PROFILES", "PROFILE_AIRFRAMES", "profile_for_airframe", "thrust_scale"]
 
 PROFILE_DIR = CONFIG_DIR / "vehicles"
+#: m/s^2, configs/home.yaml's gravity: a hover profile's T_max is m g / (4 u_hover) with it.
+STANDARD_GRAVITY = 9.81
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,15 @@ class VehicleProfile:
                                    doc="normalised hover thrust (used by the hover model)")
     hover_param: str = field(default="", metadata={"unit": "-", "doc": "PX4 parameter to read u_hover from"})
     description: str = field(default="", metadata={"unit": "-", "doc": "what it is"})
+
+    def __post_init__(self):
+        if self.thrust_model == "hover" and math.isfinite(self.hover_thrust) and 0.0 < self.hover_thrust < 1.0:
+            # the law's T_max is the one the hover model implies: its tau_T = 2 is then exactly u = 1, so it
+            # saturates where PX4 does instead of asking 2 % more than there is (SIH: 4 x 5 N against
+            # m g / MPC_THR_HOVER = 19.62 N, every full-thrust step of the climb clipped)
+            t_max = self.vehicle.mass * STANDARD_GRAVITY / (4.0 * self.hover_thrust)
+            if t_max != self.vehicle.T_max:
+                object.__setattr__(self, "vehicle", replace(self.vehicle, T_max=t_max))
 
     def full_thrust(self, gravity: float, hover_thrust: float | None = None) -> float:
         """Total thrust at u = 1 (N) under this profile's thrust model.

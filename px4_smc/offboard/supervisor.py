@@ -187,8 +187,10 @@ def supervise_attitude(phi: float, theta: float, psi: float, thrust: float, limi
         thrust = fallback_thrust if math.isfinite(fallback_thrust) else limits.thrust_min
         flags |= FLAG_NONFINITE_THRUST
     if thrust < limits.thrust_min or thrust > limits.thrust_max:
+        # a law at exactly its own limit (u = 1 at tau_T = 2) differs from it by rounding only: not a correction
+        if not (limits.thrust_min - TILT_TOL <= thrust <= limits.thrust_max + TILT_TOL):
+            flags |= FLAG_THRUST_CLIPPED
         thrust = min(limits.thrust_max, max(limits.thrust_min, thrust))
-        flags |= FLAG_THRUST_CLIPPED
     w, x, y, z = (float(v) for v in euler_to_quat(phi, theta, psi))
     n = math.sqrt(w * w + x * x + y * y + z * z)
     return SafeAttitude((w / n, x / n, y / n, z / n), float(thrust), (phi, theta, psi), flags)

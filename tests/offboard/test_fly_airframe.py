@@ -89,17 +89,14 @@ def test_tuned_gains_for_the_px4_profiles_are_the_px4_tuned_sets():
         args = argparse.Namespace(gains=gains, controller=controller)
         return _px4_gains(args, load_profile(vehicle), load_airframe(airframe) if airframe else None)
 
-    af, prof = "sih_quadx", "px4_sih_quadx"
-    path = px4_gain_path("smc", af)
-    assert path.exists(), path
-    assert pick(vehicle=prof) == path
-    assert pick(airframe=af, vehicle=prof) == path
-    assert pick(airframe=af) == path  # the airframe flown decides
-    assert pick(gains="paper", vehicle=prof) is None
-    assert pick(vehicle=prof, controller="pid-rate") is None  # none ship for the PIDs
-    # no jMAVSim set ships (the PSO's overshot x/y by 50-70 % on the calibrated fake): smc_tuned.yaml
-    assert not px4_gain_path("smc", "jmavsim_iris").exists()
-    assert pick(vehicle="jmavsim_iris") is None and pick(airframe="jmavsim_iris") is None
+    for af, prof in (("sih_quadx", "px4_sih_quadx"), ("jmavsim_iris", "jmavsim_iris")):
+        path = px4_gain_path("smc", af)
+        assert path.exists(), path
+        assert pick(vehicle=prof) == path
+        assert pick(airframe=af, vehicle=prof) == path
+        assert pick(airframe=af) == path  # the airframe flown decides
+        assert pick(gains="paper", vehicle=prof) is None
+        assert pick(vehicle=prof, controller="pid-rate") is None  # none ship for the PIDs
     assert pick(vehicle="paper") is None
 
 

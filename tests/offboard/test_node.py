@@ -162,9 +162,10 @@ def test_node_process_killed_or_interrupted(sig):
         assert any("AUTO.LAND" in e for _, e in v.events) and not v.armed
 
 
-@pytest.mark.skipif(not os.environ.get("PX4_SITL_URL"), reason="set PX4_SITL_URL (e.g. udpin://0.0.0.0:14540)")
+@pytest.mark.skipif(not os.environ.get("PX4_SITL_URL"), reason="set PX4_SITL_URL (e.g. udpin://127.0.0.1:14540)")
 def test_px4_sitl_short_hover():
-    """Against a running PX4 SITL (SIH or jMAVSim): a 15 s step flight completes and lands."""
+    """Against a running PX4 SITL (SIH or jMAVSim): a 15 s step flight with Table 7 completes and lands
+    (tests/offboard/test_px4_sitl.py flies the whole step with the targets)."""
     prof = load_profile(os.environ.get("PX4_SITL_PROFILE", "px4_sih_quadx"))
     law = build_position_law("smc", load_gains(gain_path("smc", "paper")), CFG, prof)
     sc = dataclasses.replace(load_scenario("step"), duration=15.0)

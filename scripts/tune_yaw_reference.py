@@ -1,0 +1,133 @@
+#!/usr/bin/env python3
+"""Tune the SMC yaw reference's surface (a4, k7) for a PX4 airframe, and write them into a gain file.
+
+Against PX4 the node's yaw law does not apply torque: it shapes the yaw setpoint PX4's own yaw loop
+tracks (px4_smc.control.yaw_reference). How fast that shape may be depends on PX4's yaw loop, which
+the fake vehicle's airframes reproduce (docs/px4-sitl.md, "The fake vehicle as a PX4 predictor": yaw
+of SIH and jMAVSim within 15 %). This script flies ``simulate --airframe`` (the one in-process loop
+with the airframe's PX4 inner loop, the node's setpoints) on a short yaw-step flight for every (a4, k7)
+of a grid, k8 re-derived from a4 (the section 2.2 equality), and keeps the pair with the shortest
+settling time (``--band``, 2 %) among those overshooting at most ``--mp-max`` per cent. The outer (position) gains are
+not touched: only the yaw reference uses a4, k7, k8 against PX4.
+
+Example::
+
+    python scripts/tune_yaw_reference.py --airframe sih_quadx --gains configs/gains/smc_px4_sih_quadx.yaml \\
+        --out configs/gains/smc_px4_sih_quadx.yaml
+
+Prints the grid (Mp %, Ts s per pair) and the choice; ``--out`` rewrites the gain file with the new
+a4, k7, k8 and a comment line saying where they came from. Bad input: one line, exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def _usage(msg: str) -> None:
+    print(f"tune_yaw_reference: {msg}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def yaw_flight(duration: float = 10.0, t_yaw: float = 4.0):
+    """A hover at 5 m with a 90 deg yaw step (the step scenario's yaw, without the 20 m climb)."""
+    from px4_smc.scenarios import RefTerm, load_scenario
+
+    sc = load_scenario("step")
+    return dataclasses.replace(sc, name="yaw_step", duration=duration, z=(RefTerm("step", 0.5, -5.0),), x=(), y=(),
+                               yaw=(RefTerm("step", t_yaw, 90.0),))
+
+
+def fly(airframe, loaded, cfg, a4: float, k7: float, sc, feedforward: bool = True,
+        band: float = 0.02) -> tuple[float | None, float | None]:
+    """(Mp %, Ts s) of the yaw step with the yaw reference's a4, k7 (k8 from the equality)."""
+    from px4_smc.commands.simulate import airframe_controller
+    from px4_smc.metrics import axis_metrics
+    from px4_smc.simulate import simulate
+
+    g = dataclasses.replace(loaded.gains, a4=float(a4), k7=float(k7))
+    ctl, scale = airframe_controller("smc", dataclasses.replace(loaded, gains=g), cfg, airframe, outer_rate=100.0,
+                                     yaw_feedforward=feedforward)
+    res = simulate(sc, ctl, cfg, seed=0, airframe=airframe, thrust_scale=scale)
+    if res.diverged:
+        return None, None
+    t0 = sc.yaw[0].t0
+    y = np.degrees(np.unwrap(res.state[:, 8]))
+    r = np.degrees(res.setpoint[:, 3])
+    m = axis_metrics(res.t, y, r, t0, settling_band=band)
+    return m.get("overshoot_pct"), m.get("settling_time_s")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--airframe", required=True, help="jmavsim_iris | sih_quadx | an airframe file")
+    ap.add_argument("--gains", default="tuned", help="the SMC gain file whose outer gains are kept")
+    ap.add_argument("--a4", type=float, nargs=3, default=(1.0, 4.0, 7), metavar=("LO", "HI", "N"))
+    ap.add_argument("--k7", type=float, nargs=3, default=(0.1, 1.2, 6), metavar=("LO", "HI", "N"))
+    ap.add_argument("--mp-max", type=float, default=2.0, help="largest overshoot accepted (%%, default 2)")
+    ap.add_argument("--feedforward", action=argparse.BooleanOptionalAction, default=True,
+                    help="the node sends the reference's yaw rate as PX4's feed-forward (fly's default)")
+    ap.add_argument("--band", type=float, default=0.02, help="settling band (fraction; 0.05 for SIH's targets)")
+    ap.add_argument("--out", help="write the gain file here (the --gains file with a4, k7, k8 replaced)")
+    args = ap.parse_args(argv)
+    from px4_smc.commands.common import UserError, resolve_gains
+    from px4_smc.config import load_config
+    from px4_smc.control.smc import dependent_gains
+    from px4_smc.model.px4_airframe import load_airframe
+    from px4_smc.offboard.profile import profile_for_airframe
+
+    for name in ("a4", "k7"):
+        lo, hi, n = getattr(args, name)
+        if not (0 < lo <= hi and n >= 1 and float(n).is_integer()):
+            _usage(f"--{name}: expected 0 < LO <= HI and an integer N >= 1")
+    try:
+        airframe = load_airframe(args.airframe)
+        loaded = resolve_gains("smc", args.gains)
+    except (UserError, ValueError, OSError) as exc:
+        _usage(str(exc))
+    cfg = load_config()
+    sc = yaw_flight()
+    rows = []
+    for a4 in np.linspace(args.a4[0], args.a4[1], int(args.a4[2])):
+        for k7 in np.linspace(args.k7[0], args.k7[1], int(args.k7[2])):
+            mp, ts = fly(airframe, loaded, cfg, a4, k7, sc, args.feedforward, args.band)
+            rows.append((float(a4), float(k7), mp, ts))
+            print(f"a4 {a4:5.2f} k7 {k7:5.2f}: Mp {mp if mp is None else round(mp, 2)} % Ts "
+                  f"{ts if ts is None else round(ts, 3)} s", flush=True)
+    ok = [r for r in rows if r[2] is not None and r[3] is not None and r[2] <= args.mp_max]
+    if not ok:
+        print(f"no pair overshoots at most {args.mp_max} %", file=sys.stderr)
+        return 1
+    best = min(ok, key=lambda r: r[3])
+    base = fly(airframe, loaded, cfg, loaded.gains.a4, loaded.gains.k7, sc, args.feedforward, args.band)
+    print(f"gain file's a4 {loaded.gains.a4:.3f} k7 {loaded.gains.k7:.3f}: Mp {base[0]} % Ts {base[1]} s")
+    print(f"chosen a4 {best[0]:.3f} k7 {best[1]:.3f}: Mp {best[2]:.2f} % Ts {best[3]:.3f} s "
+          f"(shortest Ts with Mp <= {args.mp_max} %, {len(rows)} pairs, airframe {airframe.name})")
+    if args.out:
+        import yaml
+
+        src = Path(loaded.path) if loaded.path else None
+        doc = yaml.safe_load(src.read_text()) if src is not None and src.exists() else {"controller": "smc",
+                                                                                       "gains": {}}
+        # k8 from the equality for the airframe's vehicle, as the PX4 gain files hold it (fly re-derives it
+        # per profile anyway)
+        g = loaded.gains
+        k8 = dependent_gains(g.a1, g.a2, g.a3, best[0], profile_for_airframe(airframe).vehicle)["k8"]
+        doc.setdefault("gains", {}).update({"a4": best[0], "k7": best[1], "k8": float(k8)})
+        note = (f"yaw reference a4, k7 (k8 from a4) by scripts/tune_yaw_reference.py on {airframe.name}: "
+                f"Mp {best[2]:.2f} % Ts {best[3]:.3f} s on a 90 deg step in simulate --airframe")
+        doc["source"] = f"{doc.get('source', '')}; {note}".lstrip("; ")
+        head = [ln for ln in src.read_text().splitlines() if ln.startswith("#")] if src is not None else []
+        head = [ln for ln in head if "tune_yaw_reference" not in ln]
+        Path(args.out).write_text("\n".join([*head, f"# {note}", ""]) + yaml.safe_dump(doc, sort_keys=False))
+        print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
