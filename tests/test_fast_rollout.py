@@ -181,5 +181,24 @@ def test_px4_rollout_flies_the_outer_smc_only(cfg):
     prep = R.prepare_flight(load_scenario("tuning"), cfg, 1.0, airframe="sih_quadx")
     with pytest.raises(ValueError, match="outer SMC only"):
         R.fly(prep, "pid-position", load_gains(gain_path("pid-position", "tuned")).gains)
-    with pytest.raises(ValueError, match="outer delay"):
-        R.prepare_flight(load_scenario("tuning"), cfg, 1.0, outer_delay=0.04, airframe="sih_quadx")
+
+
+def test_px4_rollout_with_a_link_delay_is_simulate_with_outer_delay(cfg):
+    """The outer SMC seeing the vehicle 40 ms late through PX4's loop: the rollout is simulate --airframe
+    --outer-delay 0.04 (DelayedOuter around OuterAtRate) within 1e-9."""
+    from px4_smc.commands.simulate import airframe_controller
+    from px4_smc.model.px4_airframe import load_airframe
+    from px4_smc.offboard.profile import smc_gains_for
+
+    af = load_airframe("sih_quadx")
+    tuned = load_gains(gain_path("smc", "tuned"))
+    sc = load_scenario("step")
+    prep = R.prepare_flight(sc, cfg, 20.0, outer_delay=0.04, airframe=af)
+    assert prep.outer_delay_steps == 10
+    fast = R.fly(prep, "smc", smc_gains_for(tuned.gains, prep.px4.profile.vehicle))
+    ctl, scale = airframe_controller("smc", tuned, cfg, af, outer_rate=100.0, outer_delay=0.04, node_setpoints=False)
+    ref = simulate(sc, ctl, cfg, duration=20.0, airframe=af, thrust_scale=scale)
+    assert np.max(np.abs(fast.state - ref.state)) < 1e-9
+    undelayed = R.fly(R.prepare_flight(sc, cfg, 20.0, airframe=af), "smc",
+                      smc_gains_for(tuned.gains, prep.px4.profile.vehicle))
+    assert np.max(np.abs(fast.state[:, 0] - undelayed.state[:, 0])) > 0.01  # the delay is flown

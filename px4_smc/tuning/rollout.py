@@ -229,8 +229,6 @@ def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = Non
         raise ValueError(f"outer_delay: expected 0 <= s <= 1, got {outer_delay!r}")
     px4 = None
     if airframe is not None:
-        if outer_delay:
-            raise ValueError("fast rollout: an airframe with an outer delay is not supported")
         px4 = px4_inner(airframe, cfg, outer_rate)
         af = airframe if isinstance(airframe, _airframe.Px4Airframe) else _airframe.load_airframe(airframe)
         from dataclasses import replace as _replace
@@ -342,11 +340,12 @@ def _make_px4_loop() -> Callable[..., Any]:
     vm, vjx, vjy, vjz = _dyn.VP_M, _dyn.VP_JX, _dyn.VP_JY, _dyn.VP_JZ
 
     def loop(x0, n_phys, ratio, dt, gk, vp, sp_tab, env_tab, noise, S, TAU, pk, A, P, fac, alpha, kdv, kdw,
-             vpo, scale, period):
+             vpo, scale, period, delay_steps):
         state = x0.copy()
         motors = np.zeros(4)
         mcmd = np.zeros(4)
         est = np.zeros(12)
+        eo = np.zeros(9)
         env = np.zeros(9)
         dt_ctrl = ratio * dt
         noisy = noise.shape[0] > 0
@@ -377,13 +376,23 @@ def _make_px4_loop() -> Callable[..., Any]:
                 clock = clock + dt_ctrl if have else 0.0
                 if not have or clock + 1e-9 >= next_due:
                     law_dt = clock - last if have else dt_ctrl
-                    o = outer_law(gk, vpo, zx, zy, zz, started, est[0], est[1], est[2], est[3], est[4], est[5],
-                                  est[6], est[7], est[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7],
-                                  sp[8], law_dt)
+                    # DelayedOuter around OuterAtRate: the law sees the estimate and reference of
+                    # ``delay_steps`` control steps ago (the first pair until there are that many)
+                    jd = j - delay_steps if j >= delay_steps else 0
+                    if jd == j:
+                        for i in range(9):
+                            eo[i] = est[i]
+                    else:
+                        for i in range(9):
+                            eo[i] = S[jd, i] + noise[jd, i] if noisy else S[jd, i]
+                    so = sp_tab[jd]
+                    o = outer_law(gk, vpo, zx, zy, zz, started, eo[0], eo[1], eo[2], eo[3], eo[4], eo[5],
+                                  eo[6], eo[7], eo[8], so[0], so[1], so[2], so[3], so[4], so[5], so[6], so[7],
+                                  so[8], law_dt)
                     des_phi, des_theta, tau_t = o[0], o[1], o[2]
                     zx, zy, zz = o[3], o[4], o[5]
                     started = True
-                    des_psi, yaw_ff = sp[9], sp[10]
+                    des_psi, yaw_ff = so[9], so[10]
                     last = clock
                     next_due = (math.floor(clock / period + 1e-6) + 1.0) * period
                     have = True
@@ -520,7 +529,8 @@ def fly(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | No
         x = prep.px4
         j, diverged = px4_loop()(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab, prep.env_tab,
                                  nz, S, TAU, x.pk, x.alloc, x.alloc_pinv, x.thr_mdl_fac, x.motor_alpha,
-                                 x.linear_drag, x.linear_rot_drag, x.vp_outer, x.thrust_scale, 1.0 / x.outer_rate)
+                                 x.linear_drag, x.linear_rot_drag, x.vp_outer, x.thrust_scale, 1.0 / x.outer_rate,
+                                 int(prep.outer_delay_steps))
         sp = prep.sp_tab[:j][:, [0, 1, 2, 9]]
         return FastResult(t=prep.t[:j].copy(), state=S[:j], tau=TAU[:j], setpoint=sp, diverged=bool(diverged))
     j, diverged = kern.loop(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab,

@@ -193,8 +193,6 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
             raise ConfigError(f, "airframe", "a PX4 airframe name (configs/px4_airframes) or file", airframe)
         if controller != "smc":
             raise ConfigError(f, "airframe", "controller smc (PX4's inner loop flies the outer SMC)", controller)
-        if any(delays):
-            raise ConfigError(f, "airframe", "flights without a delay (not supported with an airframe)", delays)
         from ..model.px4_airframe import load_airframe
 
         load_airframe(airframe)  # a bad airframe is a one-line ConfigError now, not in the first flight
