@@ -80,19 +80,24 @@ def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg, outer_dela
         from ..control.smc import SmcAttitudeLaw
 
         law = SmcAttitudeLaw(resolve_gains("smc", "paper").gains, cfg.vehicle)
-    if outer_rate is not None:
-        from ..offboard.laws import OuterAtRate
+    outer = _at_rate_and_delay(outer, outer_rate, outer_delay, cfg)
+    name = getattr(ctl, "name", "")
+    return CascadeController(outer, law, name=name)
 
+
+def _at_rate_and_delay(outer, outer_rate: float | None, outer_delay: float | None, cfg):
+    """The outer law stepped at ``outer_rate`` Hz (``OuterAtRate``) and seeing the vehicle ``outer_delay``
+    s late (``DelayedOuter``), as the node over a link; either may be None."""
+    from ..offboard.laws import DelayedOuter, OuterAtRate
+
+    if outer_rate is not None:
         try:
             outer = OuterAtRate(outer, outer_rate)
         except ValueError as exc:
             raise UserError(f"--outer-rate: {exc}") from None
     if outer_delay:
-        from ..offboard.laws import DelayedOuter
-
         outer = DelayedOuter(outer, int(round(outer_delay * cfg.simulation.control_rate)))
-    name = getattr(ctl, "name", "")
-    return CascadeController(outer, law, name=name)
+    return outer
 
 
 def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: float | None = 100.0,
@@ -107,7 +112,7 @@ def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: f
     """
     from ..control.base import CascadeController
     from ..control.px4_attitude import Px4AttitudeLaw
-    from ..offboard.laws import DelayedOuter, OuterAtRate, Px4Setpoint, build_position_law, build_yaw_reference
+    from ..offboard.laws import Px4Setpoint, build_position_law, build_yaw_reference
     from ..offboard.profile import profile_for_airframe, thrust_scale
 
     profile = profile_for_airframe(airframe)
@@ -116,13 +121,7 @@ def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: f
     # ``node_setpoints`` the law's attitude as it is (what the compiled PX4 rollout flies)
     if node_setpoints:
         outer = Px4Setpoint(outer, build_yaw_reference(controller, loaded, cfg, profile), yaw_feedforward)
-    if outer_rate is not None:
-        try:
-            outer = OuterAtRate(outer, outer_rate)
-        except ValueError as exc:
-            raise UserError(f"--outer-rate: {exc}") from None
-    if outer_delay:
-        outer = DelayedOuter(outer, int(round(outer_delay * cfg.simulation.control_rate)))
+    outer = _at_rate_and_delay(outer, outer_rate, outer_delay, cfg)
     hover = airframe.px4.get(profile.hover_param) if profile.hover_param else None
     ctl = CascadeController(outer, Px4AttitudeLaw(airframe.attitude_params()), name=controller)
     return ctl, thrust_scale(profile, cfg.home.gravity, hover)
