@@ -74,7 +74,9 @@ def rescore(log: Path, band: float) -> dict:
                    "rise_time_s": m.get("rise_time_s")}
     att = fl.extra.get(("offboard_attitude_target", 0))
     if att is not None and "supervisor_flags" in att.fields:
-        flags = np.asarray(att.fields["supervisor_flags"]).astype(int) & ~32  # not the ground-phase mark
+        from px4_smc.offboard.supervisor import FLAG_ON_GROUND
+
+        flags = np.asarray(att.fields["supervisor_flags"]).astype(int) & ~FLAG_ON_GROUND  # a mark, not a clip
         out["clipped_share"] = float(np.mean(flags != 0)) if len(flags) else 0.0
     return out
 

@@ -27,10 +27,10 @@ from ..frames import wrap_pi
 from ..model.dynamics import initial_state, rk4_step
 from ..model.mixer import hover_tau_thrust, motors_from_virtual
 from ..params import VehicleParams
-from .base import AttitudeTarget
+from .base import AttitudeTarget, Setpoint
 from .smc import SmcAttitudeLaw
 
-__all__ = ["YawReference", "YawReferenceState"]
+__all__ = ["YawReference", "YawReferenceState", "shaped_setpoint"]
 
 
 @dataclass(frozen=True)
@@ -88,3 +88,17 @@ class YawReference:
         if not (math.isfinite(psi) and math.isfinite(r)):
             return state.psi, state.r, state
         return psi, r, YawReferenceState(psi, r, law_state)
+
+
+def shaped_setpoint(yaw_reference: YawReference, state: YawReferenceState | None, sp: Setpoint, psi_now: float,
+                    dt: float) -> tuple[Setpoint, YawReferenceState]:
+    """``sp`` with its yaw replaced by the yaw reference's after one step (started at ``psi_now``, rad).
+
+    The one place the node and the in-process PX4 structure (``offboard.laws.Px4Setpoint``) shape a
+    setpoint's yaw: yaw = the model's (rad), yaw_rate = its rate (rad/s), yaw_accel = 0.
+    """
+    if state is None:
+        state = yaw_reference.initial_state(psi_now)
+    psi_m, r_m, state = yaw_reference.step(state, sp.yaw, sp.yaw_rate, sp.yaw_accel, dt)
+    return Setpoint(position=sp.position, velocity=sp.velocity, acceleration=sp.acceleration, yaw=psi_m,
+                    yaw_rate=r_m, yaw_accel=0.0), state

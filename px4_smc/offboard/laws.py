@@ -15,6 +15,7 @@ from typing import Any
 
 from ..control.base import Setpoint, require_finite
 from ..estimate import StateEstimate
+from ..control.yaw_reference import shaped_setpoint
 from ..frames import tilt_at_yaw
 from ..gains import controllers
 from ..params import Config, VehicleParams
@@ -310,11 +311,7 @@ class Px4Setpoint:
         yr, ys = self.yaw_reference, state.yaw
         psi_now = float(est.euler[2])
         if yr is not None:
-            if ys is None:
-                ys = yr.initial_state(psi_now)
-            psi_m, r_m, ys = yr.step(ys, sp.yaw, sp.yaw_rate, sp.yaw_accel, dt)
-            sp = Setpoint(position=sp.position, velocity=sp.velocity, acceleration=sp.acceleration, yaw=psi_m,
-                          yaw_rate=r_m, yaw_accel=0.0)
+            sp, ys = shaped_setpoint(yr, ys, sp, psi_now, dt)
         target, inner, outputs = self.law.step(state.law, est, sp, dt)
         phi, theta, psi = target.euler
         if math.isfinite(psi) and math.isfinite(psi_now):

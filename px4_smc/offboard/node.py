@@ -49,6 +49,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from ..control.base import Setpoint
+from ..control.yaw_reference import shaped_setpoint
 from ..estimate import StateEstimate
 from ..frames import quat_to_euler, quat_to_rotation
 from ..link import command_long, heartbeat_loop, open_connection, set_message_interval, wait_heartbeat
@@ -356,7 +357,6 @@ class OffboardNode:
         self._airborne = config.liftoff_height_m <= 0.0
         self._px4_texts: deque = deque(maxlen=PX4_TEXTS_KEPT)  # (wall, severity, text)
         self._stop_at: float | None = None
-        self._hb_status = mavlink.MAV_STATE_UNINIT
         self._yaw_ref = yaw_reference if (config.yaw_law == "controller" and mode == "attitude") else None
         self._yaw_state = None
 
@@ -721,7 +721,6 @@ class OffboardNode:
         changed = (px4.is_armed(msg), msg.custom_mode) != (self._hb_armed, self._hb_mode)
         self._hb_armed = px4.is_armed(msg)
         self._hb_mode = msg.custom_mode
-        self._hb_status = msg.system_status
         if changed:
             self._log_status()
         if self.phase != FLYING:
@@ -918,14 +917,9 @@ class OffboardNode:
         measured = est
         scenario_sp = sp
         yaw_rate_ff = None
-        yr = self._yaw_ref
-        if yr is not None:
-            if self._yaw_state is None:
-                self._yaw_state = yr.initial_state(float(est.euler[2]))
-            psi_m, r_m, self._yaw_state = yr.step(self._yaw_state, sp.yaw, sp.yaw_rate, sp.yaw_accel, dt)
-            sp = Setpoint(position=sp.position, velocity=sp.velocity, acceleration=sp.acceleration, yaw=psi_m,
-                          yaw_rate=r_m, yaw_accel=0.0)
-            yaw_rate_ff = r_m if self.config.yaw_feedforward else None
+        if self._yaw_ref is not None:
+            sp, self._yaw_state = shaped_setpoint(self._yaw_ref, self._yaw_state, sp, float(est.euler[2]), dt)
+            yaw_rate_ff = sp.yaw_rate if self.config.yaw_feedforward else None
         dc = self._delay
         if dc is not None:
             pos, vel, h = dc.predict(t, t_arr, time.perf_counter_ns(), est.position, est.velocity)
