@@ -17,7 +17,7 @@ from pathlib import Path
 
 from pyulog import ULog
 
-LOG = Path("/work/shared/ulog/px4_real_flight_small.ulg")
+LOG = Path(__file__).resolve().parents[2].parent / "shared" / "ulog" / "px4_real_flight_small.ulg"
 OUT = Path(__file__).parent / "golden" / "px4_real_flight_small.json"
 
 # Topics the Flight is built from, and the sample indices recorded for each.

@@ -25,7 +25,7 @@ from pyulog import ULog
 
 from px4_smc.logs import Flight, load_flight, quaternion_to_euler
 
-LOG = Path("/work/shared/ulog/px4_real_flight_small.ulg")
+LOG = Path(__file__).resolve().parents[2].parent / "shared" / "ulog" / "px4_real_flight_small.ulg"
 GOLDEN = Path(__file__).parent / "golden" / "px4_real_flight_small.json"
 
 pytestmark = pytest.mark.skipif(not LOG.exists(), reason=f"{LOG} not available")

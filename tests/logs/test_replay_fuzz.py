@@ -21,7 +21,7 @@ import pytest
 from px4_smc.cli import main
 from ulog_helpers import boundaries
 
-LOG = Path("/work/shared/ulog/px4_real_flight_small.ulg")
+LOG = Path(__file__).resolve().parents[2].parent / "shared" / "ulog" / "px4_real_flight_small.ulg"
 N_TRUNCATE, N_FLIP, N_BLOCK = 110, 110, 60
 
 pytestmark = pytest.mark.skipif(not LOG.exists(), reason=f"{LOG} not available")

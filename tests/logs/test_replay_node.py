@@ -22,7 +22,7 @@ from px4_smc.logs import load_flight  # noqa: E402
 from px4_smc.logs.rerun import rerun, rerun_inputs, setup_from_log  # noqa: E402
 from px4_smc.logs.score import NODE_TOPICS, flight_series, score_log  # noqa: E402
 
-REAL = Path("/work/shared/ulog/px4_real_flight_small.ulg")
+REAL = Path(__file__).resolve().parents[2].parent / "shared" / "ulog" / "px4_real_flight_small.ulg"
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,7 @@ from pyulog import ULog
 
 from px4_smc.cli import main
 
-LOG = Path("/work/shared/ulog/px4_real_flight_small.ulg")
+LOG = Path(__file__).resolve().parents[2].parent / "shared" / "ulog" / "px4_real_flight_small.ulg"
 GOLDEN = Path(__file__).parent / "golden" / "px4_real_flight_small_replay.json"
 
 pytestmark = pytest.mark.skipif(not LOG.exists(), reason=f"{LOG} not available")

@@ -19,7 +19,7 @@ import pytest
 from px4_smc.logs import Flight, ULogReadError, load_flight
 from ulog_helpers import boundaries
 
-LOG = Path("/work/shared/ulog/px4_real_flight_small.ulg")
+LOG = Path(__file__).resolve().parents[2].parent / "shared" / "ulog" / "px4_real_flight_small.ulg"
 N_TRUNCATE, N_FLIP, N_BLOCK = 120, 120, 60
 
 pytestmark = pytest.mark.skipif(not LOG.exists(), reason=f"{LOG} not available")
