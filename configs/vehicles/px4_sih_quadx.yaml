@@ -18,3 +18,7 @@ vehicle:
 thrust_model: hover
 hover_thrust: 0.5
 hover_param: MPC_THR_HOVER
+# EKF2's output velocity disagrees with its position for seconds after a manoeuvre (jMAVSim's GPS
+# is 200 ms late where EKF2_GPS_DELAY says 110 ms; SIH's EKF2 corrections): the node blends the
+# velocity towards the position's rate of change (NodeConfig.velocity_blend_s; docs/px4-sitl.md)
+velocity_blend_s: 0.25

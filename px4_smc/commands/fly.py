@@ -85,6 +85,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--yaw-feedforward", action=argparse.BooleanOptionalAction, default=True,
                    help="with --yaw controller, also send the yaw reference's rate as body_yaw_rate (PX4's "
                         "yaw-rate feed-forward; default on: the PX4 gain files' yaw reference is tuned with it)")
+    p.add_argument("--velocity-blend", type=number(ge=0, le=10), default=None, metavar="TAU",
+                   help="> 0: the law's velocity has its slow offset from the position's rate of change removed "
+                        "over TAU s (EKF2's velocity and position disagree for seconds after a manoeuvre); "
+                        "0: as reported. Default: the vehicle profile's velocity_blend_s (PX4 profiles: on)")
     p.add_argument("--origin", choices=("takeoff", "local"), default="takeoff",
                    help="takeoff (default): the scenario relative to where the vehicle rests before take-off; "
                         "local: in the vehicle's local frame as it is")
@@ -231,7 +235,8 @@ def _cmd(args: argparse.Namespace) -> int:
                       position_source="odometry" if args.odometry else "local_position",
                       log_path=log_path, land=not args.no_land, signing=signing,
                       delay_compensation=delay_compensation_for(args), yaw_law=args.yaw, origin=args.origin,
-                      yaw_feedforward=args.yaw_feedforward)
+                      yaw_feedforward=args.yaw_feedforward, velocity_blend_s=(profile.velocity_blend_s if args.velocity_blend is None
+                                        else args.velocity_blend))
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
                         allow_unstable=args.allow_unstable_gains, airframe=airframe)

@@ -51,6 +51,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from ..control.base import Setpoint
 from ..control.yaw_reference import shaped_setpoint
 from ..estimate import StateEstimate
+from ..estimation.consistency import VelocityBlend, VelocityBlendState, blend_velocity
 from ..frames import quat_to_euler, quat_to_rotation
 from ..link import command_long, heartbeat_loop, open_connection, set_message_interval, wait_heartbeat
 from ..scenarios import Scenario, reference
@@ -173,6 +174,11 @@ class NodeConfig:
         PX4's P-only yaw loop lags a shaped yaw by its rate / MC_YAW_P: without the feed-forward no
         yaw reference settles a 90 deg step on jMAVSim in under 3.16 s (scripts/tune_yaw_reference.py);
         with it and the PX4 gain files' a4, k7 (tuned for it) 2.24 s at 0.6 % on the calibrated fake.
+    velocity_blend_s : float
+        > 0: the law sees the estimate's velocity with its slow offset from the position's own rate
+        of change removed, over this time constant (s) (:mod:`px4_smc.estimation.consistency`:
+        EKF2's output velocity and position disagree for seconds after a manoeuvre). 0 (default):
+        the velocity as reported. Logged inputs (``offboard_law_io``) are the blended ones.
     """
 
     url: str = "udpin://127.0.0.1:14540"
@@ -198,6 +204,7 @@ class NodeConfig:
     liftoff_height_m: float = 0.3
     yaw_law: str = "controller"
     yaw_feedforward: bool = True
+    velocity_blend_s: float = 0.0
 
     def __post_init__(self):
         if self.delay_compensation not in DELAY_COMPENSATION_MODES:
@@ -357,6 +364,8 @@ class OffboardNode:
         self._airborne = config.liftoff_height_m <= 0.0
         self._px4_texts: deque = deque(maxlen=PX4_TEXTS_KEPT)  # (wall, severity, text)
         self._stop_at: float | None = None
+        self._vblend = VelocityBlend(tau_s=config.velocity_blend_s) if config.velocity_blend_s > 0 else None
+        self._vblend_state = VelocityBlendState()
         self._yaw_ref = yaw_reference if (config.yaw_law == "controller" and mode == "attitude") else None
         self._yaw_state = None
 
@@ -917,6 +926,9 @@ class OffboardNode:
         measured = est
         scenario_sp = sp
         yaw_rate_ff = None
+        if self._vblend is not None:
+            vel, self._vblend_state = blend_velocity(self._vblend, self._vblend_state, t, est.position, est.velocity)
+            est = StateEstimate(t=t, position=est.position, velocity=vel, euler=est.euler, rates=est.rates)
         if self._yaw_ref is not None:
             sp, self._yaw_state = shaped_setpoint(self._yaw_ref, self._yaw_state, sp, float(est.euler[2]), dt)
             yaw_rate_ff = sp.yaw_rate if self.config.yaw_feedforward else None

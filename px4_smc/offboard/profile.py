@@ -47,6 +47,9 @@ class VehicleProfile:
                                    doc="normalised hover thrust (used by the hover model)")
     hover_param: str = field(default="", metadata={"unit": "-", "doc": "PX4 parameter to read u_hover from"})
     description: str = field(default="", metadata={"unit": "-", "doc": "what it is"})
+    velocity_blend_s: float = quantity(
+        "s", ge=0.0, le=10.0, default=0.0,
+        doc="time constant of the node's velocity blend (NodeConfig.velocity_blend_s); 0: velocity as reported")
 
     def __post_init__(self):
         if self.thrust_model == "hover" and math.isfinite(self.hover_thrust) and 0.0 < self.hover_thrust < 1.0:

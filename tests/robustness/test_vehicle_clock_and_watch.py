@@ -157,3 +157,21 @@ def test_vehicle_that_ends_the_flight_stops_the_node_at_once_with_px4s_words(wha
         assert "Attitude failure (pitch)" in r.reason and "\x1b" not in r.reason, r.reason
     else:
         assert r.reason.startswith("vehicle left OFFBOARD"), r.reason
+
+
+def test_velocity_blend_leaves_a_consistent_vehicle_as_it_flies():
+    """``velocity_blend_s``: where position and velocity agree (the fake vehicle's truth telemetry) the
+    blended velocity is the reported one to within dp/dt's discretisation, and the step flies the same."""
+    sc = lf.short_step(8.0)
+
+    async def both():
+        a = await lf.fly_through_proxy(sc, lockstep=True, seed=4, gains="tuned")
+        b = await lf.fly_through_proxy(sc, lockstep=True, seed=4, gains="tuned",
+                                       node_kw={"velocity_blend_s": 0.5})
+        return a, b
+
+    a, b = run_async(both(), timeout=60)
+    assert a.result.completed and b.result.completed, b.result.reason
+    for ax in ("x", "y", "z"):
+        (mp1, ts1), (mp2, ts2) = _metrics(a, ax), _metrics(b, ax)
+        assert abs(ts2 - ts1) < 0.05 and abs(mp2 - mp1) < 0.2, (ax, ts1, ts2, mp1, mp2)
