@@ -100,7 +100,7 @@ def test_mutated_real_log_compare_and_rerun(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def node_log(tmp_path_factory) -> Path:
-    pytest.importorskip("sitl.vehicle")
+    import sitl.vehicle  # noqa: F401  (our own package: an import error is a failure, not a skip)
     out = tmp_path_factory.mktemp("fly_fuzz")
     assert main(["fly", "--duration", "2", "--out", str(out)]) == 0
     return out / "step_smc_node.ulg"

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-pytest.importorskip("sitl.vehicle")
+import sitl.vehicle  # noqa: F401  (our own package: an import error is a failure, not a skip)
 
 from px4_smc.cli import main  # noqa: E402
 from px4_smc.gains import gain_path  # noqa: E402

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-pytest.importorskip("sitl.vehicle")
+import sitl.vehicle  # noqa: F401  (our own package: an import error is a failure, not a skip)
 
 from px4_smc.config import load_config  # noqa: E402
 from px4_smc.gains import gain_path, load_gains, make_controller  # noqa: E402

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-pytest.importorskip("sitl.vehicle")
+import sitl.vehicle  # noqa: F401  (our own package: an import error is a failure, not a skip)
 
 from px4_smc.commands.common import resolve_gains  # noqa: E402
 from px4_smc.commands.simulate import airframe_controller  # noqa: E402

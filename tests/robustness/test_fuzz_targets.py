@@ -10,7 +10,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 from rb_helpers import load_script, run_async
 
-pytest.importorskip("sitl.vehicle")
+import sitl.vehicle  # noqa: F401  (our own package: an import error is a failure, not a skip)
 
 from px4_smc.link import open_connection  # noqa: E402
 from sitl import FakeVehicle, VehicleCore  # noqa: E402

@@ -95,9 +95,11 @@ NONFINITE_CASES = {
 def _law_refuses(est, sp, dt=0.01):
     """The required behaviour: a refusal (an exception or a non-finite command the supervisor can see),
     never a finite command built from NaN, and never a poisoned observer state."""
+    from px4_smc.control.base import NonFiniteInput
+
     try:
         cmd, state = CTRL.step(CTRL.initial_state(), est, sp, dt)
-    except (ValueError, ArithmeticError):
+    except NonFiniteInput:  # the law's own refusal, not any ValueError a bug deep inside would raise
         return True, "raised"
     visible = not (np.all(np.isfinite(cmd.tau)) and all(math.isfinite(v) for v in cmd.target.euler[:2]))
     return visible and _state_finite(state), (cmd.tau, cmd.target.euler, state)
@@ -111,7 +113,7 @@ def test_law_refuses_nonfinite_input(case):
 
 
 def test_law_raises_on_infinite_yaw():
-    """Inf yaw is refused, if only by math.sin's ValueError (not a named error)."""
+    """Inf yaw is refused with the law's NonFiniteInput (not a ValueError from math.sin)."""
     ok, _ = _law_refuses(*NONFINITE_CASES["yaw inf"])
     assert ok
 

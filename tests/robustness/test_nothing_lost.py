@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from rb_helpers import run_async
 
-pytest.importorskip("sitl.vehicle")
+import sitl.vehicle  # noqa: F401  (our own package: an import error is a failure, not a skip)
 pyulog = pytest.importorskip("pyulog")
 
 from px4_smc.config import load_config  # noqa: E402

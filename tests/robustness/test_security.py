@@ -18,7 +18,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 from rb_helpers import run_async
 
-pytest.importorskip("sitl.vehicle")
+import sitl.vehicle  # noqa: F401  (our own package: an import error is a failure, not a skip)
 
 from px4_smc.cli import main as cli_main  # noqa: E402
 from px4_smc.config import load_config  # noqa: E402

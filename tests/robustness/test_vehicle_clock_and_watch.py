@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from rb_helpers import load_script, run_async
 
-pytest.importorskip("sitl.vehicle")
+import sitl.vehicle  # noqa: F401  (our own package: an import error is a failure, not a skip)
 
 from px4_smc.offboard.supervisor import FLAG_ON_GROUND, tilt_of  # noqa: E402
 
