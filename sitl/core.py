@@ -69,14 +69,14 @@ STREAM_RATES_ONBOARD = {
     "GLOBAL_POSITION_INT": 48.0, "LOCAL_POSITION_NED": 29.0, "ODOMETRY": 29.0, "ALTITUDE": 10.0,
     "ATTITUDE_TARGET": 10.0, "SERVO_OUTPUT_RAW": 10.0, "TIMESYNC": 10.0, "GPS_RAW_INT": 7.5,
     "SYS_STATUS": 5.0, "EXTENDED_SYS_STATE": 5.0, "SCALED_PRESSURE": 5.0, "HOME_POSITION": 0.5,
-    "SYSTEM_TIME": 1.0, "DEBUG_VECT": 10.0,
+    "SYSTEM_TIME": 1.0, "DEBUG_VECT": 10.0, "MISSION_CURRENT": 1.0,
 }
 #: A ground-station link (port 14550), lower rates as PX4's "normal" mode.
 STREAM_RATES_GCS = {
     "HEARTBEAT": 1.0, "ATTITUDE": 20.0, "ATTITUDE_QUATERNION": 10.0, "GLOBAL_POSITION_INT": 5.0,
     "LOCAL_POSITION_NED": 5.0, "ALTITUDE": 1.0, "GPS_RAW_INT": 1.0, "SYS_STATUS": 1.0,
     "EXTENDED_SYS_STATE": 1.0, "HOME_POSITION": 0.5, "SYSTEM_TIME": 1.0, "TIMESYNC": 1.0,
-    "DEBUG_VECT": 1.0,
+    "DEBUG_VECT": 1.0, "MISSION_CURRENT": 1.0, "VFR_HUD": 4.0,
 }
 
 _COMMANDS = mavlink
@@ -158,7 +158,20 @@ def _param_specs(cfg, hover: float, att=None, airframe=None) -> list[ParamSpec]:
         specs += [ParamSpec(n, int(v) if n in airframe.int_params else v,
                             INT32 if n in airframe.int_params else REAL32, "", f"PX4 parameter ({airframe.name})")
                   for n, v in px4.items() if n not in have and len(n) <= 16]
-    return [replace(s, min=lo, max=hi) for s in specs for lo, hi in (_param_bounds(s),)]
+    specs = [replace(s, min=lo, max=hi) for s in specs for lo, hi in (_param_bounds(s),)]
+    # every other parameter a PX4 SIH SITL reports (names, types, defaults as data): a law field the
+    # fake has reports the law's value (what it flies with), the rest PX4's default, stored and returned
+    from .px4_defaults import BOUNDS, load_px4_params
+
+    have = {s.name for s in specs}
+    law = {f: getattr(obj, f) for obj in (pos, att) for f in obj.__dataclass_fields__}
+    for n, is_int, value in load_px4_params():
+        if n in have:
+            continue
+        lo, hi = BOUNDS.get(n, (float("-inf"), float("inf")))
+        specs.append(ParamSpec(n, law.get(n, value), INT32 if is_int else REAL32, "", "PX4 parameter (SIH default)",
+                               lo, hi))
+    return specs
 
 
 #: Valid ranges (PX4's metadata where it has one); the rest by rule in _param_bounds.
@@ -351,6 +364,13 @@ class VehicleCore:
         self._next_log_us = 0
         self.flights = 0
         self.log_paths: list[Path] = []
+
+        # the MAVLink micro-services PX4 serves besides commands and parameters (modules of their own)
+        self.missions = MissionProtocol(self.mav, self._send, self.say, self._plan_changed,
+                                        self._mission_set_current)
+        self.navigator = MissionMode(self, self.missions)
+        self.log_server = LogServer(self.mav, self._send, self.log_dir, busy=self._busy_log)
+        self.ftp = FtpServer(self.mav, self._send, self.log_dir)
         self._recompute_next_due()
 
     # ------------------------------------------------------------------ time
@@ -605,6 +625,10 @@ class VehicleCore:
         if self.mode == "RTL" and self._hold_target is not None and self.armed:
             if math.hypot(self.state[0] - self.origin[0], self.state[1] - self.origin[1]) < 1.0:
                 self._set_mode("LAND")
+                # PX4's RTL lands at home, not where the return ended (up to 1 m away)
+                self._hold_target = (float(self.origin[0]), float(self.origin[1]), float(self.state[2]),
+                                     float(self.state[8]))
+                self._hold_idle = False
 
     def _control(self, t: float) -> None:
         est = self.est = self.estimator.estimate(t)
@@ -675,7 +699,14 @@ class VehicleCore:
                 st[8:11] = sat
 
     def _auto_target(self, est, dt):
-        """HOLD, POSCTL, ALTCTL, TAKEOFF, LAND, RTL: PX4's position controller on a fixed target."""
+        """HOLD, POSCTL, ALTCTL, TAKEOFF, LAND, RTL: PX4's position controller on a fixed target;
+        MISSION: on the trajectory of :class:`sitl.navigator.MissionMode`."""
+        if self.mode == "MISSION":
+            traj = self.navigator.step(dt)
+            if traj is None:
+                return None
+            target, self._pos_state, _ = self._pos_law.step(self._pos_state, est, traj, dt)
+            return target
         if self._hold_target is None:
             self._set_hold_here()
         if self._hold_idle and self.mode not in ("TAKEOFF",):
@@ -706,6 +737,8 @@ class VehicleCore:
     def _set_mode(self, name: str) -> None:
         if name == self.mode:
             return
+        if self.mode == "MISSION":
+            self.navigator.deactivate()
         self.mode = name
         self._hold_target = None
         self._pos_state = self._pos_law.initial_state()
@@ -715,6 +748,8 @@ class VehicleCore:
             self.failsafe = False
             if self.armed and self._scenario_t0_us is None:
                 self._scenario_t0_us = self.t_us
+        if name == "MISSION" and self.armed:
+            self.navigator.activate()
         self._state_changed()
 
     def _arm(self) -> None:
@@ -728,6 +763,8 @@ class VehicleCore:
         if self.mode == "OFFBOARD" and self._scenario_t0_us is None:
             self._scenario_t0_us = self.t_us
         self._open_log()
+        if self.mode == "MISSION":
+            self.navigator.activate()
         self._state_changed()
 
     def _disarm(self, why: str = "") -> None:
@@ -754,12 +791,41 @@ class VehicleCore:
         tgt = getattr(msg, "target_system", 0)
         if tgt not in (0, 1) and mtype not in ("TIMESYNC",):
             return
+        if mtype.startswith("MISSION_"):
+            if self.missions.handle(msg, link, self.t_us):
+                return
+        elif mtype.startswith("LOG_"):
+            if self.log_server.handle(msg, link):
+                return
+        elif mtype == "FILE_TRANSFER_PROTOCOL":
+            self.ftp.handle(msg, link, self.t_us)
+            return
         fn = getattr(self, "_on_" + mtype, None)
         if fn is not None:
             fn(msg, link)
 
     def _send(self, msg, link: str | None = None) -> None:
         self.outbox.append((msg, link))
+
+    def service(self) -> None:
+        """Transfers in progress: mission retries and timeouts, LOG_DATA and FTP burst packets.
+
+        The endpoint calls it every clock turn (also while a lockstep clock is held), so downloads
+        go on at a bounded rate whatever the simulation does.
+        """
+        self.missions.tick(self.t_us)
+        self.log_server.pump()
+        self.ftp.pump(self.t_us)
+
+    def _busy_log(self):
+        return self._log._log.path if self._log is not None else None
+
+    def _plan_changed(self, mission_type: int) -> None:
+        if mission_type == 0:
+            self.navigator.plan_changed()
+
+    def _mission_set_current(self, seq: int) -> None:
+        self.navigator.set_current(seq)
 
     def _on_COMMAND_LONG(self, msg, link) -> None:
         params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
@@ -816,9 +882,24 @@ class VehicleCore:
                 return _TEMP
             if name == "TAKEOFF" and not self.armed:
                 return _DENIED
+            if name == "MISSION" and self.mode != "MISSION" and not self.navigator.can_run():
+                self.say(2, "Switching to Mission is currently not available")  # PX4's printRejectMode
+                return _TEMP
             self.failsafe = False
             self._set_mode(name)
             return _ACC
+        if cmd == M.MAV_CMD_MISSION_START:
+            if not self.navigator.can_run():
+                self.say(2, "Switching to Mission is currently not available")
+                return _TEMP
+            first = int(p[0]) if p[0] == p[0] else 0
+            if 0 < first < len(self.missions.plans[0]):
+                self.missions.set_current(first)
+            self.failsafe = False
+            self._set_mode("MISSION")
+            return _ACC
+        if cmd == M.MAV_CMD_DO_SET_MISSION_CURRENT:
+            return _ACC if self.missions.set_current(int(p[0])) else _DENIED
         if cmd == M.MAV_CMD_NAV_TAKEOFF:
             if not self.armed:
                 return _DENIED
@@ -884,7 +965,8 @@ class VehicleCore:
                 | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
                 | M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
-                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | M.MAV_PROTOCOL_CAPABILITY_FTP)
         version = (1 << 24) | (15 << 16) | (0 << 8) | 255  # "PX4 v1.15.0" (official)
         return self.mav.autopilot_version_encode(caps, version, version, 0, 0, [0] * 8, [0] * 8, [0] * 8,
                                                  0, 0, 1, [0] * 18)
@@ -1156,4 +1238,8 @@ def _paper_smc_gains():
 
 
 from .flightlog import FlightLog as FlightLogCls  # noqa: E402
+from .ftp import FtpServer  # noqa: E402
+from .logserver import LogServer  # noqa: E402
+from .mission import MissionProtocol  # noqa: E402
+from .navigator import MissionMode  # noqa: E402
 from .telemetry import BUILDERS as _BUILDERS  # noqa: E402

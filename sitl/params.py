@@ -54,6 +54,7 @@ class ParamTable:
         self.specs = {s.name: s for s in specs}
         self.names = list(self.specs)
         self.values = {s.name: float(s.default) for s in specs}
+        self._index = {n: i for i, n in enumerate(self.names)}  # 920 names: list.index made a full list O(n^2)
 
     def __len__(self) -> int:
         return len(self.names)
@@ -71,7 +72,7 @@ class ParamTable:
 
     def index(self, name: str) -> int:
         """Position of ``name`` in the list (PARAM_VALUE.param_index)."""
-        return self.names.index(name)
+        return self._index[name]
 
     def set(self, name: str, value: float) -> float:
         """Set a value (ints are rounded); returns the stored value."""

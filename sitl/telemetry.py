@@ -106,9 +106,12 @@ def gps_raw_int(c, t_us):
     if g is None:
         return c.mav.gps_raw_int_encode(t_us, 0, 0, 0, 0, 65535, 65535, 65535, 65535, 0)
     alt = _sat(g.alt_mm, _I32)
+    # eph / epv = HDOP / VDOP x 100, h_acc / v_acc / vel_acc = eph / epv / s_variance in mm (mm/s), with
+    # PX4 SIH's GPS figures (vehicle_gps_position of a SIH log: HDOP 0.7, VDOP 1.1, eph 0.9 m,
+    # epv 1.78 m, s_variance 0.4 m/s, 10 satellites, fix 3)
     return c.mav.gps_raw_int_encode(int(g.t * 1e6), g.fix_type, _sat(g.lat_e7, _I32), _sat(g.lon_e7, _I32), alt,
-                                    90, 120, _sat(g.ground_speed_cm_s, (0, 65534)), g.course_cdeg, g.satellites,
-                                    alt, 500, 800, 200, 0, 0)
+                                    70, 110, _sat(g.ground_speed_cm_s, (0, 65534)), g.course_cdeg, g.satellites,
+                                    alt, 900, 1780, 400, 0, 0)
 
 
 def altitude(c, t_us):
@@ -165,6 +168,19 @@ def system_time(c, t_us):
     return c.mav.system_time_encode(_EPOCH_US + t_us, t_us // 1000)
 
 
+def vfr_hud(c, t_us):
+    est = c.est
+    v = est.velocity
+    hdg = int(round(math.degrees(est.euler[2]) % 360.0)) % 360
+    throttle = int(round(min(max(c.tau[0] - 1.0, 0.0), 1.0) * 100)) if c.armed else 0
+    gs = math.hypot(v[0], v[1])
+    return c.mav.vfr_hud_encode(gs, gs, hdg, throttle, c.home.alt - est.position[2], -v[2])
+
+
+def mission_current(c, t_us):
+    return c.navigator.periodic()
+
+
 def debug_vect(c, t_us):
     f, tq, w = c.force_dist, c.torque_dist, c.wind
     return [c.mav.debug_vect_encode(b"DIST_F", t_us, f[0], f[1], f[2]),
@@ -182,5 +198,5 @@ BUILDERS = {
     "GPS_RAW_INT": gps_raw_int, "ALTITUDE": altitude, "HOME_POSITION": home_position,
     "SYS_STATUS": sys_status, "EXTENDED_SYS_STATE": extended_sys_state, "ATTITUDE_TARGET": attitude_target,
     "SERVO_OUTPUT_RAW": servo_output_raw, "TIMESYNC": timesync, "SYSTEM_TIME": system_time,
-    "DEBUG_VECT": debug_vect,
+    "DEBUG_VECT": debug_vect, "VFR_HUD": vfr_hud, "MISSION_CURRENT": mission_current,
 }

@@ -275,6 +275,8 @@ class FakeVehicle:
                 wall0, k0 = loop.time(), core.k + n
             if n > 0:
                 core.advance(n)
+            core.service()
+            if core.outbox:
                 self._flush()
             await asyncio.sleep(self.tick)
 
@@ -289,6 +291,8 @@ class FakeVehicle:
                 if now - last_hb >= 1.0:
                     last_hb = now
                     core.outbox.append((core.heartbeat(), None))
+                core.service()
+                if core.outbox:
                     self._flush()
                 await asyncio.sleep(0.005)
                 continue
@@ -299,9 +303,12 @@ class FakeVehicle:
                     n = k0 + int((loop.time() - wall0) / core.dt) - core.k
                     if n > 0:
                         core.advance(min(n, self.frame_steps))
+                    core.service()
+                    if core.outbox:
                         self._flush()
                 continue
             core.advance(self.frame_steps)
+            core.service()
             self.frames += 1
             self._await_ms = core.time_boot_ms
             core.outbox.append((core.mav.system_time_encode(_EPOCH_US + core.t_us, self._await_ms), None))
