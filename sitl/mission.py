@@ -80,6 +80,8 @@ class MissionItem:
     y: float
     z: float
     mission_type: int = 0
+    #: Came as MISSION_ITEM_INT (x, y in degE7 whatever the frame, as PX4 reads them), else MISSION_ITEM.
+    is_int: bool = True
 
     @property
     def has_position(self) -> bool:
@@ -87,11 +89,11 @@ class MissionItem:
 
     @property
     def lat(self) -> float:
-        return self.x * 1e-7 if self.frame in _INT_FRAMES else self.x
+        return self.x * 1e-7 if self.is_int else self.x
 
     @property
     def lon(self) -> float:
-        return self.y * 1e-7 if self.frame in _INT_FRAMES else self.y
+        return self.y * 1e-7 if self.is_int else self.y
 
     @property
     def alt(self) -> float:
@@ -103,12 +105,12 @@ class MissionItem:
 
     def x_int(self) -> int:
         """x as MISSION_ITEM_INT carries it (degE7 for a global frame)."""
-        if self.frame in POSITION_FRAMES and self.frame not in _INT_FRAMES:
+        if self.frame in POSITION_FRAMES and not self.is_int:
             return int(round(self.x * 1e7))
         return int(self.x)
 
     def y_int(self) -> int:
-        if self.frame in POSITION_FRAMES and self.frame not in _INT_FRAMES:
+        if self.frame in POSITION_FRAMES and not self.is_int:
             return int(round(self.y * 1e7))
         return int(self.y)
 
@@ -282,7 +284,7 @@ class MissionProtocol:
             return
         self._rx.append(MissionItem(int(msg.seq), int(msg.frame), int(msg.command), int(msg.current),
                                     int(msg.autocontinue), float(msg.param1), float(msg.param2), float(msg.param3),
-                                    float(msg.param4), float(msg.x), float(msg.y), float(msg.z), mt))
+                                    float(msg.param4), float(msg.x), float(msg.y), float(msg.z), mt, is_int))
         self._seq += 1
         if self._seq < self._count:
             self._request()
@@ -351,17 +353,12 @@ class MissionProtocol:
         self._last_recv_us = self.t_us
         it = plan[msg.seq]
         current = 1 if (mt == 0 and it.seq == self.current_seq) else 0
+        frame = it.frame  # PX4 answers with the frame it was given
         if as_int:
-            frame = it.frame
-            if frame in (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT):  # PX4 answers in int frames
-                frame = M.MAV_FRAME_GLOBAL_INT if frame == M.MAV_FRAME_GLOBAL else M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
             out = self.mav.mission_item_int_encode(src[0], src[1], it.seq, frame, it.command, current,
                                                    it.autocontinue, it.param1, it.param2, it.param3, it.param4,
                                                    _i32(it.x_int()), _i32(it.y_int()), it.z, mt)
         else:
-            frame = it.frame
-            if frame in _INT_FRAMES:
-                frame = M.MAV_FRAME_GLOBAL if frame == M.MAV_FRAME_GLOBAL_INT else M.MAV_FRAME_GLOBAL_RELATIVE_ALT
             x, y = (it.lat, it.lon) if it.has_position else (it.x, it.y)
             out = self.mav.mission_item_encode(src[0], src[1], it.seq, frame, it.command, current,
                                                it.autocontinue, it.param1, it.param2, it.param3, it.param4,

@@ -252,35 +252,57 @@ class MissionMode:
 
     def _begin_leg(self, a, b, climb: bool = False) -> None:
         P = self.core.params
-        dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        hxy = math.hypot(dx, dy)
-        v_xy = self._speed if math.isfinite(self._speed) else P["MPC_XY_CRUISE"]
-        v_z = P["MPC_TKO_SPEED"] if climb else (P["MPC_Z_V_AUTO_UP"] if dz < 0 else P["MPC_Z_V_AUTO_DN"])
-        a_xy, a_z = P["MPC_ACC_HOR"], (P["MPC_ACC_UP_MAX"] if dz < 0 else P["MPC_ACC_DOWN_MAX"])
-        vmax, amax = math.inf, math.inf
-        if length > 1e-9:
-            if hxy > 1e-9:
-                vmax, amax = v_xy * length / hxy, a_xy * length / hxy
-            if abs(dz) > 1e-9:
-                vmax, amax = min(vmax, v_z * length / abs(dz)), min(amax, a_z * length / abs(dz))
-        yaw = math.atan2(dy, dx) if hxy > P["NAV_ACC_RAD"] else math.nan
-        self._leg = {"a": a, "b": b, "u": (dx / length, dy / length, dz / length) if length > 1e-9 else (0.0, 0.0, 0.0),
-                     "L": length, "s": 0.0, "v": 0.0, "vmax": vmax, "amax": amax, "sp": a, "bearing": yaw}
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        v = self.core.est.velocity
+        d = math.dist(a, b)
+        u = tuple((bi - ai) / d for ai, bi in zip(a, b)) if d > 1e-9 else (0.0, 0.0, 0.0)
+        yaw = math.atan2(dy, dx) if math.hypot(dx, dy) > P["NAV_ACC_RAD"] else math.nan
+        self._leg = {"a": a, "b": b, "climb": climb, "bearing": yaw, "sp": b, "near": False,
+                     # speed along the leg carried over from the last one (no stop at a fly-through point)
+                     "v": max(0.0, float(v[0] * u[0] + v[1] * u[1] + v[2] * u[2]))}
         if not math.isfinite(self._yaw_sp):
             self._yaw_sp = float(self.core.est.euler[2])
 
+    def _limits(self, u, climb: bool) -> tuple[float, float]:
+        """Largest speed and acceleration (m/s, m/s^2) along the unit direction ``u`` (NED)."""
+        P = self.core.params
+        hxy, dz = math.hypot(u[0], u[1]), u[2]
+        v_xy = self._speed if math.isfinite(self._speed) else P["MPC_XY_CRUISE"]
+        v_z = P["MPC_TKO_SPEED"] if climb else (P["MPC_Z_V_AUTO_UP"] if dz < 0 else P["MPC_Z_V_AUTO_DN"])
+        a_z = P["MPC_ACC_UP_MAX"] if dz < 0 else P["MPC_ACC_DOWN_MAX"]
+        vmax, amax = math.inf, math.inf
+        if hxy > 1e-9:
+            vmax, amax = v_xy / hxy, P["MPC_ACC_HOR"] / hxy
+        if abs(dz) > 1e-9:
+            vmax, amax = min(vmax, v_z / abs(dz)), min(amax, a_z / abs(dz))
+        return vmax, amax
+
     def _advance_leg(self, dt: float):
+        """Guidance to the leg's end: a velocity setpoint toward it (the speed limits of the direction,
+        ramped at the acceleration limit, braking as sqrt(2 a d)), then, once the position loop alone
+        asks no more than that speed (MPC_XY_P d), the end as a position setpoint.
+
+        A position setpoint moving along the leg (a carrot) made PX4's position loop overshoot the cruise
+        speed by 30 % whenever the vehicle lagged it: PX4 seeds its trajectory from the vehicle's state.
+        """
+        P = self.core.params
         leg = self._leg
-        rem = leg["L"] - leg["s"]
-        v_brake = math.sqrt(max(0.0, 2.0 * leg["amax"] * rem)) if math.isfinite(leg["amax"]) else leg["vmax"]
-        v = min(leg["vmax"], v_brake, leg["v"] + leg["amax"] * dt)
+        p = self._pos()
+        b = leg["b"]
+        dv = (b[0] - p[0], b[1] - p[1], b[2] - p[2])
+        d = math.sqrt(dv[0] ** 2 + dv[1] ** 2 + dv[2] ** 2)
+        if d < 1e-6 or leg["near"]:
+            leg["near"] = True
+            return b, (0.0, 0.0, 0.0)
+        u = (dv[0] / d, dv[1] / d, dv[2] / d)
+        vmax, amax = self._limits(u, leg["climb"])
+        v = min(vmax, math.sqrt(2.0 * amax * d), leg["v"] + amax * dt)
         leg["v"] = v
-        leg["s"] = min(leg["L"], leg["s"] + v * dt)
-        a, u, s = leg["a"], leg["u"], leg["s"]
-        leg["sp"] = (a[0] + u[0] * s, a[1] + u[1] * s, a[2] + u[2] * s)
-        vel = (u[0] * v, u[1] * v, u[2] * v) if leg["s"] < leg["L"] else (0.0, 0.0, 0.0)
-        return leg["sp"], vel
+        if min(P["MPC_XY_P"], P["MPC_Z_P"]) * d <= v:
+            leg["near"] = True
+            return b, (0.0, 0.0, 0.0)
+        nan = math.nan
+        return (nan, nan, nan), (u[0] * v, u[1] * v, u[2] * v)
 
     def _yaw(self, dt: float) -> float:
         """Yaw setpoint: the item's yaw, else the leg's bearing (MPC_YAW_MODE 0), slewed at MPC_YAWRAUTO_MAX."""
@@ -331,7 +353,7 @@ class MissionMode:
         sp, vel = self._advance_leg(dt)
         yaw = self._yaw(dt)
         it = self.items[self.proto.current_seq] if self.proto.current_seq < len(self.items) else None
-        done_leg = self._leg["s"] >= self._leg["L"]
+        done_leg = self._leg["near"]
         if self._phase == "climb":
             if float(p[2]) < self._leg["b"][2] + self._climb_rad:
                 if it is not None and it.command == _TKO:
@@ -340,7 +362,8 @@ class MissionMode:
                 else:
                     self._start_item(self.proto.current_seq)
         elif self._phase == "to_land":
-            if done_leg and math.hypot(p[0] - sp[0], p[1] - sp[1]) <= P["NAV_ACC_RAD"]:
+            b = self._leg["b"]
+            if math.hypot(p[0] - b[0], p[1] - b[1]) <= P["NAV_ACC_RAD"]:
                 self._phase = "descend"
         elif self._phase == "fly" and it is not None:
             rad = it.param2 if math.isfinite(it.param2) and it.param2 > 1.1920929e-07 else P["NAV_ACC_RAD"]
@@ -366,7 +389,8 @@ class MissionMode:
         if self._leg is None:
             p = self._pos()
             self._begin_leg(tuple(float(c) for c in p), tuple(float(c) for c in p))
-        self._leg["a"] = self._leg["b"] = self._leg["sp"]
+        self._leg["a"] = self._leg["b"] = self._leg["sp"] = tuple(float(c) for c in self._pos())
+        self._leg["near"] = True
         self.core.say(6, "Mission finished, loitering")
 
     def _reached(self, seq: int) -> None:

@@ -129,6 +129,9 @@ class FakeVehicle:
     signing : SigningConfig, optional
         MAVLink 2 signing on every link: outgoing frames signed, unsigned or wrongly
         signed incoming frames rejected and counted in each link's ``stats``.
+    gcs_urls : sequence of str, optional
+        URLs (each also in ``urls``) that get the ground-station stream rates wherever their port
+        (by default only a link to port 14550 does), e.g. for a ground station on a free port.
     control_from : sequence of (int, int), optional
         Accept commands, setpoints and parameter / disturbance writes only from these
         (system, component) ids (component 0 = any); others are dropped and counted in
@@ -140,7 +143,8 @@ class FakeVehicle:
     def __init__(self, cfg=None, *, urls: Sequence[str] = DEFAULT_URLS, speed: float | str = 1.0,
                  inner: str = "px4", scenario=None, seed: int | None = None, log_dir=None,
                  lockstep_period: float = 0.02, lockstep_timeout: float = 1.0, tick: float = 0.002,
-                 signing=None, control_from: Sequence[tuple[int, int]] | None = None, **core_kw):
+                 signing=None, control_from: Sequence[tuple[int, int]] | None = None,
+                 gcs_urls: Sequence[str] = (), **core_kw):
         if speed == "lockstep":
             self.lockstep = True
             self.speed = 1.0
@@ -149,13 +153,15 @@ class FakeVehicle:
             self.speed = float(speed)
             if not self.speed > 0:
                 raise ValueError(f"speed: expected a number > 0 or 'lockstep', got {speed!r}")
+        urls = list(urls) + [u for u in gcs_urls if u not in urls]
         self.endpoints = [parse_url(u) for u in urls]
         links = {}
         self._names = []
         for i, ep in enumerate(self.endpoints):
             name = f"link{i}:{ep.url}"
             self._names.append(name)
-            links[name] = STREAM_RATES_GCS if ep.port == 14550 else STREAM_RATES_ONBOARD
+            gcs = ep.port == 14550 or ep.url in gcs_urls
+            links[name] = STREAM_RATES_GCS if gcs else STREAM_RATES_ONBOARD
         self.core = VehicleCore(cfg, inner=inner, scenario=scenario, seed=seed, log_dir=log_dir, links=links,
                                 **core_kw)
         self.frame_steps = max(1, int(round(lockstep_period / self.core.dt)))

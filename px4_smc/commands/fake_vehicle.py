@@ -36,6 +36,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mavlink", metavar="URL", action="append", default=[],
                    help="link URL (repeatable), e.g. udpout://127.0.0.1:14540?bind=127.0.0.1:14580, "
                         "udpin://127.0.0.1:14560, tcpin://127.0.0.1:5760 (default: PX4 SITL's two links)")
+    p.add_argument("--gcs", metavar="URL", action="append", default=[],
+                   help="a link (repeatable) with PX4's ground-station stream rates (VFR_HUD, GPS_RAW_INT 1 Hz, ...) "
+                        "on any port, e.g. udpout://127.0.0.1:14650 for MAVProxy or QGroundControl (by default only "
+                        "a link to port 14550 gets them)")
     p.add_argument("--speed", type=_speed, default=1.0,
                    help="1 (real time, default), N (N times faster) or lockstep")
     p.add_argument("--inner", choices=("px4", "smc"), default="px4",
@@ -87,7 +91,7 @@ def _run(args: argparse.Namespace) -> int:
         gains = build(SmcGains, data.get("gains") if isinstance(data, dict) else None, str(path), "gains")
     from .fly import _target, check_bind, signing_from_args
 
-    urls = args.mavlink or list(DEFAULT_URLS)
+    urls = (args.mavlink or ([] if args.gcs else list(DEFAULT_URLS))) + [u for u in args.gcs if u not in args.mavlink]
     for url in urls:
         check_bind(url, args.allow_remote, "--mavlink")
     signing = signing_from_args(args)
@@ -99,7 +103,7 @@ def _run(args: argparse.Namespace) -> int:
         vehicle = FakeVehicle(cfg, urls=urls, speed=args.speed, inner=args.inner, scenario=scenario,
                               seed=args.seed, log_dir=args.log, lockstep_period=args.lockstep_period,
                               smc_gains=gains, signing=signing, control_from=control_from,
-                              physics=args.physics, airframe=args.airframe)
+                              physics=args.physics, airframe=args.airframe, gcs_urls=args.gcs)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     return asyncio.run(_serve(vehicle, args.duration))
