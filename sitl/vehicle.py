@@ -53,6 +53,8 @@ DEFAULT_URLS = ("udpout://127.0.0.1:14540?bind=127.0.0.1:14580", "udpout://127.0
 _SETPOINTS = ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED")
 #: Largest lockstep datagram (bytes): under a 1500-byte Ethernet MTU with IP and UDP headers.
 DATAGRAM_MAX = 1400
+#: PARAM_VALUE messages per clock turn (PX4 on UDP: 20 per MAVLink loop).
+PARAMS_PER_TURN = 20
 
 
 def _send_packed(conn, msgs) -> None:
@@ -172,6 +174,7 @@ class FakeVehicle:
         self.control_from = None if control_from is None else frozenset((int(s), int(c)) for s, c in control_from)
         self.rejected_control = 0
         self._task: asyncio.Task | None = None
+        self._param_backlog: list = []
         self._answer = asyncio.Event()
         self._await_ms = -1
         self._free_run = False
@@ -240,9 +243,25 @@ class FakeVehicle:
         if core.outbox:
             self._flush()
 
+    def _pace_params(self) -> None:
+        """At most PARAMS_PER_TURN PARAM_VALUE leave per clock turn, the rest wait (in order) for the next.
+
+        PX4 sends 20 parameters per MAVLink loop on UDP (``MavlinkParametersManager::send``); the 920 of a
+        PARAM_REQUEST_LIST sent at once overflowed a pymavlink client's socket (596 of 920 arrived).
+        """
+        core = self.core
+        backlog = self._param_backlog
+        if not backlog and sum(1 for m, _ in core.outbox if m.get_type() == "PARAM_VALUE") <= PARAMS_PER_TURN:
+            return
+        pending = backlog + [e for e in core.outbox if e[0].get_type() == "PARAM_VALUE"]
+        others = [e for e in core.outbox if e[0].get_type() != "PARAM_VALUE"]
+        core.outbox[:] = others + pending[:PARAMS_PER_TURN]
+        self._param_backlog = pending[PARAMS_PER_TURN:]
+
     def _flush(self) -> None:
         core = self.core
         conns = self.conns
+        self._pace_params()
         if self.lockstep and len(core.outbox) > 1:
             per: dict[str, list] = {name: [] for name in conns}
             for msg, link in core.outbox:
@@ -282,7 +301,7 @@ class FakeVehicle:
             if n > 0:
                 core.advance(n)
             core.service()
-            if core.outbox:
+            if core.outbox or self._param_backlog:
                 self._flush()
             await asyncio.sleep(self.tick)
 
@@ -298,7 +317,7 @@ class FakeVehicle:
                     last_hb = now
                     core.outbox.append((core.heartbeat(), None))
                 core.service()
-                if core.outbox:
+                if core.outbox or self._param_backlog:
                     self._flush()
                 await asyncio.sleep(0.005)
                 continue
@@ -310,7 +329,7 @@ class FakeVehicle:
                     if n > 0:
                         core.advance(min(n, self.frame_steps))
                     core.service()
-                    if core.outbox:
+                    if core.outbox or self._param_backlog:
                         self._flush()
                 continue
             core.advance(self.frame_steps)
