@@ -47,5 +47,6 @@ def test_mavproxy_reads_params_and_reports_gps_lock(vehicle_factory, udp_port, t
                 proc.kill()
     text = log.read_text()
     assert set(seen_at) == set(want), text[-2000:]
-    # MAVProxy's FTP retries run for seconds before it gives up; the NAK ends them at once
-    assert seen_at[want[0]] < 15.0, seen_at
+    # measured (this machine, MAVProxy 1.8.75): all parameters 7.0 s after start with the NAK, 15.9 s
+    # with the FTP request left unanswered (MAVProxy's FTP retries, then PARAM_REQUEST_LIST)
+    assert seen_at[want[0]] < 12.0, seen_at
