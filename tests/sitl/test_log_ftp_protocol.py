@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import asyncio
 import struct
 import time
 
@@ -177,4 +176,3 @@ def test_mavproxy_style_param_fetch_over_udp(vehicle_factory, udp_port):
         assert (gps.fix_type, gps.satellites_visible, gps.eph, gps.epv) == (3, 10, 70, 110)
     finally:
         m.close()
-    asyncio.run(asyncio.sleep(0))
