@@ -3,7 +3,12 @@
 * :class:`sitl.core.VehicleCore` - plant, sensors, estimator, modes, commands and
   streams, without sockets or clocks (drive it with ``handle`` and ``advance``);
 * :class:`sitl.vehicle.FakeVehicle` - the asyncio endpoint: links from MAVSDK-style
-  URLs, real-time / accelerated / lockstep clock.
+  URLs, real-time / accelerated / lockstep clock;
+* PX4's MAVLink services besides commands and parameters, each in its own module:
+  :mod:`sitl.mission` (mission protocol), :mod:`sitl.navigator` (Mission mode and its
+  feasibility checks), :mod:`sitl.logserver` (LOG_* download of the ULogs), :mod:`sitl.ftp`
+  (MAVLink FTP), :mod:`sitl.px4_defaults` (PX4 SIH's parameter set as data).
+  docs/fake-vehicle.md tabulates what is implemented.
 """
 
 from .core import STREAM_RATES_GCS, STREAM_RATES_ONBOARD, VehicleCore

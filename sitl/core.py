@@ -168,7 +168,7 @@ def _param_specs(cfg, hover: float, att=None, airframe=None) -> list[ParamSpec]:
     for n, is_int, value in load_px4_params():
         if n in have:
             continue
-        lo, hi = BOUNDS.get(n, (float("-inf"), float("inf")))
+        lo, hi = BOUNDS.get(n, _INT32_RANGE if is_int else (float("-inf"), float("inf")))
         specs.append(ParamSpec(n, law.get(n, value), INT32 if is_int else REAL32, "", "PX4 parameter (SIH default)",
                                lo, hi))
     return specs
@@ -193,7 +193,11 @@ def _param_bounds(spec: ParamSpec) -> tuple[float, float]:
         return (v / 10.0, v * 10.0)
     if name.startswith(("MPC_", "MC_", "SIM_")):  # gains, speeds, drag, noise: non-negative, within 10x
         return (0.0, max(10.0 * abs(v), 1.0))
-    return (float("-inf"), float("inf"))
+    return _INT32_RANGE if spec.type == INT32 else (float("-inf"), float("inf"))
+
+
+#: An INT32 parameter's values (3.4e38 written to one could not be encoded in its PARAM_VALUE echo).
+_INT32_RANGE = (-(2**31), 2**31 - 1)
 
 
 class _Link:

@@ -104,15 +104,17 @@ class MissionItem:
         return self.frame in _RELATIVE
 
     def x_int(self) -> int:
-        """x as MISSION_ITEM_INT carries it (degE7 for a global frame)."""
-        if self.frame in POSITION_FRAMES and not self.is_int:
-            return int(round(self.x * 1e7))
-        return int(self.x)
+        """x as MISSION_ITEM_INT carries it (degE7 for a global frame; a non-finite float x: 0)."""
+        return _as_int(self.x, self.frame in POSITION_FRAMES and not self.is_int)
 
     def y_int(self) -> int:
-        if self.frame in POSITION_FRAMES and not self.is_int:
-            return int(round(self.y * 1e7))
-        return int(self.y)
+        return _as_int(self.y, self.frame in POSITION_FRAMES and not self.is_int)
+
+
+def _as_int(v: float, degrees: bool) -> int:
+    if not math.isfinite(v):
+        return 0
+    return _i32(int(round(v * 1e7)) if degrees else int(v))
 
 
 def plan_crc32(items) -> int:

@@ -64,6 +64,11 @@ _HOVER_AT = frozenset((_WP, M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_LOITER_TIM
 _POSITION_ITEMS = _HOVER_AT | {_TKO, _LAND, M.MAV_CMD_NAV_VTOL_LAND}
 
 
+def _us(seconds: float) -> int:
+    """A hold or delay time (s) as us: NaN, negative -> 0; capped at a year (an inf made int() raise)."""
+    return int(min(max(seconds, 0.0), 3.15e7) * 1e6) if seconds == seconds else 0
+
+
 def check_feasibility(items, landed: bool, home_alt: float) -> str | None:
     """The first failing PX4 feasibility check of a multicopter mission, as PX4 words it; None if feasible.
 
@@ -206,7 +211,7 @@ class MissionMode:
             cmd = it.command
             if cmd == M.MAV_CMD_DO_CHANGE_SPEED:
                 if it.param2 > 0:
-                    self._speed = float(it.param2)
+                    self._speed = float(it.param2)  # at most MPC_XY_VEL_MAX, in _limits
                 elif it.param2 == -1:
                     self._speed = math.nan
                 self._reached(seq)
@@ -221,7 +226,7 @@ class MissionMode:
                 return
             if cmd == M.MAV_CMD_NAV_DELAY:
                 self._phase = "delay"
-                self._hold_until_us = self.core.t_us + int(max(0.0, it.param1) * 1e6)
+                self._hold_until_us = self.core.t_us + _us(it.param1)
                 return
             if not (it.has_position and cmd in _POSITION_ITEMS):
                 self._reached(seq)  # DO_* / camera / DO_JUMP: nothing to fly
@@ -268,7 +273,7 @@ class MissionMode:
         """Largest speed and acceleration (m/s, m/s^2) along the unit direction ``u`` (NED)."""
         P = self.core.params
         hxy, dz = math.hypot(u[0], u[1]), u[2]
-        v_xy = self._speed if math.isfinite(self._speed) else P["MPC_XY_CRUISE"]
+        v_xy = min(self._speed if math.isfinite(self._speed) else P["MPC_XY_CRUISE"], P["MPC_XY_VEL_MAX"])
         v_z = P["MPC_TKO_SPEED"] if climb else (P["MPC_Z_V_AUTO_UP"] if dz < 0 else P["MPC_Z_V_AUTO_DN"])
         a_z = P["MPC_ACC_UP_MAX"] if dz < 0 else P["MPC_ACC_DOWN_MAX"]
         vmax, amax = math.inf, math.inf
@@ -376,7 +381,7 @@ class MissionMode:
                     self._phase = "loiter"
                 else:
                     self._phase = "hold"
-                    self._hold_until_us = core.t_us + int(hold * 1e6)
+                    self._hold_until_us = core.t_us + _us(hold)
         elif self._phase == "hold":
             if core.t_us >= self._hold_until_us:
                 self._reached(self.proto.current_seq)

@@ -22,12 +22,15 @@ PX4_PARAM_DIR = CONFIG_DIR / "px4_params"
 BOUNDS = {
     "NAV_ACC_RAD": (0.05, 200.0), "NAV_MC_ALT_RAD": (0.05, 200.0), "MPC_XY_CRUISE": (3.0, 20.0),
     "MPC_Z_V_AUTO_UP": (0.5, 8.0), "MPC_Z_V_AUTO_DN": (0.5, 4.0), "MPC_TKO_SPEED": (1.0, 5.0),
-    "MPC_ACC_HOR": (2.0, 15.0), "RTL_RETURN_ALT": (0.0, 1000.0), "NAV_RCL_ACT": (1, 6),
+    "MPC_ACC_HOR": (2.0, 15.0), "MPC_ACC_UP_MAX": (2.0, 15.0), "MPC_ACC_DOWN_MAX": (2.0, 15.0),
+    "MPC_YAWRAUTO_MAX": (5.0, 360.0), "MPC_LAND_ALT1": (0.0, 122.0), "MPC_LAND_ALT2": (0.0, 122.0),
+    "NAV_RCL_ACT": (1, 6),
 }
 
 #: Data parameters with a behaviour in the fake vehicle (beyond those of sitl.core's own table).
 ACTED_ON = ("NAV_ACC_RAD", "NAV_MC_ALT_RAD", "MPC_XY_CRUISE", "MPC_Z_V_AUTO_UP", "MPC_Z_V_AUTO_DN",
-            "MPC_TKO_SPEED", "MPC_ACC_HOR")
+            "MPC_TKO_SPEED", "MPC_ACC_HOR", "MPC_ACC_UP_MAX", "MPC_ACC_DOWN_MAX", "MPC_YAWRAUTO_MAX",
+            "MPC_LAND_ALT1", "MPC_LAND_ALT2")
 
 
 def load_px4_params(name: str = "sih_quadx") -> list[tuple[str, bool, float]]:

@@ -226,3 +226,31 @@ def test_set_current_and_rtl_item(core):
     assert 1 not in reached and {2, 3} <= set(reached)  # started at item 2; item 1 never flown
     assert any(mode == "RTL" for *_, mode in rec) and not core.armed
     assert math.hypot(core.state[0] - core.origin[0], core.state[1] - core.origin[1]) < 1.0  # landed at home
+
+
+def test_absurd_items_fly_without_raising():
+    """Items with NaN / inf / 3e38 parameters, far positions and huge altitudes (what a fuzzer sends):
+    accepted or refused as PX4 does, flown without an exception, the state stays finite."""
+    rng = np.random.default_rng(5)
+    core = VehicleCore()
+    g = Gcs(core)
+    cmds = [M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_DELAY,
+            M.MAV_CMD_DO_CHANGE_SPEED, M.MAV_CMD_NAV_LOITER_TIME, M.MAV_CMD_NAV_LOITER_UNLIM]
+    odd = [math.nan, math.inf, -math.inf, 3e38, -3e38, 0.0, -1.0, 1e-30]
+    g.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    for round_ in range(6):
+        items = []
+        for seq in range(4):
+            frame = int(rng.choice([M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_INT, M.MAV_FRAME_MISSION]))
+            p = [float(rng.choice(odd)) if rng.random() < 0.5 else float(rng.uniform(0, 20)) for _ in range(4)]
+            x = int(rng.integers(-900_000_000, 900_000_000)) if rng.random() < 0.3 else g.item(0, 16, 10).x
+            z = float(rng.choice([3e38, -3e38, 5.0, 1e6, 0.0]))
+            items.append(g.mav.mission_item_int_encode(1, 1, seq, frame, int(rng.choice(cmds)), 0, 1, *p, x,
+                                                       g.item(0, 16, 0, 10).y, z, 0))
+        g.upload(items)
+        g.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 4)
+        g.send(g.mav.mission_set_current_encode(1, 1, int(rng.integers(0, 4))))
+        for _ in range(100):
+            core.advance(20)
+            core.service()
+        assert np.all(np.isfinite(core.state)), round_
