@@ -8,7 +8,8 @@ LOG_REQUEST_END stops; LOG_ERASE deletes the listed logs (not the one being writ
 As on PX4: a data request before a list, for an unknown id or from past the end is ignored
 (no answer); with no logs the list gets no answer. LOG_DATA goes out at most
 ``per_pump`` messages each time :meth:`LogServer.pump` is called (the vehicle calls it every
-clock tick), as PX4 sends a burst per MAVLink cycle, so a large file does not flood the link.
+clock tick; 256 by default, 23 kB, two of MAVSDK's 11 520-byte requests), as PX4 sends a burst per
+MAVLink cycle (up to 256 kB), so a large file does not overflow a client's socket.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ class LogServer:
         LOG_DATA messages per :meth:`pump`.
     """
 
-    def __init__(self, mav, send: Callable, log_dir, busy: Callable = lambda: None, per_pump: int = 64):
+    def __init__(self, mav, send: Callable, log_dir, busy: Callable = lambda: None, per_pump: int = 256):
         self.mav, self._send, self._busy = mav, send, busy
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self.per_pump = int(per_pump)
