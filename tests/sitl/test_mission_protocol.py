@@ -142,7 +142,8 @@ def _fly(core, g, until, seconds):
         core.advance(20)
         core.service()
         reached = [m.seq for m, _ in core.outbox if m.get_type() == "MISSION_ITEM_REACHED"]
-        rec.append((core.t, core.est.position.copy(), core.est.velocity.copy(), reached, core.mode))
+        rec.append((core.t, core.est.position.copy(), core.est.velocity.copy(), reached, core.mode,
+                    float(core.est.euler[2])))
         if until(core):
             break
     return rec
@@ -158,7 +159,7 @@ def test_mission_flight_speeds_acceptance_and_landing(core):
     said = [t for _, _, t in core.statustexts]
     assert "Climb to 5.0 meters above home" in said and "Mission finished, landed" in said
     first = {}
-    for t, p, v, reached, _ in rec:
+    for t, p, v, reached, *_ in rec:
         for s in reached:
             first.setdefault(s, (t, p))
     assert sorted(first) == [0, 1, 2, 3]
@@ -172,15 +173,19 @@ def test_mission_flight_speeds_acceptance_and_landing(core):
     # the takeoff is reached by altitude alone: above 5 m - NAV_MC_ALT_RAD
     assert -(first[0][1][2] - o[2]) >= 5.0 - P["NAV_MC_ALT_RAD"]
     # the 20 m leg north flies at MPC_XY_CRUISE (5 m/s): the fastest horizontal speed on it
-    leg = [np.hypot(v[0], v[1]) for t, p, v, _, _ in rec if first[0][0] < t < first[1][0]]
+    leg = [np.hypot(v[0], v[1]) for t, p, v, *_ in rec if first[0][0] < t < first[1][0]]
     assert max(leg) == pytest.approx(P["MPC_XY_CRUISE"], rel=0.1)
     # item 1 holds 1 s (param1) after arriving before it counts as reached
-    arrive = next(t for t, p, v, _, _ in rec if t > first[0][0] and math.hypot(p[0] - o[0] - 20, p[1] - o[1])
+    arrive = next(t for t, p, v, *_ in rec if t > first[0][0] and math.hypot(p[0] - o[0] - 20, p[1] - o[1])
                   <= P["NAV_ACC_RAD"])
     assert first[1][0] - arrive >= 1.0 - 0.02
+    # MPC_YAW_MODE 0: the nose turns to each leg's bearing (north, then east) at MPC_YAWRAUTO_MAX
+    yaw_at = {seq: next(y for t, *_, y in rec if t >= first[seq][0]) for seq in (1, 2)}
+    assert math.degrees(yaw_at[1]) == pytest.approx(0.0, abs=5.0)
+    assert math.degrees(yaw_at[2]) == pytest.approx(90.0, abs=5.0)
     # the landing: at the item (0 N, 10 E), the final descent at MPC_LAND_SPEED
     assert math.hypot(core.state[0] - o[0], core.state[1] - o[1] - 10) < 0.5
-    descent = [-v[2] for t, p, v, _, _ in rec if t > first[2][0] and -(p[2] - o[2]) < P["MPC_LAND_ALT2"] - 1.0
+    descent = [-v[2] for t, p, v, *_ in rec if t > first[2][0] and -(p[2] - o[2]) < P["MPC_LAND_ALT2"] - 1.0
                and -(p[2] - o[2]) > 0.5]
     assert np.median(descent) == pytest.approx(-P["MPC_LAND_SPEED"], rel=0.15)
 
@@ -199,12 +204,12 @@ def test_cruise_speed_parameter_and_change_speed_item(core):
     assert core.navigator.finished and core.mode == "MISSION"  # hovering at the last item
     assert "Mission finished, loitering" in [t for _, _, t in core.statustexts]
     t_reached = {}
-    for t, p, v, reached, _ in rec:
+    for t, p, v, reached, *_ in rec:
         for s in reached:
             t_reached.setdefault(s, t)
     # the speed along each leg (the north speed left from the first leg decays on the second)
-    east_leg = [v[1] for t, p, v, _, _ in rec if t_reached[2] < t < t_reached[3]]
-    north_leg = [v[0] for t, p, v, _, _ in rec if t_reached[0] < t < t_reached[1]]
+    east_leg = [v[1] for t, p, v, *_ in rec if t_reached[2] < t < t_reached[3]]
+    north_leg = [v[0] for t, p, v, *_ in rec if t_reached[0] < t < t_reached[1]]
     assert max(north_leg) == pytest.approx(3.0, rel=0.1)  # MPC_XY_CRUISE as set
     assert max(east_leg) == pytest.approx(2.0, rel=0.1)  # DO_CHANGE_SPEED param2
 
@@ -222,9 +227,9 @@ def test_set_current_and_rtl_item(core):
     g.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     g.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 4)
     rec = _fly(core, g, lambda c: not c.armed, 90.0)
-    reached = [s for *_, r, _ in rec for s in r]
+    reached = [s for *_, r, _, _ in rec for s in r]
     assert 1 not in reached and {2, 3} <= set(reached)  # started at item 2; item 1 never flown
-    assert any(mode == "RTL" for *_, mode in rec) and not core.armed
+    assert any(mode == "RTL" for *_, mode, _ in rec) and not core.armed
     assert math.hypot(core.state[0] - core.origin[0], core.state[1] - core.origin[1]) < 1.0  # landed at home
 
 
