@@ -53,6 +53,8 @@ DEFAULT_URLS = ("udpout://127.0.0.1:14540?bind=127.0.0.1:14580", "udpout://127.0
 _SETPOINTS = ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED")
 #: Largest lockstep datagram (bytes): under a 1500-byte Ethernet MTU with IP and UDP headers.
 DATAGRAM_MAX = 1400
+#: PARAM_VALUE messages per clock turn (PX4 on UDP: 20 per MAVLink loop).
+PARAMS_PER_TURN = 20
 
 
 def _send_packed(conn, msgs) -> None:
@@ -129,6 +131,9 @@ class FakeVehicle:
     signing : SigningConfig, optional
         MAVLink 2 signing on every link: outgoing frames signed, unsigned or wrongly
         signed incoming frames rejected and counted in each link's ``stats``.
+    gcs_urls : sequence of str, optional
+        URLs (each also in ``urls``) that get the ground-station stream rates wherever their port
+        (by default only a link to port 14550 does), e.g. for a ground station on a free port.
     control_from : sequence of (int, int), optional
         Accept commands, setpoints and parameter / disturbance writes only from these
         (system, component) ids (component 0 = any); others are dropped and counted in
@@ -140,7 +145,8 @@ class FakeVehicle:
     def __init__(self, cfg=None, *, urls: Sequence[str] = DEFAULT_URLS, speed: float | str = 1.0,
                  inner: str = "px4", scenario=None, seed: int | None = None, log_dir=None,
                  lockstep_period: float = 0.02, lockstep_timeout: float = 1.0, tick: float = 0.002,
-                 signing=None, control_from: Sequence[tuple[int, int]] | None = None, **core_kw):
+                 signing=None, control_from: Sequence[tuple[int, int]] | None = None,
+                 gcs_urls: Sequence[str] = (), **core_kw):
         if speed == "lockstep":
             self.lockstep = True
             self.speed = 1.0
@@ -149,13 +155,15 @@ class FakeVehicle:
             self.speed = float(speed)
             if not self.speed > 0:
                 raise ValueError(f"speed: expected a number > 0 or 'lockstep', got {speed!r}")
+        urls = list(urls) + [u for u in gcs_urls if u not in urls]
         self.endpoints = [parse_url(u) for u in urls]
         links = {}
         self._names = []
         for i, ep in enumerate(self.endpoints):
             name = f"link{i}:{ep.url}"
             self._names.append(name)
-            links[name] = STREAM_RATES_GCS if ep.port == 14550 else STREAM_RATES_ONBOARD
+            gcs = ep.port == 14550 or ep.url in gcs_urls
+            links[name] = STREAM_RATES_GCS if gcs else STREAM_RATES_ONBOARD
         self.core = VehicleCore(cfg, inner=inner, scenario=scenario, seed=seed, log_dir=log_dir, links=links,
                                 **core_kw)
         self.frame_steps = max(1, int(round(lockstep_period / self.core.dt)))
@@ -166,6 +174,7 @@ class FakeVehicle:
         self.control_from = None if control_from is None else frozenset((int(s), int(c)) for s, c in control_from)
         self.rejected_control = 0
         self._task: asyncio.Task | None = None
+        self._param_backlog: list = []
         self._answer = asyncio.Event()
         self._await_ms = -1
         self._free_run = False
@@ -234,9 +243,25 @@ class FakeVehicle:
         if core.outbox:
             self._flush()
 
+    def _pace_params(self) -> None:
+        """At most PARAMS_PER_TURN PARAM_VALUE leave per clock turn, the rest wait (in order) for the next.
+
+        PX4 sends 20 parameters per MAVLink loop on UDP (``MavlinkParametersManager::send``); the 920 of a
+        PARAM_REQUEST_LIST sent at once overflowed a pymavlink client's socket (596 of 920 arrived).
+        """
+        core = self.core
+        backlog = self._param_backlog
+        if not backlog and sum(1 for m, _ in core.outbox if m.get_type() == "PARAM_VALUE") <= PARAMS_PER_TURN:
+            return
+        pending = backlog + [e for e in core.outbox if e[0].get_type() == "PARAM_VALUE"]
+        others = [e for e in core.outbox if e[0].get_type() != "PARAM_VALUE"]
+        core.outbox[:] = others + pending[:PARAMS_PER_TURN]
+        self._param_backlog = pending[PARAMS_PER_TURN:]
+
     def _flush(self) -> None:
         core = self.core
         conns = self.conns
+        self._pace_params()
         if self.lockstep and len(core.outbox) > 1:
             per: dict[str, list] = {name: [] for name in conns}
             for msg, link in core.outbox:
@@ -275,6 +300,8 @@ class FakeVehicle:
                 wall0, k0 = loop.time(), core.k + n
             if n > 0:
                 core.advance(n)
+            core.service()
+            if core.outbox or self._param_backlog:
                 self._flush()
             await asyncio.sleep(self.tick)
 
@@ -289,6 +316,8 @@ class FakeVehicle:
                 if now - last_hb >= 1.0:
                     last_hb = now
                     core.outbox.append((core.heartbeat(), None))
+                core.service()
+                if core.outbox or self._param_backlog:
                     self._flush()
                 await asyncio.sleep(0.005)
                 continue
@@ -299,9 +328,12 @@ class FakeVehicle:
                     n = k0 + int((loop.time() - wall0) / core.dt) - core.k
                     if n > 0:
                         core.advance(min(n, self.frame_steps))
+                    core.service()
+                    if core.outbox or self._param_backlog:
                         self._flush()
                 continue
             core.advance(self.frame_steps)
+            core.service()
             self.frames += 1
             self._await_ms = core.time_boot_ms
             core.outbox.append((core.mav.system_time_encode(_EPOCH_US + core.t_us, self._await_ms), None))
