@@ -2,7 +2,7 @@
 
 A gain file names its controller and holds its gains::
 
-    controller: smc          # smc | pid-position | pid-rate
+    controller: smc          # smc | pid-position | pid-rate | asmc
     source: "paper, Table 7"
     gains: {a1: 3.5524, ...}
 
@@ -32,6 +32,7 @@ _REGISTRY = {
     "smc": ("px4_smc.control.smc", "SmcGains", "smc_controller"),
     "pid-position": ("px4_smc.control.pid", "PidPositionGains", "pid_position_controller"),
     "pid-rate": ("px4_smc.control.pid", "PidRateGains", "pid_rate_controller"),
+    "asmc": ("px4_smc.control.asmc", "AsmcGains", "asmc_controller"),
 }
 
 
@@ -127,12 +128,12 @@ def load_gains(path: str | os.PathLike[str], controller: str | None = None) -> L
 def make_controller(loaded: LoadedGains, cfg: Config, allow_unstable: bool = False):
     """Build the controller of a gain file for the configured vehicle.
 
-    For the SMC the stability conditions of section 2.2 are checked first;
+    For the SMC and the adaptive SMC the stability conditions of section 2.2 are checked first;
     a violating file is refused (ConfigError naming the condition) unless
     ``allow_unstable``.
     """
     _, factory = _lookup(loaded.controller)
-    if loaded.controller == "smc":
+    if loaded.controller in ("smc", "asmc"):  # the ASMC keeps the SMC's surfaces and conditions
         from .control.smc import check_stability
 
         try:

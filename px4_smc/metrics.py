@@ -44,6 +44,7 @@ __all__ = [
     "error_histogram",
     "hold_radius",
     "convergence_time",
+    "chattering",
     "normal_score",
     "ScoreSigmas",
     "ScoreBreakdown",
@@ -845,6 +846,62 @@ def convergence_time(t, estimate, truth, t_start, tol=0.05, atol=0.0) -> float:
     _, tr = _from_time(t, tru, t_start)
     band = np.maximum(tol * np.abs(tr), atol)
     return _time_to_stay_within(ts, err, band) - t_start
+
+
+def chattering(t, tilt_cmd, tau, tau_lo, tau_hi, tilt_limit_deg=None, rtol=1e-9) -> dict:
+    """How much the commands move, and how long they sit at a limit (a chattering measure).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Control-step times [s], uniformly sampled.
+    tilt_cmd : array_like, shape (n, 2)
+        The outer law's commanded roll and pitch, des_phi and des_theta [rad].
+    tau : array_like, shape (n, 4)
+        The applied virtual controls [tau_T, tau_P, tau_R, tau_Y] [-].
+    tau_lo, tau_hi : array_like, shape (4,)
+        Their limits (section 2.1).
+    tilt_limit_deg : float, optional
+        The law's tilt limit [deg] (None: the tilt is not checked against a limit).
+    rtol : float
+        A value within ``rtol`` of the range width of its limit is at the limit.
+
+    Returns
+    -------
+    dict
+        ``tilt_cmd_total_variation_deg_s``: the length of the path of the commanded tilt
+        vector, sum over steps of ``hypot(d des_phi, d des_theta)`` [deg], divided by the
+        record's duration ``t[-1] - t[0]`` [deg/s];
+        ``tau_total_variation_per_s``: sum over the four channels and the steps of
+        ``|d tau|``, divided by the duration [1/s];
+        ``time_at_limit_share``: the share of samples at which any tau is at its limit or the
+        commanded tilt ``arccos(cos des_phi cos des_theta)`` is at ``tilt_limit_deg`` [-].
+        All ``None`` with fewer than two finite samples.
+    """
+    t = np.asarray(t, dtype=float)
+    tilt = np.asarray(tilt_cmd, dtype=float).reshape(-1, 2)
+    tau = np.asarray(tau, dtype=float).reshape(-1, 4)
+    if not (t.shape[0] == tilt.shape[0] == tau.shape[0]):
+        raise ValueError(f"chattering: t, tilt_cmd and tau differ in length ({t.shape[0]}, {tilt.shape[0]}, "
+                         f"{tau.shape[0]})")
+    ok = np.isfinite(t) & np.all(np.isfinite(tilt), axis=1) & np.all(np.isfinite(tau), axis=1)
+    t, tilt, tau = t[ok], tilt[ok], tau[ok]
+    keys = ("tilt_cmd_total_variation_deg_s", "tau_total_variation_per_s", "time_at_limit_share")
+    if t.size < 2 or not t[-1] > t[0]:
+        return dict.fromkeys(keys)
+    if np.any(np.diff(t) < 0):
+        raise ValueError("chattering: t must be non-decreasing")
+    duration = float(t[-1] - t[0])
+    d = np.diff(np.degrees(tilt), axis=0)
+    tv_tilt = float(np.sum(np.hypot(d[:, 0], d[:, 1])))
+    tv_tau = float(np.sum(np.abs(np.diff(tau, axis=0))))
+    lo, hi = np.asarray(tau_lo, dtype=float), np.asarray(tau_hi, dtype=float)
+    tol = rtol * (hi - lo)
+    at = np.any((tau <= lo + tol) | (tau >= hi - tol), axis=1)
+    if tilt_limit_deg is not None:
+        tilt_deg = np.degrees(np.arccos(np.clip(np.cos(tilt[:, 0]) * np.cos(tilt[:, 1]), -1.0, 1.0)))
+        at |= tilt_deg >= float(tilt_limit_deg) * (1.0 - 1e-6)
+    return {keys[0]: tv_tilt / duration, keys[1]: tv_tau / duration, keys[2]: float(np.mean(at))}
 
 
 # --------------------------------------------------------------------------- #

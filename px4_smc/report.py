@@ -231,7 +231,8 @@ def run_job(job: Job) -> dict[str, Any]:
     res = simulate(sc, ctl, cfg, estimator=job.estimator, seed=job.seed, duration=job.duration)
     scored = score_flight(sc, res.t, res.state[:, :3], res.state[:, 8], res.setpoint, controller=job.controller,
                           seed=job.seed, observers=res.outputs, force_dist=res.force_dist,
-                          torque_dist=res.torque_dist, diverged=res.diverged)
+                          torque_dist=res.torque_dist, diverged=res.diverged, tilt_cmd=res.target[:, :2],
+                          tau=res.tau, tilt_limit_deg=getattr(loaded.gains, "tilt_max_deg", None))
     scored["gains"] = job.gains
     scored["estimator"] = job.estimator
     scored["figure"] = figure_name(job.scenario, job.gains)
@@ -257,7 +258,7 @@ def _run_max_wind(controller: str) -> tuple[str, float | None]:
     return controller, max_wind(make_controller(load_gains(path, controller), cfg), cfg)
 
 
-_COLORS = {"smc": "tab:blue", "pid-position": "tab:orange", "pid-rate": "tab:green"}
+_COLORS = {"smc": "tab:blue", "pid-position": "tab:orange", "pid-rate": "tab:green", "asmc": "tab:purple"}
 
 
 def plot_scenario(flights: list[dict[str, Any]], path: Path, title: str) -> None:
@@ -477,8 +478,11 @@ def render_report(summary: dict[str, Any], figure_prefix: str = "") -> str:
         L.append("| controller | gains | " + " | ".join(METRIC_NAMES) + " |")
         L.append("|---|---|" + "---|" * len(METRIC_NAMES))
         for c in CONTROLLERS:
-            paper = PAPER_TABLE10[ax][c]
-            L.append(f"| {c} | paper's Table 10 | " + " | ".join(_fmt(p) for p in paper) + " |")
+            paper = PAPER_TABLE10[ax].get(c)  # None for a law not in the paper (the adaptive SMC): no ratio
+            if paper is not None:
+                L.append(f"| {c} | paper's Table 10 | " + " | ".join(_fmt(p) for p in paper) + " |")
+            else:
+                paper = (None,) * len(METRIC_KEYS)
             for g in ("tuned", "paper"):
                 r = _find(res, "step", c, g)
                 if r is None or ax not in r["axes"]:

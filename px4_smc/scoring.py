@@ -57,6 +57,9 @@ def score_flight(
     force_dist: np.ndarray | None = None,
     torque_dist: np.ndarray | None = None,
     diverged: bool = False,
+    tilt_cmd: np.ndarray | None = None,
+    tau: np.ndarray | None = None,
+    tilt_limit_deg: float | None = None,
 ) -> dict[str, Any]:
     """Metrics of one flight in the ``--json`` schema.
 
@@ -75,6 +78,13 @@ def score_flight(
         DOB estimates ``d_x, d_y, d_z`` (m/s^2) and ``d_p, d_q, d_r`` (rad/s^2).
     force_dist, torque_dist : numpy.ndarray, shape (N, 3), optional
         True disturbances, for the DOB convergence time.
+    tilt_cmd : numpy.ndarray, shape (N, 2), optional
+        Commanded des_phi, des_theta (rad); with ``tau`` the chattering measures of
+        :func:`px4_smc.metrics.chattering` go into the extras.
+    tau : numpy.ndarray, shape (N, 4), optional
+        Applied [tau_T, tau_P, tau_R, tau_Y].
+    tilt_limit_deg : float, optional
+        The law's tilt limit (deg), for ``time_at_limit_share``.
 
     Returns
     -------
@@ -125,6 +135,11 @@ def score_flight(
             extras["steady_state_error_m"] = metrics.json_value(float(np.max(err)))
             extras["steady_state_error_z_m"] = metrics.json_value(
                 float(np.max(np.abs(flown["z"][tail] - refs["z"][tail]))))
+    if tilt_cmd is not None and tau is not None:
+        from .model.mixer import TAU_MAX, TAU_MIN
+
+        ch = metrics.chattering(t, tilt_cmd, tau, TAU_MIN, TAU_MAX, tilt_limit_deg)
+        extras.update({k: metrics.json_value(v) for k, v in ch.items()})
     return {"scenario": sc.name, "controller": controller, "seed": seed, "axes": axes, "extras": extras}
 
 

@@ -439,3 +439,63 @@ def test_score_criteria_sums_x_and_y():
     assert math.isnan(c["z"]["ts"])
     r = pso_score(c)
     assert r.scores["z"]["ts"] == 0.0 and math.isfinite(r.total)
+
+
+# --------------------------------------------------------------------------- chattering
+
+
+def test_chattering_hand_computed():
+    """Five samples over 2 s: every quantity by hand."""
+    from px4_smc.metrics import chattering
+
+    t = np.array([0.0, 0.5, 1.0, 1.5, 2.0])
+    # the commanded tilt goes 0 -> (3, 4) deg -> 0 -> (3, 4) -> (3, 4): path 5 + 5 + 5 + 0 = 15 deg in 2 s
+    phi = np.radians([0.0, 3.0, 0.0, 3.0, 3.0])
+    theta = np.radians([0.0, 4.0, 0.0, 4.0, 4.0])
+    lo, hi = np.array([1.0, -0.05, -0.05, -0.1]), np.array([2.0, 0.05, 0.05, 0.1])
+    tau = np.array([[1.5, 0.0, 0.0, 0.0],
+                    [1.5, 0.01, 0.0, 0.0],
+                    [1.5, -0.01, 0.0, 0.1],    # tau_Y at its limit
+                    [1.5, 0.01, 0.0, 0.0],
+                    [2.0, 0.01, 0.0, 0.0]])    # tau_T at its limit
+    # |d tau| summed: tau_P 0.01 + 0.02 + 0.02 + 0 = 0.05, tau_Y 0.1 + 0.1 = 0.2, tau_T 0.5: 0.75 in 2 s
+    ch = chattering(t, np.column_stack([phi, theta]), tau, lo, hi)
+    assert ch["tilt_cmd_total_variation_deg_s"] == pytest.approx(15.0 / 2.0)
+    assert ch["tau_total_variation_per_s"] == pytest.approx(0.75 / 2.0)
+    assert ch["time_at_limit_share"] == pytest.approx(2 / 5)
+    # with a tilt limit of 5 deg, the three samples at (3, 4) deg (tilt arccos(cos 3 cos 4) = 4.999 deg) are
+    # below it; at 4.99 deg they are at it: 4 of 5 samples (one of them is also tau_T's)
+    tilt = math.degrees(math.acos(math.cos(math.radians(3.0)) * math.cos(math.radians(4.0))))
+    assert 4.99 < tilt < 5.0
+    assert chattering(t, np.column_stack([phi, theta]), tau, lo, hi, 5.0)["time_at_limit_share"] == 2 / 5
+    assert chattering(t, np.column_stack([phi, theta]), tau, lo, hi, 4.99)["time_at_limit_share"] == 4 / 5
+
+
+def test_chattering_of_a_sine_is_its_amplitude_times_four_per_period():
+    """tilt = A sin(2 pi f t) about one axis: total variation 4 A f per second."""
+    from px4_smc.metrics import chattering
+
+    t = np.arange(0, 10.0 + 1e-9, 1e-3)
+    a, f = 2.0, 1.5
+    phi = np.radians(a) * np.sin(2 * np.pi * f * t)
+    tau = np.column_stack([np.full_like(t, 1.5), 0.02 * np.sin(2 * np.pi * f * t), np.zeros_like(t),
+                           np.zeros_like(t)])
+    ch = chattering(t, np.column_stack([phi, np.zeros_like(t)]), tau, [1, -0.05, -0.05, -0.1], [2, 0.05, 0.05, 0.1])
+    assert ch["tilt_cmd_total_variation_deg_s"] == pytest.approx(4 * a * f, rel=1e-4)
+    assert ch["tau_total_variation_per_s"] == pytest.approx(4 * 0.02 * f, rel=1e-4)
+    assert ch["time_at_limit_share"] == 0.0
+
+
+def test_chattering_degenerate_and_bad_input():
+    from px4_smc.metrics import chattering
+
+    lo, hi = [1, -0.05, -0.05, -0.1], [2, 0.05, 0.05, 0.1]
+    one = chattering([0.0], np.zeros((1, 2)), np.ones((1, 4)), lo, hi)
+    assert all(v is None for v in one.values())
+    with pytest.raises(ValueError, match="differ in length"):
+        chattering([0.0, 1.0], np.zeros((3, 2)), np.ones((2, 4)), lo, hi)
+    # a non-finite sample is dropped: the same as without it
+    t = np.array([0.0, 1.0, 2.0])
+    tilt = np.radians([[0.0, 0.0], [np.nan, 0.0], [2.0, 0.0]])
+    tau = np.tile([1.5, 0.0, 0.0, 0.0], (3, 1))
+    assert chattering(t, tilt, tau, lo, hi)["tilt_cmd_total_variation_deg_s"] == pytest.approx(2.0 / 2.0)

@@ -14,19 +14,26 @@ import pytest
 from px4_smc.report import Job, min_time_climb, min_time_yaw, run_job
 
 
-def _fly(controller: str) -> dict:
+def _run(controller: str) -> dict:
     r = run_job(Job(scenario="step", controller=controller, gains="tuned", estimator="ekf", seed=0, out=""))
     assert not r["extras"]["diverged"]
-    return r["axes"]
+    return r
 
 
 @pytest.fixture(scope="module")
-def step():
-    return {c: _fly(c) for c in ("smc", "pid-position", "pid-rate")}
+def flights():
+    return {c: _run(c) for c in ("smc", "pid-position", "pid-rate", "asmc")}
 
 
-def test_tuned_smc_reaches_the_xy_and_z_targets(step, cfg):
-    smc = step["smc"]
+@pytest.fixture(scope="module")
+def step(flights):
+    return {c: r["axes"] for c, r in flights.items()}
+
+
+@pytest.mark.parametrize("controller", ["smc", "asmc"])
+def test_tuned_smc_reaches_the_xy_and_z_targets(step, cfg, controller):
+    """Issue 4's step targets, for the SMC and the adaptive SMC (the same surfaces)."""
+    smc = step[controller]
     for ax in ("x", "y"):
         assert smc[ax]["overshoot_pct"] <= 4.5 and smc[ax]["settling_time_s"] <= 2.4, (ax, smc[ax])
     assert smc["z"]["overshoot_pct"] <= 3.1
@@ -46,3 +53,15 @@ def test_tuned_smc_beats_both_tuned_pids_on_every_axis(step):
         for key in ("overshoot_pct", "settling_time_s"):
             s = step["smc"][ax][key]
             assert all(s < step[p][ax][key] for p in ("pid-position", "pid-rate")), (ax, key)
+
+
+def test_adaptive_smc_chatters_less_than_the_smc(flights):
+    """Issue 18 on the step (EKF): the tau_* total variation at least 30 % below the tuned SMC's, the
+    commanded tilt's below it (the 30 % is not reached there: docs/adaptive-smc.md, Results)."""
+    smc, asmc = flights["smc"]["extras"], flights["asmc"]["extras"]
+    assert asmc["tau_total_variation_per_s"] <= 0.7 * smc["tau_total_variation_per_s"]
+    assert asmc["tilt_cmd_total_variation_deg_s"] < smc["tilt_cmd_total_variation_deg_s"]
+    for r in flights.values():  # every controller's flight carries the chattering measures
+        ex = r["extras"]
+        assert ex["tilt_cmd_total_variation_deg_s"] > 0 and ex["tau_total_variation_per_s"] > 0
+        assert 0.0 <= ex["time_at_limit_share"] <= 1.0

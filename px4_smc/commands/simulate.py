@@ -154,7 +154,9 @@ def run_one(args: argparse.Namespace, cfg, sc, controller: str) -> tuple[dict, S
         res = simulate(sc, ctl, cfg, estimator=args.estimator, seed=args.seed, duration=args.duration)
     scored = score_flight(sc, res.t, res.state[:, 0:3], res.state[:, 8], res.setpoint,
                           controller=controller, seed=res.seed, observers=res.outputs,
-                          force_dist=res.force_dist, torque_dist=res.torque_dist, diverged=res.diverged)
+                          force_dist=res.force_dist, torque_dist=res.torque_dist, diverged=res.diverged,
+                          tilt_cmd=res.target[:, :2], tau=res.tau,
+                          tilt_limit_deg=getattr(loaded.gains, "tilt_max_deg", None))
     scored["extras"]["estimator"] = res.estimator
     scored["extras"]["gains"] = loaded.source or loaded.path
     if airframe is not None:

@@ -96,6 +96,8 @@ _ORDER = {
     "smc": ("a1", "a2", "k2", "b1x", "b2x", "b1y", "b2y", "c_x", "c_y", "b3", "b4", "a3", "k5", "k6", "a4",
             "k7", "k8", "k4", "epsilon", "k1", "k3", "k_ob"),
 }
+_ORDER["asmc"] = (*_ORDER["smc"], "gamma_xy", "k_xy_max", "gamma_z", "k_z_max", "gamma_c", "c_floor", "gamma_att",
+                  "gamma_yaw", "k_floor", "leak")
 
 
 def write_gain_file(path: Path, controller: str, values: dict, source: str, breakdown: dict | None = None) -> None:
@@ -112,7 +114,7 @@ def write_gain_file(path: Path, controller: str, values: dict, source: str, brea
     order = order or tuple(values)
     gains = {k: float(values[k]) for k in order if k in values}
     gains.update({k: (float(v) if not isinstance(v, bool) else v) for k, v in values.items() if k not in gains})
-    derived = "; dependent gains derived from section 2.2" if controller == "smc" else ""
+    derived = "; dependent gains derived from section 2.2" if controller in ("smc", "asmc") else ""
     lines = [f"# {controller} gains tuned by PSO (section 2.4){derived}.\n"]
     if breakdown:
         parts = ", ".join(f"{p} {v:.4f}" for p, v in breakdown.get("part_totals", {}).items())

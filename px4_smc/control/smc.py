@@ -242,13 +242,29 @@ def _smc_position_kernel(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, 
 
     Plain floats in and out (``gk`` = :func:`pack_smc_gains`, ``vp`` =
     :func:`px4_smc.model.dynamics.pack_vehicle`), so :class:`SmcPositionLaw`
-    and the compiled fast rollout run this same function.
+    and the compiled fast rollout run this same function: :func:`_smc_position_core`
+    with the paper's gains (eq. 10 and 17 switching gains, no extra; reaching gains c_x, c_y).
 
     Returns
     -------
     tuple of 17 floats
         (des_phi, des_theta, tau_T, z_in x, y, z at t + dt, s_x, s_y, s_z, d_x, d_y, d_z,
         k1p_x, k1p_y, k3p_z, u1, u2).
+    """
+    return _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, theta, psi,
+                              px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt, 0.0, 0.0, 0.0, gk[G_CX], gk[G_CY])
+
+
+def _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, theta, psi,
+                       px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt, kx_add, ky_add, kz_add, c_x, c_y):
+    """Eq. (6)-(18) and (37)-(40) with the switching and reaching gains given by the caller.
+
+    The one copy of the outer sliding-mode law. The SMC calls it with
+    ``kx_add = ky_add = kz_add = 0`` and ``c_x, c_y`` of Table 7; the adaptive SMC
+    (:mod:`px4_smc.control.asmc`) with its online gains: ``k*_add`` (m/s^2) are added to
+    the switching gains of eq. (10) and (17), ``c_x, c_y`` (1/s) replace the reaching
+    gains of eq. (9). Returns as :func:`_smc_position_kernel`, ``k1p_*``/``k3p_z`` being
+    the switching gains applied.
     """
     a1, a2, k2 = gk[G_A1], gk[G_A2], gk[G_K2]
     k4, k_ob, eps = gk[G_K4], gk[G_KOB], gk[G_EPS]
@@ -266,7 +282,7 @@ def _smc_position_kernel(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, 
     e_z = z - pz
     ed_z = vz - pvz
     s_z = a2 * e_z + ed_z  # eq. (15)
-    k3p = _adaptive_gain(gk[G_K3], gk[G_B3], gk[G_B4], e_z, ed_z)  # eq. (17)
+    k3p = _adaptive_gain(gk[G_K3], gk[G_B3], gk[G_B4], e_z, ed_z) + kz_add  # eq. (17)
     tau_t = (m / (4.0 * cc * Tmax) * k3p * sat(s_z / eps)  # eq. (16)
              + k4 * ed_z / cc
              + (-K1 * vz * abs(vz) + m * gravity - m * paz) / (4.0 * Tmax * cc)
@@ -281,12 +297,12 @@ def _smc_position_kernel(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, 
     e_y, ed_y = y - py, vy - pvy
     s_x = a1 * e_x + ed_x  # eq. (7)
     s_y = a1 * e_y + ed_y
-    k1p_x = _adaptive_gain(gk[G_K1], gk[G_B1X], gk[G_B2X], e_x, ed_x)  # eq. (10)
-    k1p_y = _adaptive_gain(gk[G_K1], gk[G_B1Y], gk[G_B2Y], e_y, ed_y)
+    k1p_x = _adaptive_gain(gk[G_K1], gk[G_B1X], gk[G_B2X], e_x, ed_x) + kx_add  # eq. (10)
+    k1p_y = _adaptive_gain(gk[G_K1], gk[G_B1Y], gk[G_B2Y], e_y, ed_y) + ky_add
     mt = m / thrust_ctrl
-    u1 = (k1p_x * mt * sat(s_x / eps) + k2 * mt * ed_x + gk[G_CX] * mt * s_x  # eq. (9)
+    u1 = (k1p_x * mt * sat(s_x / eps) + k2 * mt * ed_x + c_x * mt * s_x  # eq. (9)
           - K1 * vx * abs(vx) / thrust_ctrl - mt * pax) + d_x * mt  # eq. (40)
-    u2 = (k1p_y * mt * sat(s_y / eps) + k2 * mt * ed_y + gk[G_CY] * mt * s_y
+    u2 = (k1p_y * mt * sat(s_y / eps) + k2 * mt * ed_y + c_y * mt * s_y
           - K1 * vy * abs(vy) / thrust_ctrl - mt * pay) + d_y * mt
 
     # --- desired attitude, eq. (13), with the tilt limit of section 2.1 (shared with the PIDs)
@@ -362,18 +378,32 @@ def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
     """The inner loop in scalar form: roll, pitch, yaw (eq. 19-36) with torque observers (eq. 41-43).
 
     Plain floats in and out, so :class:`SmcAttitudeLaw` and the compiled fast
-    rollout run this same function.
+    rollout run this same function: :func:`_smc_attitude_core` with Table 7's
+    switching gains (k5 for roll and pitch, k7 for yaw).
 
     Returns
     -------
     tuple of 12 floats
         (tau_P, tau_R, tau_Y, z_in p, q, r at t + dt, s_phi, s_theta, s_psi, d_p, d_q, d_r).
     """
+    return _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
+                              des_phi, des_theta, des_psi, rate_phi, rate_theta, rate_psi,
+                              acc_phi, acc_theta, acc_psi, dt, gk[G_K5], gk[G_K5], gk[G_K7])
+
+
+def _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
+                       des_phi, des_theta, des_psi, rate_phi, rate_theta, rate_psi,
+                       acc_phi, acc_theta, acc_psi, dt, k5_phi, k5_theta, k7):
+    """Eq. (19)-(36) and (41)-(43) with the switching gains of roll, pitch (eq. 22, 27) and yaw
+    (eq. 32) given by the caller: the one copy of the inner sliding-mode law, for the SMC
+    (Table 7's k5, k5, k7) and the adaptive SMC (its online gains). Returns as
+    :func:`_smc_attitude_kernel`.
+    """
     Jx, Jy, Jz, K2 = vp[VP_JX], vp[VP_JY], vp[VP_JZ], vp[VP_K2]
     lT = vp[VP_L] * vp[VP_TMAX]
     Qm = vp[VP_QMAX]
-    a3, k5, k6 = gk[G_A3], gk[G_K5], gk[G_K6]
-    a4, k7, k8 = gk[G_A4], gk[G_K7], gk[G_K8]
+    a3, k6 = gk[G_A3], gk[G_K6]
+    a4, k8 = gk[G_A4], gk[G_K8]
     k_ob, eps = gk[G_KOB], gk[G_EPS]
     phi = max(-ANGLE_GUARD, min(ANGLE_GUARD, phi))
     theta = max(-ANGLE_GUARD, min(ANGLE_GUARD, theta))
@@ -414,8 +444,8 @@ def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
     # acc_*: des_phi-ddot of eq. (22) etc.
 
     # eq. (36): B; eq. (22), (27), (32) with des-ddot where the paper prints des
-    b1 = k5 * sat(s_phi / eps) + k6 * ed_phi + Jx / (2 * SQRT2 * lT) * (f_phi - acc_phi)
-    b2 = (k5 * sat(s_theta / eps) + k6 * ed_theta) / cf \
+    b1 = k5_phi * sat(s_phi / eps) + k6 * ed_phi + Jx / (2 * SQRT2 * lT) * (f_phi - acc_phi)
+    b2 = (k5_theta * sat(s_theta / eps) + k6 * ed_theta) / cf \
         + Jy / (cf * 2 * SQRT2 * lT) * (f_theta - acc_theta)
     b3 = -(ct / cf) * (k7 * sat(s_psi / eps) + k8 * ed_psi) \
         - Jz * ct / (4 * Qm * cf) * (f_psi - acc_psi)

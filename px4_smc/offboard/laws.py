@@ -59,7 +59,7 @@ def build_position_law(controller: str, loaded_gains, cfg: Config, profile: Vehi
 
     Parameters
     ----------
-    controller : {"smc", "pid-position", "pid-rate"}
+    controller : {"smc", "pid-position", "pid-rate", "asmc"}
     loaded_gains : px4_smc.gains.LoadedGains
     cfg : Config
         Gravity comes from ``cfg.home``; the vehicle is replaced by the profile's.
@@ -72,7 +72,7 @@ def build_position_law(controller: str, loaded_gains, cfg: Config, profile: Vehi
 
     Notes
     -----
-    For the SMC the gains fixed by the section 2.2 equalities (k2, k4, k6, k8)
+    For the SMC and the ASMC the gains fixed by the section 2.2 equalities (k2, k4, k6, k8)
     are re-derived for the profile's vehicle (a no-op for Table 5).
     """
     from ..gains import make_controller
@@ -80,7 +80,7 @@ def build_position_law(controller: str, loaded_gains, cfg: Config, profile: Vehi
     if controller not in controllers():
         raise ValueError(f"controller: expected one of {', '.join(controllers())}, got {controller!r}")
     vcfg = replace(cfg, vehicle=profile.vehicle)
-    if controller == "smc":
+    if controller in ("smc", "asmc"):  # the adaptive SMC keeps the SMC's section 2.2 conditions
         loaded_gains = replace(loaded_gains, gains=smc_gains_for(loaded_gains.gains, profile.vehicle))
     cascade = make_controller(loaded_gains, vcfg, allow_unstable=allow_unstable)
     return cascade.outer

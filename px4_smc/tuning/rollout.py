@@ -3,7 +3,8 @@
 Nothing here re-states a law or the plant. The loop below calls the scalar
 kernels that the readable API itself runs (:func:`px4_smc.model.dynamics._rk4_kernel`,
 :func:`px4_smc.model.mixer._mixer_kernel`, :func:`px4_smc.model.ground.apply_ground`,
-:func:`px4_smc.control.smc._smc_kernel`, the PID baselines'
+:func:`px4_smc.control.smc._smc_kernel`, the adaptive SMC's :func:`px4_smc.control.asmc._asmc_kernel`
+(the SMC's cores on adapted gains), the PID baselines'
 :func:`px4_smc.control.pid._pid_position_controller_kernel` and
 :func:`~px4_smc.control.pid._pid_rate_controller_kernel`, and what they call); with numba
 installed those very function objects are registered as jit-able and the loop
@@ -41,6 +42,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..control import asmc as _asmc
 from ..control import base as _base
 from ..control import observer as _observer
 from ..control import pid as _pid
@@ -94,9 +96,15 @@ _SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _dyn._rk4_kernel,
     _ground.apply_ground,
     _smc._adaptive_gain,
+    _smc._smc_position_core,
+    _smc._smc_attitude_core,
     _smc._smc_position_kernel,
     _smc._smc_attitude_kernel,
     _smc._smc_kernel,
+    _asmc.adapt_gain,
+    _asmc._asmc_position_kernel,
+    _asmc._asmc_attitude_kernel,
+    _asmc._asmc_kernel,
     _base.attitude_from_u,
     _pid.pid_update,
     _pid.lowpass_alpha,
@@ -465,6 +473,7 @@ CONTROLLER_KERNELS: dict[str, tuple[Callable[..., Any], int, Callable[[Any], tup
     "smc": (_smc._smc_kernel, 8, _smc.pack_smc_gains),
     "pid-position": (_pid._pid_position_controller_kernel, 20, _pid.pack_pid_gains),
     "pid-rate": (_pid._pid_rate_controller_kernel, 29, _pid.pack_pid_gains),
+    "asmc": (_asmc._asmc_kernel, 16, _asmc.pack_asmc_gains),
 }
 
 _COMPILED: dict[str, _Kernel] = {}
@@ -501,7 +510,7 @@ def fly(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | No
     prep : PreparedFlight
         From :func:`prepare_flight`.
     controller : str
-        A key of :data:`CONTROLLER_KERNELS` ("smc", "pid-position", "pid-rate").
+        A key of :data:`CONTROLLER_KERNELS` ("smc", "pid-position", "pid-rate", "asmc").
     gains : dataclass or tuple
         The controller's gains (e.g. :class:`~px4_smc.control.smc.SmcGains`) or its packed tuple.
     noise : NoiseSpec, optional

@@ -23,7 +23,7 @@ __all__ = ["SearchSpace", "load_space", "space_path", "TUNING_DIR", "DEPENDENT"]
 TUNING_DIR = CONFIG_DIR / "tuning"
 
 #: Gains fixed by the equality conditions of section 2.2; never free.
-DEPENDENT = {"smc": ("k2", "k4", "k6", "k8")}
+DEPENDENT = {"smc": ("k2", "k4", "k6", "k8"), "asmc": ("k2", "k4", "k6", "k8")}
 
 
 def _gain_class(controller: str) -> type:
@@ -75,7 +75,7 @@ class SearchSpace:
         """Every gain of the controller for particle ``x`` (free + fixed + derived)."""
         vals = dict(self.fixed)
         vals.update({n: float(v) for n, v in zip(self.names, x)})
-        if self.controller == "smc":
+        if self.controller in DEPENDENT:
             from ..control.smc import dependent_gains
 
             vals.update(dependent_gains(vals["a1"], vals["a2"], vals["a3"], vals["a4"], vehicle))
