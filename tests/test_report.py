@@ -42,7 +42,9 @@ def test_quick_reproduce_writes_report_with_table10_beside_ours(quick):
     assert "## Table 10" in text and "paper's Table 10" in text
     assert "4.504" in text and "2.224" in text  # the paper's SMC x row, printed beside ours
     flown = [r for r in summary["results"] if not r.get("missing")]
-    assert {r["controller"] for r in flown} == {"smc", "pid-position", "pid-rate"}
+    assert {r["controller"] for r in flown} == {"smc", "pid-position", "pid-rate", "asmc"}
+    # the adaptive SMC (not in the paper) has its own rows in Table 10, without a paper row or ratio
+    assert "| asmc | ours, tuned |" in text and "| asmc | paper's Table 10 |" not in text
     smc = next(r for r in flown if r["controller"] == "smc" and r["gains"] == "paper")
     # Table 7 on the true state: x Ts about 4.1 s (DESIGN.md), shown with its ratio to the paper's 2.224 s
     assert 3.6 < smc["axes"]["x"]["settling_time_s"] < 4.6

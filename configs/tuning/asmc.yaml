@@ -19,6 +19,11 @@ fixed:
   # higher floor costs nothing, and the floors are what the law runs on near the surface (hover, noise).
   c_floor: 0.2          # x/y reaching gains ch in [0.2 c, c]
   k_floor: 0.3          # attitude switching gains in [0.3 k5, k5], [0.3 k7, k7]
+  # No extra x/y switching gain: with one (the PSO's 2.45 m/s^2 when free) the flower locks into a
+  # +-50 deg pitch limit cycle, |s| outside the layer keeping the gain at its ceiling (the attitude loop's
+  # lag breaks assumption A1 of docs/adaptive-smc.md); the noise-free tuning flights never excite it.
+  gamma_xy: 0.0
+  k_xy_max: 0.0
   # the tuned SMC's (configs/gains/smc_tuned.yaml); c_x, c_y, k5, k7 are the ceilings of the adapted gains
   a1: 1.175190643028776
   a2: 6.837214495043334
@@ -35,8 +40,6 @@ fixed:
   a4: 1.9074006107785684
   k7: 0.489545604063767
 bounds:                 # the adaptation (px4_smc.control.asmc.AsmcGains)
-  gamma_xy: [0.0, 20.0] # 1/s^2: kh_dot = gamma_xy |s| outside the layer
-  k_xy_max: [0.0, 5.0]  # m/s^2, ceiling of the extra x/y switching gain
   gamma_z: [0.0, 20.0]
   k_z_max: [0.0, 5.0]
   gamma_c: [0.0, 20.0]  # 1/m^2: ch_dot = gamma_c s^2
@@ -44,14 +47,13 @@ bounds:                 # the adaptation (px4_smc.control.asmc.AsmcGains)
   gamma_yaw: [0.0, 20.0]
   leak: [0.05, 5.0]     # 1/s, inside the layer
 start:                  # particle 0: the law's defaults (px4_smc.control.asmc.AsmcGains)
-  gamma_xy: 2.0
-  k_xy_max: 2.0
   gamma_z: 2.0
   k_z_max: 2.0
   gamma_c: 2.0
   gamma_att: 0.5
   gamma_yaw: 0.5
   leak: 0.5
-# Measured alternatives, same objective and budget (docs/adaptive-smc.md): the SMC's free gains also free,
+# Measured alternatives, same objective and budget (docs/adaptive-smc.md): x/y extra switching gain free:
+# score 1740.15 (the flower's limit cycle above); the SMC's free gains also free,
 # particle 0 = the tuned SMC: score 1740.36 but y Mp 2.4 % against the SMC's 1.3 % on the step;
 # the same with a uniform initial swarm (22 free gains): 1124.3.

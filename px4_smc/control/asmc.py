@@ -14,7 +14,7 @@ with ``rate = gamma |s|`` for a switching gain and ``rate = gamma s^2`` for a
 reaching gain. The adapted gains:
 
 * x, y, z: an extra switching gain ``kh_*`` in [0, k_xy_max] / [0, k_z_max] (m/s^2)
-  added to eq. (10) / (17)'s, and for x, y the reaching gain of eq. (9)
+  added to eq. (10) / (17)'s (x/y: off in the shipped gains, k_xy_max = 0), and for x, y the reaching gain of eq. (9)
   ``ch_* in [c_floor c_*, c_*]`` (1/s; Table 7's c_x, c_y are the ceilings);
 * roll, pitch, yaw: the switching gains of eq. (22), (27), (32)
   ``k5_phi, k5_theta in [k_floor k5, k5]``, ``k7_psi in [k_floor k7, k7]``.
@@ -50,9 +50,11 @@ class AsmcGains(SmcGains):
     gains; ``epsilon`` (eq. 11) is also the adaptation's boundary layer.
     """
 
-    gamma_xy: float = quantity("1/s^2", ge=0.0, default=2.0,
+    gamma_xy: float = quantity("1/s^2", ge=0.0, default=0.0,
                                doc="x/y switching-gain adaptation: kh_dot = gamma_xy |s| outside the layer")
-    k_xy_max: float = quantity("m/s^2", ge=0.0, default=2.0, doc="ceiling of the x/y extra switching gain")
+    # off by default: an extra x/y switching gain of 2.45 m/s^2 locked the flower into a +-50 deg limit
+    # cycle (docs/adaptive-smc.md, Results)
+    k_xy_max: float = quantity("m/s^2", ge=0.0, default=0.0, doc="ceiling of the x/y extra switching gain")
     gamma_z: float = quantity("1/s^2", ge=0.0, default=2.0, doc="z switching-gain adaptation rate")
     k_z_max: float = quantity("m/s^2", ge=0.0, default=2.0, doc="ceiling of the z extra switching gain")
     gamma_c: float = quantity("1/m^2", ge=0.0, default=2.0,
