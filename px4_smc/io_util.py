@@ -6,6 +6,7 @@ A crash or a full disk leaves either the old file or the new one, never a torn o
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -56,3 +57,18 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Text version of :func:`atomic_write_bytes` (UTF-8)."""
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+#: ANSI escape sequences (CSI ... final byte, or a two-byte escape), as PX4 colours its console messages.
+_ANSI = re.compile(r"\x1b\[[0-?]*[ -/]*[@-~]|\x1b[@-Z\\-_]")
+
+
+def clean_text(text: str | bytes) -> str:
+    """A logged or STATUSTEXT string without NULs, ANSI colour codes and surrounding whitespace.
+
+    PX4 colours some events for its console (``\x1b[32mReady for takeoff!\x1b[0m``)
+    and ends others with a tab; neither belongs in a report or in JSON.
+    """
+    if not isinstance(text, str):
+        text = bytes(text).decode(errors="replace")
+    return _ANSI.sub("", text.replace("\x00", "")).strip()

@@ -56,6 +56,7 @@ from typing import Any
 import numpy as np
 from pyulog import ULog, ULogException
 
+from ..io_util import clean_text
 from .px4_topics import ARMING_STATE_ARMED
 
 __all__ = [
@@ -610,7 +611,8 @@ def _log_message(m, start, tag):
         level -= ord("0")
     name = _LEVEL_NAMES[level] if 0 <= level <= 7 else "UNKNOWN"
     ts = int(m.timestamp)
-    return LogMessage((ts - start) * 1e-6, ts, level, name, str(m.message), tag)
+    return LogMessage((ts - start) * 1e-6, ts, level, name, clean_text(str(m.message)), tag)
+
 
 
 # --------------------------------------------------------------------------

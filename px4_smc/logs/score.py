@@ -79,6 +79,10 @@ class ScoreOptions:
         A yaw or attitude setpoint jump larger than this is a step [deg].
     min_hold_s : float
         Shortest hold after a jump for it to be scored as a step [s].
+    setpoint_max_age_s : float
+        A setpoint sample is held (zero-order) at most this long, or ten of the
+        topic's median sample intervals if longer [s]; beyond it the setpoint
+        is a gap (the topic stopped being published).
     """
 
     t_from: float | None = None
@@ -86,6 +90,7 @@ class ScoreOptions:
     position_threshold: float = 0.2
     angle_threshold_deg: float = 5.0
     min_hold_s: float = 1.0
+    setpoint_max_age_s: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -293,6 +298,23 @@ def _wrap_deg(a):
     return (np.asarray(a, dtype=float) + 180.0) % 360.0 - 180.0
 
 
+def _heading_pair(angle, ref):
+    """(flown, reference) [deg] of an angle [rad] and its setpoint [rad, NaN = none].
+
+    The flown angle is unwrapped (continuous over the whole log, so a hold before
+    a step can be judged across gaps in the setpoint); the setpoint is moved by
+    whole turns to within 180 deg of it, so the error is the wrapped one and a
+    setpoint that crosses +-180 deg is no jump.
+    """
+    a = np.asarray(angle, dtype=float)
+    ok = np.isfinite(a)
+    flown = np.full(a.shape, np.nan)
+    if ok.any():
+        flown[ok] = np.degrees(np.unwrap(a[ok]))
+    r = np.degrees(np.asarray(ref, dtype=float))
+    return flown, flown + _wrap_deg(r - flown)
+
+
 def _json(v):
     return metrics.json_value(v) if isinstance(v, (float, int, np.floating, np.integer)) and not isinstance(
         v, bool) else v
@@ -336,33 +358,65 @@ def _scored_intervals(s: FlightSeries, opts: ScoreOptions) -> tuple[Interval, ..
     return intersect(base, lo, hi)
 
 
-def _step_entry(t, flown, ref, piece_prev_i0, piece, step):
-    sl = slice(piece_prev_i0, piece.i1)
-    m = metrics.axis_metrics(t[sl], flown[sl], ref[sl], step.t)
-    return {k: _json(v) for k, v in m.items()}
+def _max_age(t_src, opts: ScoreOptions) -> float:
+    dt = np.diff(np.asarray(t_src, dtype=float))
+    med = float(np.median(dt)) if dt.size else 0.0
+    return max(float(opts.setpoint_max_age_s), 10.0 * med)
 
 
-def _score_channel(axes, steps_out, tracking, base, src, t, flown, ref, threshold, opts, counters):
-    """Segment one reference inside one interval; add its steps to ``axes`` and tracking pieces."""
-    ok = np.isfinite(ref) & np.isfinite(flown)
-    if ok.sum() < 2:
-        return
-    t, flown, ref = t[ok], flown[ok], ref[ok]
-    seg = segment_reference(t, ref, threshold, min_hold_s=opts.min_hold_s)
-    prev_i0 = 0
+def _breaks(s: FlightSeries) -> np.ndarray:
+    """Where reference pieces end: mode changes, arming and disarming."""
+    b = [iv.t0 for iv in s.modes[1:]]
+    for iv in s.armed or ():
+        b += [iv.t0, iv.t1]
+    return np.unique(np.asarray(b, dtype=float))
+
+
+def _in_intervals(t, intervals) -> np.ndarray:
+    m = np.zeros(len(t), dtype=bool)
+    for iv in intervals:
+        m |= (t >= iv.t0) & (t <= iv.t1)
+    return m
+
+
+def _score_channel(axes, steps_out, tracking, base, src, t, flown, ref, threshold, opts, counters, intervals,
+                   breaks):
+    """Segment one reference over the whole log, cut at ``breaks``; score what lies inside ``intervals``.
+
+    The whole log is segmented (not only the scored intervals) so that a step at
+    the start of a scored interval can look back at where the vehicle was
+    holding. A step is scored when it starts inside the intervals (over its
+    piece's samples there); every other scored sample is tracking.
+    """
+    ref = np.where(np.isfinite(flown), ref, np.nan)
+    seg = segment_reference(t, ref, threshold, min_hold_s=opts.min_hold_s, breaks=breaks, flown=flown)
+    steps = {st.t: st for st in seg.steps}
+    scored = _in_intervals(t, intervals)
+    prev = None
     for piece in seg.pieces:
-        if piece.kind == "step":
-            step = next(st for st in seg.steps if st.t == piece.t0)
+        idx = np.arange(piece.i0, piece.i1)[scored[piece.i0:piece.i1]]
+        if piece.kind == "step" and scored[piece.i0] and len(idx) > 1:
+            step = steps[piece.t0]
             n = counters.get(base, 0) + 1
             counters[base] = n
             key = base if n == 1 else f"{base}{n}"
-            axes[key] = _step_entry(t, flown, ref, prev_i0, piece, step)
+            i1 = int(idx[-1]) + 1
+            if step.from_estimate:
+                sl = slice(piece.i0, i1)
+                m = metrics.axis_metrics(t[sl], flown[sl], ref[sl], step.t, y_initial=step.before)
+            else:  # the piece before it is in the same run (no gap or break between them)
+                lo = prev.i0 if prev is not None and prev.i1 == piece.i0 else piece.i0 - 1
+                lo = max(lo, int(np.argmax(scored[lo:piece.i0 + 1])) + lo)  # not from before the window
+                sl = slice(lo, i1)
+                m = metrics.axis_metrics(t[sl], flown[sl], ref[sl], step.t,
+                                         y_initial=None if lo < piece.i0 else step.before)
+            axes[key] = {k: _json(v) for k, v in m.items()}
             steps_out.append({"axis": key, "source": src, "t_s": step.t, "from": step.before, "to": step.after,
-                              "hold_until_s": step.t_end})
-        else:
-            sl = slice(piece.i0, piece.i1)
-            tracking.setdefault(base, []).append((t[sl], flown[sl] - ref[sl]))
-        prev_i0 = piece.i0
+                              "hold_until_s": step.t_end,
+                              "from_estimate": step.from_estimate})
+        elif len(idx):
+            tracking.setdefault(base, []).append((t[idx], flown[idx] - ref[idx]))
+        prev = piece
 
 
 def score_log(s: FlightSeries, opts: ScoreOptions = ScoreOptions(), *, controller: str | None = None) -> dict:
@@ -394,6 +448,7 @@ def _score_log(s: FlightSeries, opts: ScoreOptions, controller: str | None) -> d
     counters: dict[str, int] = {}
     pos_thr = float(opts.position_threshold)
     ang_thr = float(opts.angle_threshold_deg)
+    breaks = _breaks(s)
 
     # position setpoint: steps and continuous references
     if s.psp is None:
@@ -401,20 +456,18 @@ def _score_log(s: FlightSeries, opts: ScoreOptions, controller: str | None) -> d
     elif s.pos is None:
         not_scored.append("position steps and tracking: no local position in the log")
     else:
-        ref_all = zoh(s.psp_t, s.psp, s.pos_t)
-        for iv in intervals:
-            sel = (s.pos_t >= iv.t0) & (s.pos_t <= iv.t1)
-            t = s.pos_t[sel]
-            for i, ax in enumerate(_POS_AXES):
-                ref = ref_all[sel, i]
-                if ax == "yaw":
-                    ref = np.degrees(ref)
-                    flown = ref + _wrap_deg(np.degrees(s.yaw[sel]) - ref)
-                    thr = ang_thr
-                else:
-                    flown = s.pos[sel, i]
-                    thr = pos_thr
-                _score_channel(axes, steps, tracking, ax, "position setpoint", t, flown, ref, thr, opts, counters)
+        ref_all = zoh(s.psp_t, s.psp, s.pos_t, _max_age(s.psp_t, opts))
+        t = s.pos_t
+        for i, ax in enumerate(_POS_AXES):
+            ref = ref_all[:, i]
+            if ax == "yaw":
+                flown, ref = _heading_pair(s.yaw, ref)
+                thr = ang_thr
+            else:
+                flown = s.pos[:, i]
+                thr = pos_thr
+            _score_channel(axes, steps, tracking, ax, "position setpoint", t, flown, ref, thr, opts, counters,
+                           intervals, breaks)
         if not any(k in counters for k in _POS_AXES):
             not_scored.append("position step metrics: no step found in the position setpoint")
     for ax in _POS_AXES:
@@ -428,17 +481,17 @@ def _score_log(s: FlightSeries, opts: ScoreOptions, controller: str | None) -> d
     elif s.att is None:
         not_scored.append("attitude-setpoint tracking: no attitude in the log")
     else:
-        sp_all = np.degrees(zoh(s.asp_t, s.asp, s.att_t))
+        sp_all = zoh(s.asp_t, s.asp, s.att_t, _max_age(s.asp_t, opts))
         att_track: dict[str, list] = {}
-        for iv in intervals:
-            sel = (s.att_t >= iv.t0) & (s.att_t <= iv.t1)
-            t = s.att_t[sel]
-            for i, (trk, stp) in enumerate(_ATT_AXES):
-                ref = sp_all[sel, i]
-                flown = ref + _wrap_deg(np.degrees(s.att[sel, i]) - ref)
-                ok = np.isfinite(ref) & np.isfinite(flown)
-                att_track.setdefault(trk, []).append((t[ok], (flown - ref)[ok]))
-                _score_channel(axes, steps, {}, stp, "attitude setpoint", t, flown, ref, ang_thr, opts, counters)
+        t_all = s.att_t
+        for i, (trk, stp) in enumerate(_ATT_AXES):
+            flown_i, ref_i = _heading_pair(s.att[:, i], sp_all[:, i])
+            for iv in intervals:
+                sel = (t_all >= iv.t0) & (t_all <= iv.t1)
+                ok = sel & np.isfinite(ref_i) & np.isfinite(flown_i)
+                att_track.setdefault(trk, []).append((t_all[ok], (flown_i - ref_i)[ok]))
+            _score_channel(axes, steps, {}, stp, "attitude setpoint", t_all, flown_i, ref_i, ang_thr, opts,
+                           counters, intervals, breaks)
         for trk, _ in _ATT_AXES:
             tr = _tracking(att_track.get(trk, []))
             if tr is not None:

@@ -13,6 +13,14 @@ samples larger than ``threshold``. Each piece between jumps is
 * a **continuous** reference otherwise (a hold before the first step, a ramp,
   the flower trajectory, a jump followed by motion): scored with tracking-error
   statistics.
+
+Pieces also end at *breaks* (mode changes, disarm, the ends of the scored window)
+and at gaps (non-finite samples): a hold that runs on into AUTO_LAND, whose
+setpoint drifts, is still a step, and no jump is seen across a break or a gap.
+The first finite sample after a gap or a break has no reference sample before
+it; it is a step from where the vehicle was (its estimate, ``flown``) when the
+vehicle was holding there: PX4 logs NaN setpoints until OFFBOARD takes over,
+and the first finite one (the climb from the ground) is the step.
 """
 
 from __future__ import annotations
@@ -66,6 +74,7 @@ class Step:
     before: float
     after: float
     t_end: float
+    from_estimate: bool = False  # after a gap or break: ``before`` is the vehicle's estimate, not a setpoint
 
     @property
     def size(self) -> float:
@@ -97,11 +106,15 @@ class ReferenceSegments:
         return tuple(p for p in self.pieces if p.kind == "continuous")
 
 
-def zoh(t_src: np.ndarray, y_src: np.ndarray, t: np.ndarray) -> np.ndarray:
+def zoh(t_src: np.ndarray, y_src: np.ndarray, t: np.ndarray, max_age: float | None = None) -> np.ndarray:
     """Zero-order hold of ``y_src`` (sampled at ``t_src`` [s]) at times ``t`` [s].
 
     The value at ``t`` is the last source sample at or before ``t``; before the
-    first source sample it is NaN. ``y_src`` may be (N,) or (N, k).
+    first source sample it is NaN, and so it is where that sample is older than
+    ``max_age`` [s] (a topic that stopped being published: PX4 logs no position
+    setpoint while an offboard attitude controller flies, and holding the last
+    one from before would score the flight against a stale setpoint).
+    ``y_src`` may be (N,) or (N, k).
     """
     t_src = np.asarray(t_src, dtype=float)
     y_src = np.asarray(y_src, dtype=float)
@@ -112,6 +125,8 @@ def zoh(t_src: np.ndarray, y_src: np.ndarray, t: np.ndarray) -> np.ndarray:
         return out
     k = np.searchsorted(t_src, t, side="right") - 1
     ok = k >= 0
+    if max_age is not None:
+        ok[ok] = t[ok] - t_src[k[ok]] <= max_age
     out[ok] = y_src[k[ok]]
     return out
 
@@ -168,16 +183,17 @@ def intersect(a: tuple[Interval, ...], t0: float, t1: float) -> tuple[Interval, 
 
 
 def segment_reference(t: np.ndarray, ref: np.ndarray, threshold: float, *, hold_tol: float = 0.02,
-                      min_hold_s: float = 1.0) -> ReferenceSegments:
-    """Cut a reference series at its jumps and classify the pieces (see the module docstring).
+                      min_hold_s: float = 1.0, breaks: tuple[float, ...] | np.ndarray = (),
+                      flown: np.ndarray | None = None) -> ReferenceSegments:
+    """Cut a reference series at its jumps, breaks and gaps and classify the pieces (module docstring).
 
     Parameters
     ----------
     t : ndarray, shape (N,)
         Sample times [s], non-decreasing.
     ref : ndarray, shape (N,)
-        Reference [m or rad]; non-finite samples are treated as gaps (no jump
-        is detected across them; a piece that contains one is continuous).
+        Reference [m or rad]; non-finite samples are gaps: they belong to no
+        piece, and no jump is detected across them.
     threshold : float
         Smallest change between consecutive samples that counts as a jump
         [unit of ``ref``], > 0.
@@ -187,6 +203,16 @@ def segment_reference(t: np.ndarray, ref: np.ndarray, threshold: float, *, hold_
         (the settling band).
     min_hold_s : float, optional
         Shortest hold for a step to be scored [s]. Default 1.
+    breaks : sequence of float, optional
+        Times [s] at which pieces end (mode changes, disarm): the first sample
+        at or after a break starts a new piece, as after a gap.
+    flown : ndarray, shape (N,), optional
+        The vehicle's estimate at ``t`` [unit of ``ref``]. With it, the first
+        finite sample after a gap or break (or the first of the series) is a
+        step from ``flown`` there when it differs from it by more than
+        ``threshold``, the estimate stayed within ``hold_tol * |jump|`` of its
+        value over the ``min_hold_s`` before (the vehicle was holding there;
+        that look-back may reach over the gap), and the hold after it holds.
 
     Returns
     -------
@@ -197,24 +223,65 @@ def segment_reference(t: np.ndarray, ref: np.ndarray, threshold: float, *, hold_
     n = len(t)
     if n == 0:
         return ReferenceSegments((), ())
+    fin = np.isfinite(ref)
+    # a new run starts at every finite sample whose predecessor is a gap or lies before a break
+    starts = fin.copy()  # True where a run begins: the first sample, or a finite one after a gap
+    starts[1:] = fin[1:] & ~fin[:-1]
+    br = np.sort(np.asarray(breaks, dtype=float).ravel())
+    if br.size and n > 1:
+        k = np.searchsorted(br, t, side="right")  # breaks at or before each sample
+        starts[1:] |= fin[1:] & (k[1:] != k[:-1])
     with np.errstate(invalid="ignore"):
         d = np.abs(np.diff(ref))
-        jumps = np.flatnonzero(np.isfinite(d) & (d > threshold)) + 1
-    bounds = [0, *jumps.tolist(), n]
+        jump = np.zeros(n, dtype=bool)
+        jump[1:] = np.isfinite(d) & (d > threshold)
+    jump &= ~starts
     steps: list[Step] = []
     pieces: list[Piece] = []
-    for k in range(len(bounds) - 1):
-        i0, i1 = bounds[k], bounds[k + 1]
-        t0 = float(t[i0])
-        t1 = float(t[i1]) if i1 < n else float(t[-1])
+    i = 0
+    while i < n:
+        if not fin[i]:
+            i += 1
+            continue
+        j = i + 1  # the piece is [i, j): up to the next jump, start or gap
+        while j < n and fin[j] and not jump[j] and not starts[j]:
+            j += 1
+        t0 = float(t[i])
+        t1 = float(t[j]) if j < n else float(t[-1])
+        seg = ref[i:j]
+        after = float(ref[i])
+        before = None
+        from_est = False
+        if jump[i]:
+            before = float(ref[i - 1])
+        elif flown is not None:
+            before = _holding_estimate(t, np.asarray(flown, dtype=float), i, after, threshold, hold_tol, min_hold_s)
+            from_est = before is not None
         kind = "continuous"
-        if i0 > 0:
-            before, after = float(ref[i0 - 1]), float(ref[i0])
-            seg = ref[i0:i1]
+        if before is not None:
             with np.errstate(invalid="ignore"):
-                held = bool(np.all(np.isfinite(seg)) and np.all(np.abs(seg - after) <= hold_tol * abs(after - before)))
+                held = bool(np.all(np.abs(seg - after) <= hold_tol * abs(after - before)))
             if held and t1 - t0 >= min_hold_s:
                 kind = "step"
-                steps.append(Step(t0, before, after, t1))
-        pieces.append(Piece(i0, i1, t0, t1, kind))
+                steps.append(Step(t0, before, after, t1, from_est))
+        pieces.append(Piece(i, j, t0, t1, kind))
+        i = j
     return ReferenceSegments(tuple(steps), tuple(pieces))
+
+
+def _holding_estimate(t, flown, i, after, threshold, hold_tol, min_hold_s) -> float | None:
+    """The estimate at sample ``i`` when the vehicle held there over the ``min_hold_s`` before, else None.
+
+    None also when it is within ``threshold`` of the new reference (no step) or
+    the look-back is not covered by samples.
+    """
+    y0 = flown[i]
+    if not (np.isfinite(y0) and abs(after - y0) > threshold):
+        return None
+    lo = int(np.searchsorted(t, t[i] - min_hold_s, side="left"))
+    if t[i] - t[lo] < 0.9 * min_hold_s:  # the estimate does not reach back far enough to say
+        return None
+    w = flown[lo:i + 1]
+    if not np.all(np.isfinite(w)) or np.max(np.abs(w - y0)) > hold_tol * abs(after - y0):
+        return None
+    return float(y0)

@@ -162,3 +162,43 @@ def test_armed_modes_zoh_intersect():
     assert [(i.t0, i.t1) for i in intersect(iv, 1.0, 4.0)] == [(1.0, 2.0), (3.0, 4.0)]
     z = zoh(np.array([1.0, 2.0]), np.array([10.0, 20.0]), np.array([0.5, 1.0, 1.5, 2.5]))
     assert np.isnan(z[0]) and list(z[1:]) == [10.0, 10.0, 20.0]
+
+
+def test_a_hold_ends_at_a_mode_change():
+    """Stock PX4's y in the step scenario: 0 -> 4 m at 10 s, held, then AUTO_LAND at 20 s lands where the
+    vehicle is (its setpoint drifts 0.2 m, out of the 2 % band of the step): the hold ends at the mode change."""
+    t = np.arange(0.0, 30.0, 0.1)
+    ref = np.where(t >= 10.0, 4.0, 0.0) + np.where(t >= 20.0, 0.02 * (t - 20.0), 0.0)
+    assert segment_reference(t, ref, 0.2).steps == ()  # the drift spoils the hold
+    seg = segment_reference(t, ref, 0.2, breaks=(20.0,))
+    assert [(s.t, s.before, s.after, s.from_estimate) for s in seg.steps] == [(pytest.approx(10.0), 0.0, 4.0, False)]
+    assert seg.steps[0].t_end == pytest.approx(20.0)
+    # the AUTO_LAND piece starts at the break: no jump is seen across it, and it is continuous
+    assert [(p.t0, p.kind) for p in seg.pieces][-1] == (pytest.approx(20.0), "continuous")
+
+
+def test_first_setpoint_after_a_gap_is_a_step_from_the_estimate():
+    """PX4 logs NaN setpoints until OFFBOARD takes over; the first finite one (-20 m) is the climb from
+    where the vehicle stood (its estimate, -0.35 m on the ground), a step when the vehicle held there."""
+    t = np.arange(0.0, 20.0, 0.1)
+    ref = np.where(t >= 5.0, -20.0, np.nan)
+    ground = np.full_like(t, -0.35)
+    assert segment_reference(t, ref, 0.2).steps == ()  # without the estimate nothing says where it came from
+    seg = segment_reference(t, ref, 0.2, flown=ground)
+    assert [(s.t, s.before, s.after, s.from_estimate) for s in seg.steps] == [
+        (pytest.approx(5.0), -0.35, -20.0, True)]
+    # moving before (a 1 m/s drift: 1 m over the look-back, > 2 % of the 19.65 m step): not holding, no step
+    assert segment_reference(t, ref, 0.2, flown=-0.35 - 1.0 * t).steps == ()
+    # already where the setpoint is (AUTO_LAND after OFFBOARD): no step
+    assert segment_reference(t, ref, 0.2, flown=np.full_like(t, -20.05)).steps == ()
+    # the same after a break instead of a gap, with a finite setpoint before it from another mode
+    ref2 = np.where(t >= 5.0, -20.0, 0.0)
+    seg = segment_reference(t, ref2, 0.2, breaks=(5.0,), flown=np.where(t >= 5.0, np.nan, -0.35))
+    assert seg.steps == ()  # the estimate at the step is unknown
+    seg = segment_reference(t, ref2, 0.2, breaks=(5.0,), flown=ground)
+    assert [(s.before, s.from_estimate) for s in seg.steps] == [(-0.35, True)]
+
+
+def test_zoh_max_age():
+    z = zoh(np.array([1.0, 2.0]), np.array([10.0, 20.0]), np.array([1.5, 2.5, 3.5]), max_age=1.0)
+    assert list(z[:2]) == [10.0, 20.0] and np.isnan(z[2])  # 1.5 s after the last sample: stale
