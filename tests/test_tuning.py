@@ -277,3 +277,29 @@ def test_bad_airframe_in_a_space_is_a_config_error(tmp_path, extra, key):
     p.write_text(SHORT + extra)
     with pytest.raises(ConfigError, match=key):
         load_space(p)
+
+
+def test_convergence_figure_gives_each_part_one_colour_in_every_panel():
+    """Figure 12: xy, z and yaw are each drawn in one colour across the four panels (xy was orange in
+    "score", where the total took the first colour, and blue in the others)."""
+    import matplotlib.pyplot as plt
+
+    from px4_smc.commands.tune import CONVERGENCE_COLORS, convergence_figure
+    from matplotlib.colors import to_hex
+
+    parts = ("xy", "z", "yaw")
+    history = [{"iteration": k, "best": 10.0 + k, "best_breakdown": {
+        "part_totals": {p: 1.0 + k + i for i, p in enumerate(parts)},
+        "scores": {p: {"ts": 1.0 * k, "osus": 2.0 * k, "itae": 3.0 * k} for p in parts}}} for k in range(3)]
+    fig = convergence_figure(history)
+    try:
+        seen: dict[str, set] = {}
+        for ax in fig.axes:
+            for line in ax.get_lines():
+                seen.setdefault(line.get_label(), set()).add(to_hex(line.get_color()))
+        for p in parts:
+            assert seen[p] == {to_hex(CONVERGENCE_COLORS[p])}, p
+        assert len({to_hex(CONVERGENCE_COLORS[k]) for k in ("total", *parts)}) == 4
+        assert sum(len(ax.get_lines()) for ax in fig.axes) == 4 + 3 * 3
+    finally:
+        plt.close(fig)

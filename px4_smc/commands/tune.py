@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..gains import CONTROLLERS
 
-__all__ = ["register", "write_gain_file", "plot_convergence"]
+__all__ = ["register", "write_gain_file", "plot_convergence", "convergence_figure", "CONVERGENCE_COLORS"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -127,8 +127,31 @@ def write_gain_file(path: Path, controller: str, values: dict, source: str, brea
     os.replace(tmp, path)
 
 
+#: One colour per curve of the convergence figure, the same in every panel (an axis is one colour).
+CONVERGENCE_COLORS = {"total": "black", "xy": "tab:blue", "z": "tab:orange", "yaw": "tab:green"}
+
+
 def plot_convergence(history: list, path: Path, title: str = "PSO convergence") -> None:
-    """Figure 12: total score, and the Ts, OsUs and ITAE scores of each part, per iteration (Gbest)."""
+    """Figure 12 (:func:`convergence_figure`) written to ``path`` as PNG."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from ..io_util import atomic_write_bytes
+
+    fig = convergence_figure(history, title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())  # a killed or disk-full run never leaves a torn PNG
+
+
+def convergence_figure(history: list, title: str = "PSO convergence"):
+    """Figure 12: total score, and the Ts, OsUs and ITAE scores of each part, per iteration (Gbest).
+
+    Each part (xy, z, yaw) has the colour of :data:`CONVERGENCE_COLORS` in every panel.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -137,26 +160,20 @@ def plot_convergence(history: list, path: Path, title: str = "PSO convergence") 
     it = [h["iteration"] for h in history]
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
     ax = axes[0][0]
-    ax.plot(it, [h["best"] for h in history], label="total (Gbest)")
+    ax.plot(it, [h["best"] for h in history], color=CONVERGENCE_COLORS["total"], label="total (Gbest)")
     for part in ("xy", "z", "yaw"):
-        ax.plot(it, [h["best_breakdown"]["part_totals"][part] for h in history], label=part)
+        ax.plot(it, [h["best_breakdown"]["part_totals"][part] for h in history], color=CONVERGENCE_COLORS[part],
+                label=part)
     ax.set_title("score")
     ax.legend(fontsize=8)
     for ax, crit, name in ((axes[0][1], "ts", "Ts"), (axes[1][0], "osus", "OsUs"), (axes[1][1], "itae", "ITAE")):
         for part in ("xy", "z", "yaw"):
-            ax.plot(it, [h["best_breakdown"]["scores"][part][crit] for h in history], label=part)
+            ax.plot(it, [h["best_breakdown"]["scores"][part][crit] for h in history], color=CONVERGENCE_COLORS[part],
+                    label=part)
         ax.set_title(f"{name} score")
         ax.legend(fontsize=8)
     for ax in axes[1]:
         ax.set_xlabel("iteration")
     fig.suptitle(title)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    import io
-
-    from ..io_util import atomic_write_bytes
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())  # a killed or disk-full run never leaves a torn PNG
+    return fig
