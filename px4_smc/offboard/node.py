@@ -53,6 +53,7 @@ from ..control.yaw_reference import shaped_setpoint
 from ..estimate import StateEstimate
 from ..frames import quat_to_euler, quat_to_rotation
 from ..link import command_long, heartbeat_loop, open_connection, set_message_interval, wait_heartbeat
+from ..logs.node_log import CTL_KEYS as _CTL_KEYS
 from ..scenarios import Scenario, reference
 from . import px4
 from .delay import DELAY_COMPENSATION_MODES, DelayCompensator
@@ -991,42 +992,26 @@ class OffboardNode:
         path = self.config.log_path
         if not path:
             return
-        from ..logs.ulog_writer import ULogWriter
+        from ..logs.node_log import open_node_log
 
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         t0 = int((self._t_last or 0.0) * 1e6)
-        w = ULogWriter(path, start_timestamp_us=t0)
-        w.add_info("sys_name", "px4-smc offboard node")
-        w.add_info("controller", self.controller_name)
-        w.add_info("scenario", self.scenario.name)
-        w.add_info("vehicle_profile", self.profile.name)
-        for k, v in self.params.items():
-            w.add_parameter(k, float(v))
-        f = "float"
-        self._topics = {
-            "est": w.add_topic("offboard_estimate", [(n, f) for n in
-                                                     ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
-                                                      "rollspeed", "pitchspeed", "yawspeed")]),
-            "sp": w.add_topic("offboard_reference", [("t_scenario", f), ("x", f), ("y", f), ("z", f), ("vx", f),
-                                                     ("vy", f), ("vz", f), ("yaw", f)]),
-            "att": w.add_topic("offboard_attitude_target", [("q_d", "float[4]"), ("thrust", f), ("roll_d", f),
-                                                            ("pitch_d", f), ("yaw_d", f), ("tau_thrust", f),
-                                                            ("thrust_raw", f), ("supervisor_flags", "uint8_t")]),
-            "ctl": w.add_topic("offboard_controller", [(k, f) for k in _CTL_KEYS]),
-            "lat": w.add_topic("offboard_latency", [("telemetry_to_setpoint_us", "uint32_t")]),
-            # PX4's own topic and field names, so replay finds the armed and mode intervals as in a PX4 log
-            "status": w.add_topic("vehicle_status", [("arming_state", "uint8_t"), ("nav_state", "uint8_t")]),
-        }
+        keys = ["est", "sp", "att", "ctl", "lat", "status"]
         if self.mode == "attitude":
-            self._topics["io"] = w.add_topic("offboard_law_io", _IO_FIELDS)
+            keys.append("io")
+            if self._delay is not None:
+                keys.append("dc")
+        # the schema (the node's topics and PX4's of the same quantities) is px4_smc.logs.node_log's
+        w, self._topics = open_node_log(path, t0, info={
+            "sys_name": "px4-smc offboard node", "controller": self.controller_name,
+            "scenario": self.scenario.name, "vehicle_profile": self.profile.name}, parameters=self.params,
+            topics=keys)
+        if self.mode == "attitude":
             w.add_info("replay_setup", _replay_setup(self))
             if self._delay is not None:
                 # offboard_law_io then holds the predicted state the law ran on (replay stays exact);
                 # scoring reads the measured one (offboard_estimate)
                 w.add_info("delay_compensation", self.config.delay_compensation)
-                self._topics["dc"] = w.add_topic("offboard_delay_compensation",
-                                                 [("horizon_s", f), ("x", f), ("y", f), ("z", f), ("vx", f),
-                                                  ("vy", f), ("vz", f)])
         self._log = w
         self._log_status()
         for tw, text in self.events:
@@ -1057,18 +1042,6 @@ class OffboardNode:
         logger.info("%s", text)
         if self._log is not None:
             self._log_text("INFO", text)
-
-
-_CTL_KEYS = ("s_x", "s_y", "s_z", "d_x", "d_y", "d_z")
-#: ``offboard_law_io``: control_step's inputs (t, dt [s], estimate, setpoint), then what was sent; double
-#: (float32 would round the Euler angles computed from the quaternion and the scenario's reference).
-_IO_FIELDS = ([(n, "double") for n in ("t", "dt", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
-                                        "rollspeed", "pitchspeed", "yawspeed", "sp_x", "sp_y", "sp_z", "sp_vx",
-                                        "sp_vy", "sp_vz", "sp_ax", "sp_ay", "sp_az", "sp_yaw", "sp_yawspeed",
-                                        "sp_yawaccel")]
-              + [("q_d", "double[4]")]
-              + [(n, "double") for n in ("roll_d", "pitch_d", "yaw_d", "thrust", "tau_thrust", "thrust_raw")]
-              + [("supervisor_flags", "uint8_t")])
 
 
 def _replay_setup(node: OffboardNode) -> str:

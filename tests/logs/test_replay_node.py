@@ -190,3 +190,44 @@ def test_scenario_time_going_backwards_is_reordered_not_a_traceback(flown):
     assert set(scored["axes"]) == set(clean["axes"])  # the same steps and tracking channels found
     assert scored["axes"]["x~"]["samples"] == clean["axes"]["x~"]["samples"] == 700
     assert scored["axes"]["z"]["overshoot_pct"] == clean["axes"]["z"]["overshoot_pct"]
+
+
+def test_node_log_also_writes_px4_topics_with_px4_field_names(flown):
+    """The node's log carries vehicle_local_position, vehicle_attitude, trajectory_setpoint and
+    vehicle_attitude_setpoint (PX4's names and fields), each sample equal to the node's own topic's."""
+    log, _ = flown
+    f = load_flight(log, NODE_TOPICS)
+    est = f.extra[("offboard_estimate", 0)]
+    ref = f.extra[("offboard_reference", 0)]
+    tgt = f.extra[("offboard_attitude_target", 0)]
+    n = len(est.t)
+    assert n == 700
+    lp, att, psp, asp = f.local_position, f.attitude, f.position_setpoint, f.attitude_setpoint
+    assert att.source == "vehicle_attitude" and psp.source == "trajectory_setpoint"
+    for series in (lp, att, psp, asp):
+        np.testing.assert_array_equal(series.t, est.t)  # one PX4 sample per node sample, same timestamp
+    for k in ("x", "y", "z", "vx", "vy", "vz"):
+        np.testing.assert_array_equal(getattr(lp, k), est.fields[k])
+        np.testing.assert_array_equal(getattr(psp, k), ref.fields[k])
+    np.testing.assert_array_equal(psp.yaw, ref.fields["yaw"])
+    # the quaternion is computed from the logged float32 Euler angles: back to them within float32 rounding
+    for k in ("roll", "pitch", "yaw"):
+        d = np.angle(np.exp(1j * (getattr(att, k) - est.fields[k])))
+        assert np.max(np.abs(d)) < 1e-6, k
+    np.testing.assert_array_equal(asp.q_d, np.column_stack([tgt.fields[f"q_d[{i}]"] for i in range(4)]))
+    np.testing.assert_array_equal(asp.thrust_body[:, 2], -tgt.fields["thrust"])
+    assert np.all(asp.thrust_body[:, :2] == 0.0)
+    # what PX4's tools read: pyulog finds the topics under PX4's names with PX4's field names
+    from pyulog import ULog
+
+    u = ULog(str(log))
+    names = {d.name: d for d in u.data_list}
+    for topic, fields in (("vehicle_local_position", ("x", "y", "z", "vx", "vy", "vz", "heading", "xy_valid")),
+                          ("vehicle_attitude", ("q[0]", "q[1]", "q[2]", "q[3]")),
+                          ("trajectory_setpoint", ("position[0]", "position[2]", "velocity[1]", "yaw")),
+                          ("vehicle_attitude_setpoint", ("q_d[0]", "q_d[3]", "thrust_body[2]", "roll_body"))):
+        assert topic in names, topic
+        for k in fields:
+            assert k in names[topic].data, (topic, k)
+    np.testing.assert_array_equal(names["vehicle_local_position"].data["heading"], est.fields["yaw"])
+    np.testing.assert_array_equal(names["vehicle_attitude_setpoint"].data["pitch_body"], tgt.fields["pitch_d"])
