@@ -44,6 +44,9 @@ __all__ = [
     "error_histogram",
     "hold_radius",
     "convergence_time",
+    "moving_mean",
+    "best_lag",
+    "swing_count",
     "normal_score",
     "ScoreSigmas",
     "ScoreBreakdown",
@@ -856,6 +859,86 @@ PARTS = ("xy", "z", "yaw")
 
 CRITERIA = ("itae", "ts", "osus")
 """Criteria of section 2.4.1: ITAE, settling time Ts [s], OsUs [%]."""
+
+
+def moving_mean(t, y, window_s):
+    """Centred moving mean of ``y`` over ``window_s`` [s] (uniform sampling of ``t`` assumed).
+
+    Near the ends the window is cut to the data, so the output has the length of ``y``.
+    """
+    t, y = _as_series(t, y)
+    if t.size < 2:
+        return y.copy()
+    n = max(1, int(round(window_s / float(np.median(np.diff(t))))))
+    c = np.concatenate(([0.0], np.cumsum(y)))
+    i = np.arange(y.size)
+    lo = np.clip(i - n // 2, 0, y.size)
+    hi = np.clip(i - n // 2 + n, 0, y.size)
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def best_lag(t, y, ref, max_lag_s=3.0, resolution_s=0.01) -> float:
+    """Delay [s] by which ``y`` follows ``ref``: the lag of their cross-correlation peak.
+
+    The lag ``tau`` in ``[-max_lag_s, max_lag_s]`` (grid ``resolution_s``) that
+    maximises the correlation coefficient of ``y(t)`` and ``ref(t - tau)`` over
+    the samples where ``t - tau`` lies in the record (``ref`` interpolated
+    linearly): normalised, so an amplitude error is no lag. Positive: ``y``
+    lags ``ref``.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times [s].
+    y, ref : array_like, shape (n,)
+        Response and reference [same unit].
+    max_lag_s, resolution_s : float, optional
+        Search range and grid [s].
+
+    Returns
+    -------
+    float
+        The lag [s]; NaN with fewer than three samples or a constant signal.
+    """
+    t, y, ref = _as_series(t, y, ref)
+    if t.size < 3:
+        return math.nan
+    lags = np.arange(-max_lag_s, max_lag_s + 0.5 * resolution_s, resolution_s)
+    corr = np.full(lags.size, -np.inf)
+    for k, tau in enumerate(lags):
+        ok = (t - tau >= t[0]) & (t - tau <= t[-1])
+        if ok.sum() >= 3:
+            a = y[ok] - np.mean(y[ok])
+            b = np.interp(t[ok] - tau, t, ref)
+            b = b - np.mean(b)
+            den = math.sqrt(float(np.dot(a, a)) * float(np.dot(b, b)))
+            if den > 0:
+                corr[k] = float(np.dot(a, b)) / den
+    if not np.isfinite(corr).any():
+        return math.nan
+    return float(lags[int(np.argmax(corr))])
+
+
+def swing_count(e, band) -> int:
+    """How many times ``e`` swings from below ``-band`` to above ``+band`` about its mean, or back.
+
+    An oscillation around a reference (the error changing sign) counted with a
+    hysteresis of ``band`` [unit of e], so that noise inside the band is not an
+    oscillation.
+    """
+    e = np.asarray(e, dtype=float)
+    e = e[np.isfinite(e)]
+    if e.size == 0:
+        return 0
+    e = e - float(np.mean(e))
+    side = 0
+    n = 0
+    for v in e:
+        s = 1 if v > band else (-1 if v < -band else 0)
+        if s and s != side:
+            n += side != 0
+            side = s
+    return n
 
 
 def normal_score(x, sigma):

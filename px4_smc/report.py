@@ -235,6 +235,7 @@ def run_job(job: Job) -> dict[str, Any]:
     scored["gains"] = job.gains
     scored["estimator"] = job.estimator
     scored["figure"] = figure_name(job.scenario, job.gains)
+    scored["extras"].update(claim_measures(sc, res, cfg))
     tau_y = np.abs(res.tau[:, 3])
     scored["extras"]["tau_y_max_abs"] = float(np.max(tau_y)) if tau_y.size else None
     scored["extras"]["tau_y_saturated_pct"] = float(100.0 * np.mean(tau_y >= TAU_Y_RANGE - 1e-12)) \
@@ -247,6 +248,94 @@ def run_job(job: Job) -> dict[str, Any]:
         "outputs": {n: v[k] for n, v in res.outputs.items() if n in ("d_x", "d_y", "d_z", "d_p", "d_q", "d_r")},
     }
     return scored
+
+
+#: Hysteresis of an oscillation about a ramp (a swing of the error across +-this about its mean) [m, deg].
+SWING_BAND = {"x": 0.02, "y": 0.02, "z": 0.02, "yaw": 0.5}
+#: The disturbed attitude is judged on its moving mean over this window [s] (the estimate's noise jitters it).
+ATT_MEAN_WINDOW_S = 0.5
+#: The first stretch of a torque disturbance, where the paper compares the drifts (3.2.3: t < 30 s) [s].
+TORQUE_DRIFT_WINDOW_S = 10.0
+
+
+def claim_measures(sc: Scenario, res: Any, cfg: Config) -> dict[str, Any]:
+    """What the claims of section 3 need beyond the scored metrics, from one flight's time series.
+
+    * ``ramp_<axis>``: ``ramp_swings`` (the error's swings across +- :data:`SWING_BAND` about its mean
+      while the ramp moves: oscillation about the reference) and ``ramp_err_std``;
+    * ``flower``: ``lag_x_s``, ``lag_y_s``, the delay of the flown x, y behind the reference
+      (:func:`px4_smc.metrics.best_lag`, the cross-correlation peak), from the start of the flower on;
+    * ``crosswind``: the wind speed the SMC's force observers imply (eq. 1's drag solved for the
+      air-relative velocity) against the true one: ``dob_wind_rms_err_m_s``, ``wind_mean_m_s``;
+    * ``torque_<axis>``: the disturbed attitude angle's peak deviation ``att_peak_deg`` (of its
+      :data:`ATT_MEAN_WINDOW_S` moving mean, from the onset) and ``att_recovery_s``: back for good
+      within ``att_band_deg``, twice the largest deviation of the 5 s before the onset (the
+      controller's own level without the disturbance); and the horizontal drift ``drift_peak_m``
+      over the first :data:`TORQUE_DRIFT_WINDOW_S`.
+
+    Units: m, deg, s, m/s.
+    """
+    from . import metrics
+
+    t = res.t
+    out: dict[str, Any] = {}
+    jv = metrics.json_value
+    if sc.name.startswith("ramp_"):
+        axis = sc.name.split("_", 1)[1]
+        i = {"x": 0, "y": 1, "z": 2, "yaw": 3}[axis]
+        if axis == "yaw":
+            y, r = np.degrees(np.unwrap(res.state[:, 8])), np.degrees(res.setpoint[:, 3])
+        else:
+            y, r = res.state[:, i], res.setpoint[:, i]
+        moving = np.abs(np.gradient(r, t)) > 1e-6
+        if np.any(moving):
+            e = (y - r)[moving]
+            out["ramp_swings"] = metrics.swing_count(e, SWING_BAND[axis])
+            out["ramp_err_std"] = jv(float(np.std(e)))
+    elif sc.name == "flower":
+        sel = t >= sc.hold_from
+        for i, ax in ((0, "x"), (1, "y")):
+            out[f"lag_{ax}_s"] = jv(metrics.best_lag(t[sel], res.state[sel, i], res.setpoint[sel, i]))
+    elif sc.name == "crosswind" and "d_x" in res.outputs:
+        k = cfg.vehicle.K1 / cfg.vehicle.mass
+        w_hat = []
+        for i, name in ((0, "d_x"), (1, "d_y")):
+            vel = res.state[:, 3 + i]
+            # the observer's d is the drag its model (eq. 37, ground velocity) misses:
+            # k [v|v| - (v - w)|v - w|] = d  ->  (v - w)|v - w| = v|v| - d / k
+            u = vel * np.abs(vel) - res.outputs[name] / k
+            w_hat.append(vel - np.sign(u) * np.sqrt(np.abs(u)))
+        speed_hat = np.hypot(*w_hat)
+        speed = np.hypot(res.wind[:, 0], res.wind[:, 1])
+        windy = speed > 1.0
+        if np.any(windy):
+            err = speed_hat[windy] - speed[windy]
+            out["dob_wind_rms_err_m_s"] = jv(float(np.sqrt(np.mean(err ** 2))))
+            out["dob_wind_mean_err_m_s"] = jv(float(np.mean(err)))
+            out["wind_mean_m_s"] = jv(float(np.mean(speed[windy])))
+            out["wind_max_m_s"] = jv(float(np.max(speed)))
+    elif sc.name.startswith("torque_"):
+        axis = sc.name.split("_", 1)[1]
+        nz = np.flatnonzero(np.any(res.torque_dist != 0.0, axis=1))
+        if nz.size:
+            t_on = float(t[nz[0]])
+            if axis == "yaw":
+                dev = np.degrees(np.unwrap(res.state[:, 8]) - res.setpoint[:, 3])
+            else:
+                dev = np.degrees(res.state[:, 6 if axis == "roll" else 7])
+            # the response, not the jitter the noisy estimate gives every controller: its 0.5 s mean
+            dev = metrics.moving_mean(t, dev, ATT_MEAN_WINDOW_S)
+            after = t >= t_on
+            pre = (t >= t_on - 5.0) & (t < t_on)
+            band = 2.0 * float(np.max(np.abs(dev[pre]))) if np.any(pre) else 0.0
+            band = max(band, 1e-3)
+            out["att_peak_deg"] = jv(float(np.max(np.abs(dev[after]))))
+            out["att_band_deg"] = jv(band)
+            out["att_recovery_s"] = jv(metrics.convergence_time(t, dev, 0.0, t_on, tol=0.0, atol=band))
+            first = after & (t <= t_on + TORQUE_DRIFT_WINDOW_S)
+            drift = np.hypot(res.state[first, 0] - res.setpoint[first, 0], res.state[first, 1] - res.setpoint[first, 1])
+            out["drift_peak_m"] = jv(float(np.max(drift)))
+    return out
 
 
 def _run_max_wind(controller: str) -> tuple[str, float | None]:
@@ -423,13 +512,29 @@ def reproduce(out: str | os.PathLike[str], *, estimator: str = "ekf", seed: int 
         r.pop("_series", None)
     cfg = load_config()
     t_min = min_time_climb(cfg)
-    summary = {"estimator": estimator, "seed": seed, "min_time_climb_20m_s": t_min,
+    summary = {"estimator": estimator, "seed": seed, "pso_history": load_histories(),
+               "min_time_climb_20m_s": t_min,
                "min_time_yaw_90deg_s": min_time_yaw(cfg), "max_wind_m_s": winds,
                "wall_s": round(time.perf_counter() - t0, 1), "workers": workers, "results": results}
     atomic_write_text(outdir / "results.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
     atomic_write_text(outdir / "report.md", render_report(summary))
     atomic_write_text(outdir.parent / f"{outdir.name}.md", render_report(summary, figure_prefix=f"{outdir.name}/"))
     return summary
+
+
+def load_histories(folder: Path | None = None) -> dict[str, dict]:
+    """The tuning runs' histories kept beside the gain files (``<gains>.history.json``), by gain-file name."""
+    folder = folder or gain_path("smc", "tuned").parent
+    out = {}
+    for p in sorted(Path(folder).glob("*.history.json")):
+        try:
+            h = json.loads(p.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(h, dict) and isinstance(h.get("best"), list) and h["best"]:
+            out[p.name[: -len(".history.json")]] = {"best": h["best"], "mean": h.get("mean", []),
+                                                     "source": h.get("source", "")}
+    return out
 
 
 def _fmt(v: Any, nd: int = 4) -> str:
@@ -495,8 +600,10 @@ def render_report(summary: dict[str, Any], figure_prefix: str = "") -> str:
     L.append("## The paper's claims\n")
     L.append("| claim (section) | ours | verdict |")
     L.append("|---|---|---|")
-    for claim, ours, ok in _claims(summary):
-        L.append(f"| {claim} | {ours} | {'holds' if ok else 'does not hold'} |")
+    for claim, ours, verdict in _claims(summary):
+        if isinstance(verdict, bool):
+            verdict = "holds" if verdict else "does not hold"
+        L.append(f"| {claim} | {ours} | {verdict} |")
     L.append("")
     L.append("## Every flight\n")
     L.append("| scenario | controller | gains | key numbers | figure |")
@@ -661,4 +768,181 @@ def _claims(summary: dict) -> list[tuple[str, str, bool]]:
                     all(v is not None and r is not None and v > r for v in pid)))
     for c, w in summary.get("max_wind_m_s", {}).items():
         out.append((f"Maximum steady wind held: 30.5 m/s (3.2.2), {c}", f"{w:.1f} m/s", abs(w - 30.5) <= 2.0))
+    out.extend(_more_claims(summary))
+    return out
+
+
+def _tuned(res: list[dict], scenario: str, controller: str) -> dict | None:
+    return _find(res, scenario, controller, "tuned") or _find(res, scenario, controller, "paper")
+
+
+_PIDS = ("pid-position", "pid-rate")
+_NOT_FLOWN = "cannot be checked: the scenario was not flown in this run (reproduce without --quick)"
+
+
+def _num(v: Any) -> float:
+    return math.inf if v is None else float(v)
+
+
+def _more_claims(summary: dict) -> list[tuple[str, str, bool | str]]:
+    """Rise time, error integrals, ramps, flower lag, crosswind observer, torques, PSO (issue 16)."""
+    res = summary["results"]
+    out: list[tuple[str, str, bool | str]] = []
+    smc = _tuned(res, "step", "smc")
+    pids = [_tuned(res, "step", c) for c in _PIDS]
+    # --- 3.1.1 rise time: slightly longer in x, y; shorter in z, yaw
+    if smc and all(pids):
+        for axes, longer in ((("x", "y"), True), (("z", "yaw"), False)):
+            rows, ok = [], True
+            for ax in axes:
+                s = smc["axes"].get(ax, {}).get("rise_time_s")
+                o = [p["axes"].get(ax, {}).get("rise_time_s") for p in pids]
+                good = all((_num(s) > _num(v)) if longer else (_num(s) < _num(v)) for v in o)
+                ok &= good and s is not None
+                rows.append(f"{ax}: Tr {_fmt(s, 3)} vs {'/'.join(_fmt(v, 3) for v in o)} s")
+            word = "longer" if longer else "shorter"
+            out.append((f"SMC rise time {word} than both PIDs in {' and '.join(axes)} (3.1.1; Table 10: "
+                        f"{'1.37/1.47 vs 0.71-0.86 s' if longer else 'z 1.63 vs 1.52/1.73, yaw 0.96 vs 1.02/1.08 s'})",
+                        "; ".join(rows) + " (SMC vs PID-position/PID-rate)", ok))
+        # --- 3.1.1 error integrals in z and yaw
+        rows, ok = [], True
+        for ax in ("z", "yaw"):
+            for k, name in (("iae", "IAE"), ("itae", "ITAE"), ("ise", "ISE"), ("itse", "ITSE")):
+                s = smc["axes"].get(ax, {}).get(k)
+                o = [p["axes"].get(ax, {}).get(k) for p in pids]
+                good = s is not None and all(_num(s) < _num(v) for v in o)
+                ok &= good
+                if not good or k == "iae":
+                    rows.append(f"{ax} {name} {_fmt(s, 3)} vs {'/'.join(_fmt(v, 3) for v in o)}")
+        out.append(("SMC has the smallest IAE, ITAE, ISE and ITSE in z and yaw (3.1.1)",
+                    "; ".join(rows) + ("" if ok else " (rows shown: IAE, and every integral where SMC is not "
+                                       "the smallest)"), ok))
+    else:
+        out.append(("SMC rise time / error integrals vs the PIDs (3.1.1)", "-", _NOT_FLOWN))
+    # --- 3.1.2 ramps: PID-position oscillates, PID-rate much larger tracking error
+    ramps = [(sc, sc.split("_", 1)[1]) for sc in ("ramp_x", "ramp_y", "ramp_z", "ramp_yaw")]
+    flown = [(sc, ax, {c: _tuned(res, sc, c) for c in ("smc", *_PIDS)}) for sc, ax in ramps]
+    flown = [(sc, ax, d) for sc, ax, d in flown if all(d.values())]
+    if flown:
+        rows, ok = [], True
+        for sc, ax, d in flown:
+            sw = {c: d[c]["extras"].get("ramp_swings") for c in d}
+            if ax in ("x", "y"):  # the paper's panels a and c
+                ok &= _num(sw["pid-position"]) > _num(sw["smc"]) if sw["smc"] is not None else False
+            rows.append(f"{ax}: swings SMC {sw['smc']}, PID-position {sw['pid-position']}, "
+                        f"PID-rate {sw['pid-rate']}")
+        out.append(("Ramps: PID-position oscillates about the reference, more than SMC, in x and y (3.1.2; "
+                    "ours: swings of the error across +-2 cm (yaw +-0.5 deg) about its mean while the ramp moves)",
+                    "; ".join(rows), ok))
+        rows, ok = [], True
+        for sc, ax, d in flown:
+            rms = {c: d[c]["axes"].get(ax, {}).get("err_rms") for c in d}
+            good = all(_num(rms["pid-rate"]) > _num(rms[c]) for c in ("smc", "pid-position"))
+            ok &= good
+            ratio = (rms["pid-rate"] / rms["smc"]) if rms["smc"] and rms["pid-rate"] is not None else None
+            rows.append(f"{ax}: rms SMC {_fmt(rms['smc'], 3)}, PID-position {_fmt(rms['pid-position'], 3)}, "
+                        f"PID-rate {_fmt(rms['pid-rate'], 3)} ({_fmt(ratio, 3)}x SMC)")
+        out.append(("Ramps: PID-rate has much larger tracking error than the others (3.1.2)", "; ".join(rows), ok))
+    else:
+        out.append(("Ramps: PID-position oscillates, PID-rate larger error (3.1.2)", "-", _NOT_FLOWN))
+    # --- 3.1.3 flower: PID-rate lags about 1 s
+    d = {c: _tuned(res, "flower", c) for c in ("smc", *_PIDS)}
+    if all(d.values()):
+        lags = {c: (d[c]["extras"].get("lag_x_s"), d[c]["extras"].get("lag_y_s")) for c in d}
+        pr = lags["pid-rate"]
+        ok = (all(v is not None and 0.5 <= v <= 1.5 for v in pr)
+              and all(_num(a) > _num(b) for a, b in zip(pr, lags["smc"])))
+        out.append(("Flower: PID-rate lags the reference by about 1 s, SMC less (3.1.3; ours: the lag of the "
+                    "cross-correlation peak of flown x, y with the reference, 'about 1 s' read as 0.5-1.5 s)",
+                    "; ".join(f"{c} x {_fmt(lags[c][0], 3)} s, y {_fmt(lags[c][1], 3)} s" for c in d), ok))
+    else:
+        out.append(("Flower: PID-rate lags about 1 s (3.1.3)", "-", _NOT_FLOWN))
+    # --- 3.2.2 crosswind: the observers' estimate matches the actual wind
+    cw = _tuned(res, "crosswind", "smc")
+    if cw and cw["extras"].get("dob_wind_rms_err_m_s") is not None:
+        ex = cw["extras"]
+        rms, mean = ex["dob_wind_rms_err_m_s"], ex["wind_mean_m_s"]
+        out.append(("Crosswind: the SMC observers' wind estimate matches the actual wind speed (3.2.2; ours: the "
+                    "wind speed eq. 1's drag gives for the d_x, d_y estimates, rms error <= 10 % of the mean wind)",
+                    f"rms error {_fmt(rms, 3)} m/s, mean error {_fmt(ex.get('dob_wind_mean_err_m_s'), 3)} m/s, "
+                    f"over a wind of mean {_fmt(mean, 3)} m/s (max {_fmt(ex.get('wind_max_m_s'), 3)} m/s)",
+                    rms <= 0.10 * mean))
+    else:
+        out.append(("Crosswind: the observers' estimate matches the wind (3.2.2)", "-", _NOT_FLOWN))
+    # --- 3.2.3 torque disturbances, on the attitude
+    for axis in ("roll", "pitch", "yaw"):
+        sc = f"torque_{axis}"
+        d = {c: _tuned(res, sc, c) for c in ("smc", *_PIDS)}
+        if not all(d.values()):
+            out.append((f"{sc}: SMC drifts less and corrects faster (3.2.3)", "-", _NOT_FLOWN))
+            continue
+        ex = {c: d[c]["extras"] for c in d}
+        peak = {c: ex[c].get("att_peak_deg") for c in d}
+        rec = {c: ex[c].get("att_recovery_s") for c in d}
+        drift = {c: ex[c].get("drift_peak_m") for c in d}
+        # recovery: "faster" or as fast (a controller that never leaves its band recovers at 0 s)
+        ok = all(_num(peak["smc"]) < _num(peak[c]) and _num(rec["smc"]) <= _num(rec[c]) for c in _PIDS)
+        band = {c: ex[c].get("att_band_deg") for c in d}
+        ours = "; ".join(f"{c} peak {_fmt(peak[c], 3)} deg, back within {_fmt(band[c], 2)} deg after "
+                         f"{_fmt(rec[c], 3) if rec[c] is not None else 'never (run end)'} s, drift "
+                         f"{_fmt(drift[c], 3)} m" for c in d)
+        out.append((f"{sc}: SMC's {axis} drifts less and corrects faster than both PIDs (3.2.3; ours: the disturbed "
+                    f"angle's {ATT_MEAN_WINDOW_S:g} s mean: peak deviation, time to stay within twice its "
+                    f"pre-onset level; horizontal drift in the first {TORQUE_DRIFT_WINDOW_S:g} s printed)", ours, ok))
+        if axis == "yaw":
+            slow = [c for c in _PIDS if rec[c] is None or _num(rec[c]) > 10.0]
+            out.append(("torque_yaw: the PIDs compensate the yaw torque very slowly (settling beyond the plot), "
+                        "PID-position slower than PID-rate (3.2.3; ours: > 10 s or never)",
+                        "; ".join(f"{c} {_fmt(rec[c], 3) if rec[c] is not None else 'never'} s" for c in _PIDS),
+                        len(slow) == 2 and _num(rec["pid-position"]) >= _num(rec["pid-rate"])))
+            out.append(_yaw_observer_claim(ex["smc"]))
+    # --- 2.4.2 PSO
+    out.extend(_pso_claims(summary.get("pso_history") or {}))
+    return out
+
+
+def _yaw_observer_claim(ex: dict) -> tuple[str, str, bool | str]:
+    """Whether the yaw DOB converges: sample-wise, and on its 1 s mean, with the estimate's noise."""
+    c, cm = ex.get("dob_d_r_convergence_s"), ex.get("dob_d_r_mean_convergence_s")
+    noise, bias, truth = ex.get("dob_d_r_noise_std"), ex.get("dob_d_r_bias"), ex.get("dob_d_r_truth")
+    if cm is None and c is None:
+        return ("torque_yaw: the yaw DOB estimate converges (3.2.3, Fig. 22f)", "-",
+                "cannot be checked: no yaw observer output (not the SMC, or the observers off)")
+    band = None if truth is None else 0.05 * abs(truth)
+    ours = (f"sample-wise within 5 % for good after {_fmt(c, 3)} s; its 1 s mean after {_fmt(cm, 3)} s; "
+            f"once converged bias {_fmt(bias, 3)}, noise std {_fmt(noise, 3)} rad/s^2 against a 5 % band of "
+            f"+-{_fmt(band, 3)} rad/s^2")
+    if noise is not None and band is not None and c is not None and c > 5.0 and cm is not None and cm <= 2.0:
+        ours += (": the estimate converges (unbiased, its mean within 5 % in about a second) but eq. (38) adds "
+                 "k_ob times the measured yaw rate to it, so the rate's noise (through the EKF) leaves the narrow "
+                 "band of a 1 rad/s^2 truth again and again, and the sample-wise time reads the run's length "
+                 "(the true state gives 0.59 s = ln 20 / k_ob)")
+    return ("torque_yaw: the yaw DOB estimate converges (3.2.3, Fig. 22f; ours: its 1 s mean within 5 % of "
+            "the truth by 2 s)", ours, cm is not None and cm <= 2.0)
+
+
+def _pso_claims(histories: dict) -> list[tuple[str, str, bool | str]]:
+    """Section 2.4.2 / Fig. 12 from the tuning runs' own per-iteration history."""
+    if not histories:
+        return [("PSO: the swarm nearly converges at about 20 iterations, the total score rises monotonically "
+                 "(2.4.2, Fig. 12)", "-",
+                 "cannot be checked: no tuning history beside the tuned gains (configs/gains/*.history.json, "
+                 "written by px4-smc tune)")]
+    out = []
+    for name, h in histories.items():
+        best = [float(v) for v in h["best"]]
+        mean = [float(v) for v in h.get("mean", [])]
+        gain = best[-1] - best[0]
+        k95 = next((k for k, b in enumerate(best) if gain <= 0 or b - best[0] >= 0.95 * gain), None)
+        k99 = next((k for k, b in enumerate(best) if gain <= 0 or b - best[0] >= 0.99 * gain), None)
+        rises = all(b1 >= b0 for b0, b1 in zip(best, best[1:]))
+        falls = sum(1 for b0, b1 in zip(mean, mean[1:]) if b1 < b0)
+        out.append((f"PSO ({name}): the swarm nearly converges at about 20 iterations (2.4.2, Fig. 12; ours: the "
+                    "iteration where Gbest has made 95 % of its total gain, 'about 20' read as <= 30)",
+                    f"{len(best)} iterations, Gbest {best[0]:.1f} -> {best[-1]:.1f}; 95 % of the gain at iteration "
+                    f"{k95}, 99 % at {k99}", k95 is not None and k95 <= 30))
+        out.append((f"PSO ({name}): the total score rises monotonically (2.4.2, Fig. 12)",
+                    f"Gbest never falls ({'true' if rises else 'false'}; it cannot, eq. 44 keeps the best found); "
+                    f"the swarm's mean score falls in {falls} of {max(len(mean) - 1, 0)} iterations",
+                    rises))
     return out

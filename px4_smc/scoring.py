@@ -117,6 +117,16 @@ def score_flight(
             t_on = float(t[nz[0]])
             ct = metrics.convergence_time(t, observers[name], tr, t_on, tol=0.05)
             extras[f"dob_{name}_convergence_s"] = metrics.json_value(ct)
+            # the same for its 1 s moving mean, and the estimate's noise once converged: with the noisy
+            # estimator the sample-wise estimate of a small disturbance (1 rad/s^2 in yaw) leaves a 5 %
+            # band by noise alone (eq. 38 passes k_ob times the measured rate), so "for good" never comes
+            mean = metrics.moving_mean(t, observers[name], 1.0)
+            ct_mean = metrics.convergence_time(t, mean, tr, t_on, tol=0.05)
+            extras[f"dob_{name}_mean_convergence_s"] = metrics.json_value(ct_mean)
+            late = t >= t_on + 0.5 * (float(t[-1]) - t_on)
+            err = observers[name][late] - tr[late]
+            extras[f"dob_{name}_noise_std"] = metrics.json_value(float(np.std(err))) if err.size else None
+            extras[f"dob_{name}_bias"] = metrics.json_value(float(np.mean(err))) if err.size else None
             extras[f"dob_{name}_final"] = metrics.json_value(float(observers[name][-1]))
             extras[f"dob_{name}_truth"] = float(tr[-1])
         if "hold_radius_m" in extras:

@@ -373,6 +373,23 @@ def test_convergence_time():
     assert convergence_time(T, 0.5 * est, truth, t_on) == math.inf
 
 
+def test_best_lag_swing_count_moving_mean():
+    from px4_smc.metrics import best_lag, moving_mean, swing_count
+
+    t = np.arange(0.0, 50.0, 0.02)
+    ref = 10 * np.cos(-0.125 * t + 3.75) * np.sin(0.25 * t - 7.5)  # the flower's x (3.1.3)
+    for lag in (0.0, 0.37, 1.0, -0.5):
+        y = 10 * np.cos(-0.125 * (t - lag) + 3.75) * np.sin(0.25 * (t - lag) - 7.5)
+        assert best_lag(t, y, ref, max_lag_s=1.5) == pytest.approx(lag, abs=0.006)  # 0.01 s grid
+    assert best_lag(t, 0.5 * ref, ref, max_lag_s=1.5) == pytest.approx(0.0, abs=0.006)  # amplitude alone is no lag
+    # sin(t) over 20 s: a swing across +-0.5 at every half period after the first
+    e = np.sin(np.arange(0.0, 20.0, 0.001))
+    assert swing_count(e, 0.5) == 6 and swing_count(0.4 * e, 0.5) == 0  # inside the band: no swing
+    assert swing_count(e + 3.0, 0.5) == 6  # about its mean
+    m = moving_mean(T, np.where(T < 5.0, 0.0, 1.0), 1.0)
+    assert m[np.searchsorted(T, 5.0)] == pytest.approx(0.5, abs=0.02) and m[-1] == 1.0 and m[0] == 0.0
+
+
 # --------------------------------------------------------------------------- #
 # PSO score
 # --------------------------------------------------------------------------- #

@@ -65,3 +65,42 @@ def test_report_beside_its_folder_links_the_figures_inside_it(quick):
     assert all((out.parent / link).is_file() for link in links)
     assert beside.read_text() == (out / "report.md").read_text().replace("](step_", f"]({out.name}/step_")
     assert "_series" not in json.dumps(summary)
+
+
+def test_quick_report_says_which_claims_cannot_be_checked(quick):
+    """The step-only run checks the 3.1.1 claims (rise time, integrals) and says why the others cannot be."""
+    out, summary = quick
+    text = (out / "report.md").read_text()
+    claims = text.split("## The paper's claims", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in claims.splitlines() if line.startswith("| ") and ("(3." in line or "(2." in line)]
+    assert any("rise time longer" in r and "x and y" in r for r in rows)
+    assert any("IAE, ITAE, ISE and ITSE in z and yaw" in r for r in rows)
+    for claim in ("Ramps", "Flower: PID-rate lags", "torque_yaw", "Crosswind: the observers"):
+        row = next(r for r in rows if claim in r)
+        assert row.rstrip(" |").endswith("(reproduce without --quick)"), row
+    assert all(r.split("|")[-2].strip().startswith(("holds", "does not hold", "cannot be checked")) for r in rows)
+
+
+def test_pso_claims_from_a_history():
+    from px4_smc.report import _pso_claims
+
+    best = [100.0, 150.0, 190.0, 196.0, 199.0] + [200.0] * 20
+    mean = [50.0, 60.0, 55.0] + [70.0] * 22
+    rows = _pso_claims({"smc_tuned": {"best": best, "mean": mean}})
+    conv, mono = rows
+    assert conv[2] is True and "95 % of the gain at iteration 3, 99 % at 4" in conv[1]
+    assert mono[2] is True and "falls in 1 of 24 iterations" in mono[1]
+    late = _pso_claims({"x": {"best": [0.0] * 40 + [1.0], "mean": []}})
+    assert late[0][2] is False  # 95 % of the gain only at iteration 40
+    assert _pso_claims({})[0][2].startswith("cannot be checked")
+
+
+def test_yaw_observer_claim_says_why_the_samplewise_time_is_the_run_length():
+    from px4_smc.report import _yaw_observer_claim
+
+    ex = {"dob_d_r_convergence_s": 19.985, "dob_d_r_mean_convergence_s": 0.77, "dob_d_r_noise_std": 0.031,
+          "dob_d_r_bias": 0.0001, "dob_d_r_truth": 1.0}
+    claim, ours, verdict = _yaw_observer_claim(ex)
+    assert verdict is True and "k_ob times the measured yaw rate" in ours and "+-0.05" in ours
+    ex["dob_d_r_mean_convergence_s"] = None
+    assert _yaw_observer_claim(ex)[2] is False

@@ -144,6 +144,12 @@ def test_cli_writes_a_loadable_gain_file_plot_and_checkpoint(tmp_path, capsys):
                "--executor", "serial", "--seed", "3", "--out", str(out), "--resume", str(tmp_path / "g.tune"),
                "--quiet"])
     assert rc == 0 and json.loads((tmp_path / "g.tune" / "checkpoint.json").read_text())["state"]["iteration"] == 2
+    # the history beside the gain file is the checkpoint's, iteration by iteration (Fig. 12's data)
+    hist = json.loads((tmp_path / "g.history.json").read_text())
+    ck = json.loads((tmp_path / "g.tune" / "checkpoint.json").read_text())["state"]["history"]
+    assert hist["iteration"] == [0, 1, 2] and hist["best"] == [h["best"] for h in ck]
+    assert hist["mean"] == [h["mean"] for h in ck]
+    assert hist["part_totals"]["z"] == [h["best_breakdown"]["part_totals"]["z"] for h in ck]
     # resuming with other settings is refused in one line
     rc = main(["tune", "--controller", "smc", "--space", str(sp), "--iterations", "3", "--particles", "5",
                "--executor", "serial", "--out", str(out), "--resume", str(tmp_path / "g.tune"), "--quiet"])

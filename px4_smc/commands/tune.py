@@ -8,7 +8,8 @@ from pathlib import Path
 
 from ..gains import CONTROLLERS
 
-__all__ = ["register", "write_gain_file", "plot_convergence", "convergence_figure", "CONVERGENCE_COLORS"]
+__all__ = ["register", "write_gain_file", "write_history", "history_path", "plot_convergence", "convergence_figure",
+           "CONVERGENCE_COLORS"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -85,6 +86,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
               f"{args.seed}, on {on}, {space.weighting} eq. (45) score "
               f"{'(sum of the flights) ' if len(space.flights) > 1 else ''}{res.state.gbest_score:.4f}")
     write_gain_file(out, args.controller, res.values, source, res.breakdown)
+    write_history(history_path(out), res.state.history, source)
     plot = Path(args.plot) if args.plot else out.with_suffix(".png")
     plot_convergence(res.state.history, plot, title=f"PSO convergence, {args.controller}")
     print(f"wrote {out} (score {res.state.gbest_score:.4f}, {res.flights} flights in {res.wall_s:.1f} s on "
@@ -125,6 +127,36 @@ def write_gain_file(path: Path, controller: str, values: dict, source: str, brea
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text("".join(lines) + body)
     os.replace(tmp, path)
+
+
+def history_path(gain_file: Path) -> Path:
+    """Where the tuning history of a gain file is kept: ``<name>.history.json`` beside it."""
+    return gain_file.with_name(gain_file.stem + ".history.json")
+
+
+def write_history(path: Path, history: list, source: str) -> None:
+    """The per-iteration Gbest and swarm-mean scores of a tuning run (Fig. 12's data), as JSON.
+
+    ``best`` / ``mean``: eq. (45) totals per iteration; ``part_totals``: Gbest's xy, z, yaw parts;
+    ``scores``: Gbest's Ts, OsUs and ITAE scores per part. ``px4-smc reproduce`` checks the PSO
+    claims of section 2.4.2 on it.
+    """
+    import json
+
+    from ..io_util import atomic_write_text
+
+    parts = ("xy", "z", "yaw")
+    data = {
+        "source": source,
+        "iteration": [int(h["iteration"]) for h in history],
+        "best": [float(h["best"]) for h in history],
+        "mean": [float(h["mean"]) for h in history],
+        "part_totals": {p: [float(h["best_breakdown"]["part_totals"][p]) for h in history] for p in parts},
+        "scores": {p: {c: [float(h["best_breakdown"]["scores"][p][c]) for h in history]
+                       for c in ("ts", "osus", "itae")} for p in parts},
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps(data, indent=1) + "\n")
 
 
 #: One colour per curve of the convergence figure, the same in every panel (an axis is one colour).
