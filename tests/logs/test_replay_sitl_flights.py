@@ -155,3 +155,29 @@ def test_event_texts_have_no_ansi_codes(logs, capsys):
     assert "[commander] Armed by external command" in events  # logged with a trailing tab
     assert not any("\x1b" in e or "[0m" in e for e in events)
     assert "\x1b" not in text and "Ready for takeoff!" in text
+
+
+#: Stock PX4 (its own position controller) flying the step scenario offboard on SIH, PX4's log. Not yet in
+#: ../shared/px4-sitl-flights (the campaign kept only the node's flights); the test runs once it is there.
+STOCK = "sih_px4_position_px4"
+
+
+@pytest.mark.skipif(not any((FLIGHTS / f"{STOCK}{ext}").exists() for ext in (".ulg", ".ulg.xz")),
+                    reason=f"{STOCK}.ulg(.xz) not in {FLIGHTS}")
+def test_stock_px4_position_steps_are_all_found(logs):
+    """z to 20 m up, then x and y to 4 m at once, then yaw 90 deg, then AUTO_LAND: four steps, each
+    scored with the step metrics (y's hold runs on into AUTO_LAND, whose setpoint drifts; z's first
+    finite setpoint may follow PX4's NaNs)."""
+    _, _, d = scored(logs, STOCK)
+    steps: dict[str, dict] = {}
+    for st in d["extras"]["steps"]:  # the largest step on each axis (PX4 may also step yaw to 0 at takeoff)
+        ax = _base(st["axis"])
+        if st["source"] == "position setpoint" and abs(st["to"] - st["from"]) > abs(
+                steps.get(ax, {"to": 0.0, "from": 0.0})["to"] - steps.get(ax, {"to": 0.0, "from": 0.0})["from"]):
+            steps[ax] = st
+    for ax, size in (("x", 4.0), ("y", 4.0), ("z", -20.0), ("yaw", 90.0)):
+        assert ax in steps, (ax, d["extras"]["steps"])
+        assert steps[ax]["to"] - steps[ax]["from"] == pytest.approx(size, rel=0.03), ax
+        assert d["axes"][steps[ax]["axis"]]["overshoot_pct"] is not None, ax
+    assert steps["x"]["t_s"] == pytest.approx(steps["y"]["t_s"], abs=0.05)
+    assert steps["z"]["t_s"] < steps["x"]["t_s"] < steps["yaw"]["t_s"]
