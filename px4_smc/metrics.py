@@ -916,7 +916,7 @@ def best_lag(t, y, ref, max_lag_s=3.0, resolution_s=0.01) -> float:
                 corr[k] = float(np.dot(a, b)) / den
     if not np.isfinite(corr).any():
         return math.nan
-    return float(lags[int(np.argmax(corr))])
+    return round(float(lags[int(np.argmax(corr))]), 9) + 0.0  # on the grid (arange leaves 1e-14s)
 
 
 def swing_count(e, band) -> int:

@@ -780,6 +780,11 @@ _PIDS = ("pid-position", "pid-rate")
 _NOT_FLOWN = "cannot be checked: the scenario was not flown in this run (reproduce without --quick)"
 
 
+def _lag(v: Any) -> str:
+    """A lag on best_lag's 0.01 s grid."""
+    return "-" if v is None else f"{round(v, 2) + 0.0:.2f}"
+
+
 def _num(v: Any) -> float:
     return math.inf if v is None else float(v)
 
@@ -854,7 +859,7 @@ def _more_claims(summary: dict) -> list[tuple[str, str, bool | str]]:
               and all(_num(a) > _num(b) for a, b in zip(pr, lags["smc"])))
         out.append(("Flower: PID-rate lags the reference by about 1 s, SMC less (3.1.3; ours: the lag of the "
                     "cross-correlation peak of flown x, y with the reference, 'about 1 s' read as 0.5-1.5 s)",
-                    "; ".join(f"{c} x {_fmt(lags[c][0], 3)} s, y {_fmt(lags[c][1], 3)} s" for c in d), ok))
+                    "; ".join(f"{c} x {_lag(lags[c][0])} s, y {_lag(lags[c][1])} s" for c in d), ok))
     else:
         out.append(("Flower: PID-rate lags about 1 s (3.1.3)", "-", _NOT_FLOWN))
     # --- 3.2.2 crosswind: the observers' estimate matches the actual wind
