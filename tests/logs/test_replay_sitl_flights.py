@@ -33,6 +33,8 @@ from px4_smc.logs.score import NODE_TOPICS, flight_series, score_log
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared"
 FLIGHTS = SHARED / "px4-sitl-flights"
+#: Logs the project keeps itself (tests/logs/data/README.md says how each was flown).
+DATA = Path(__file__).resolve().parent / "data"
 
 pytestmark = pytest.mark.skipif(not FLIGHTS.is_dir(), reason=f"{FLIGHTS} not available")
 
@@ -48,6 +50,8 @@ def logs(tmp_path_factory):
     def get(name: str) -> Path:
         if name not in cache:
             src = FLIGHTS / f"{name}.ulg.xz"
+            if not src.exists() and (DATA / f"{name}.ulg.xz").exists():
+                src = DATA / f"{name}.ulg.xz"
             if not src.exists():
                 src = FLIGHTS / f"{name}.ulg"
                 cache[name] = src
@@ -157,13 +161,11 @@ def test_event_texts_have_no_ansi_codes(logs, capsys):
     assert "\x1b" not in text and "Ready for takeoff!" in text
 
 
-#: Stock PX4 (its own position controller) flying the step scenario offboard on SIH, PX4's log. Not yet in
-#: ../shared/px4-sitl-flights (the campaign kept only the node's flights); the test runs once it is there.
+#: Stock PX4 (its own position controller) flying the step scenario offboard on SIH, PX4's log
+#: (tests/logs/data: ../shared has only the node's SMC flights).
 STOCK = "sih_px4_position_px4"
 
 
-@pytest.mark.skipif(not any((FLIGHTS / f"{STOCK}{ext}").exists() for ext in (".ulg", ".ulg.xz")),
-                    reason=f"{STOCK}.ulg(.xz) not in {FLIGHTS}")
 def test_stock_px4_position_steps_are_all_found(logs):
     """z to 20 m up, then x and y to 4 m at once, then yaw 90 deg, then AUTO_LAND: four steps, each
     scored with the step metrics (y's hold runs on into AUTO_LAND, whose setpoint drifts; z's first
