@@ -61,6 +61,9 @@ SECTION_FILES: dict[str, tuple[type, str]] = {
     "simulation": (SimulationParams, "simulation.yaml"),
 }
 
+#: ``--set plant.KEY=VALUE``: the vehicle that flies differs from the laws' model (``vehicle``) in KEY.
+PLANT = "plant"
+
 #: Files larger than this are refused before parsing (a YAML bomb guard).
 MAX_FILE_BYTES = 1 << 20
 #: Nesting deeper than this is refused.
@@ -367,9 +370,12 @@ def load_config(
         if name not in SECTION_FILES:
             raise ConfigError("--config", name, "a section (one of: " + ", ".join(SECTION_FILES) + ")")
     parsed = [parse_set(s) for s in (sets or [])]
+    plant_sets = [(k.split(".", 1)[1], v) for k, v in parsed if k.split(".")[0] == PLANT and "." in k]
+    parsed = [(k, v) for k, v in parsed if k.split(".")[0] != PLANT]
     for k, _ in parsed:
         if k.split(".")[0] not in SECTION_FILES:
-            raise ConfigError("--set", k, "a key starting with a section (one of: " + ", ".join(SECTION_FILES) + ")")
+            raise ConfigError("--set", k, "a key starting with a section (one of: "
+                              + ", ".join((*SECTION_FILES, PLANT)) + ")")
     sections = {}
     for name, (cls, fname) in SECTION_FILES.items():
         path = Path(files.get(name, base / fname))
@@ -384,7 +390,16 @@ def load_config(
             raw = apply_sets(raw, mine)
         src = str(path) + (" (with --set)" if mine else "")
         sections[name] = build(cls, raw, src, name)
-    return Config(**sections)
+    plant_overrides = ()
+    if plant_sets:
+        names = {f.name for f in dataclasses.fields(VehicleParams)}
+        for k, _ in plant_sets:
+            if k not in names:
+                raise ConfigError("--set", f"{PLANT}.{k}", "a vehicle key (one of: " + ", ".join(sorted(names)) + ")")
+        raw = apply_sets(to_plain(sections["vehicle"]), plant_sets)
+        plant = build(VehicleParams, raw, "--set", PLANT)  # validated as a vehicle: plant.mass=-1 is refused
+        plant_overrides = tuple((k, getattr(plant, k)) for k in dict(plant_sets))
+    return Config(**sections, plant_overrides=plant_overrides)
 
 
 def to_plain(obj: Any) -> Any:

@@ -157,7 +157,12 @@ class SimulationParams:
 
 @dataclass(frozen=True)
 class Config:
-    """The resolved configuration: one section per table, plus the simulation."""
+    """The resolved configuration: one section per table, plus the simulation.
+
+    ``vehicle`` is what the laws believe (Table 5 by default: their model, from which section 2.2
+    derives the dependent gains); :attr:`plant` is what flies, ``vehicle`` with
+    ``plant_overrides`` (``--set plant.mass=1.0``: a vehicle 25 % heavier than the law thinks).
+    """
 
     vehicle: VehicleParams
     sensors: SensorParams
@@ -165,6 +170,16 @@ class Config:
     wind: WindParams
     home: HomeParams
     simulation: SimulationParams = field(default_factory=SimulationParams)
+    plant_overrides: tuple[tuple[str, float], ...] = ()
+
+    @property
+    def plant(self) -> VehicleParams:
+        """The vehicle that flies: ``vehicle`` with ``plant_overrides`` applied."""
+        if not self.plant_overrides:
+            return self.vehicle
+        from dataclasses import replace
+
+        return replace(self.vehicle, **dict(self.plant_overrides))
 
 
 def is_finite_number(value: object) -> bool:

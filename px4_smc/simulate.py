@@ -142,7 +142,7 @@ def simulate(
     rng = np.random.default_rng(seed)
     wind_model = WindModel(cfg.wind, scenario.wind)
     gust = np.zeros(3)
-    vehicle, g = (cfg.vehicle if airframe is None else airframe.vehicle), cfg.home.gravity
+    vehicle, g = (cfg.plant if airframe is None else airframe.vehicle), cfg.home.gravity  # what flies, not the law's model
     if airframe is not None:
         from dataclasses import replace as _replace
 

@@ -111,7 +111,7 @@ class QuatTarget(AttitudeTarget):
 
 def _param_specs(cfg, hover: float, att=None, airframe=None) -> list[ParamSpec]:
     pos = Px4PositionParams()
-    v, s = cfg.vehicle, cfg.sensors
+    v, s = cfg.plant, cfg.sensors  # SIM_*: the simulated vehicle
     specs = [
         ParamSpec("COM_OF_LOSS_T", 1.0, REAL32, "s", "offboard setpoint timeout"),
         ParamSpec("COM_OBL_RC_ACT", 0, INT32, "-", "offboard loss action: 0 Position, 1 Altitude, 2 Manual, "
@@ -276,7 +276,7 @@ class VehicleCore:
         self.ratio = max(1, int(round(sim.physics_rate / sim.control_rate)))
         self.dt_ctrl = self.ratio * self.dt
         self.k = 0
-        self.vehicle = cfg.vehicle
+        self.vehicle = cfg.plant  # what flies; an inner SMC law keeps the model (cfg.vehicle)
         self.g = cfg.home.gravity
         self.home = cfg.home
         self.state = initial_state((cfg.home.init_north, cfg.home.init_east, cfg.home.init_down))
@@ -323,7 +323,7 @@ class VehicleCore:
         if inner == "smc":
             from px4_smc.control.smc import SmcAttitudeLaw
 
-            self._inner = SmcAttitudeLaw(smc_gains if smc_gains is not None else _paper_smc_gains(), self.vehicle)
+            self._inner = SmcAttitudeLaw(smc_gains if smc_gains is not None else _paper_smc_gains(), cfg.vehicle)
             if self._fast:
                 self._inner = self._phys.compiled_inner(self._inner)
         else:

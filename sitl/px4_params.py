@@ -53,7 +53,7 @@ def sih_params(cfg, *, v_ref: float = 2.0, w_ref: float = 5.0) -> dict[str, floa
     w_ref : float
         Body rate (rad/s) at which SIH_KDW equals K2 w|w|.
     """
-    v, w = cfg.vehicle, cfg.wind
+    v, w = cfg.plant, cfg.wind  # SIH_*: the simulated vehicle
     arm = v.arm_length / math.sqrt(2.0)
     return {
         "SIH_MASS": v.mass,

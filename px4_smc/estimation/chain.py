@@ -71,7 +71,7 @@ class EstimationChain:
             params = EstimatorParams.from_sensors(cfg.sensors, **overrides)
         self.estimator = Estimator(cfg.sensors, cfg.magnetic_field, cfg.home, params, initial_state)
         self._initial = None if initial_state is None else np.array(initial_state, dtype=float)
-        self._vehicle, self._g = cfg.vehicle, cfg.home.gravity
+        self._vehicle, self._g = cfg.plant, cfg.home.gravity  # the IMU measures the vehicle that flies
         self._ground_z = ground_z
         self.latest: dict[str, object] = {}
 

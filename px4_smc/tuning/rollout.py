@@ -235,6 +235,10 @@ def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = Non
     """
     if not (math.isfinite(outer_delay) and 0.0 <= outer_delay <= 1.0):
         raise ValueError(f"outer_delay: expected 0 <= s <= 1, got {outer_delay!r}")
+    if cfg.plant_overrides:
+        # the compiled loop hands one packed vehicle to the law and to the RK4 plant
+        raise ValueError("fast rollout: a plant that differs from the laws' model (plant.*) is not supported; "
+                         "use px4_smc.simulate (px4-smc simulate --set plant.KEY=VALUE)")
     px4 = None
     if airframe is not None:
         px4 = px4_inner(airframe, cfg, outer_rate)
