@@ -183,3 +183,24 @@ def test_stock_px4_position_steps_are_all_found(logs):
         assert d["axes"][steps[ax]["axis"]]["overshoot_pct"] is not None, ax
     assert steps["x"]["t_s"] == pytest.approx(steps["y"]["t_s"], abs=0.05)
     assert steps["z"]["t_s"] < steps["x"]["t_s"] < steps["yaw"]["t_s"]
+
+
+def test_stock_flight_px4_and_node_logs_agree_on_every_position_step(logs):
+    """Stock PX4 flying the step (its position controller on the node's position setpoints): here PX4 logs
+    the position setpoint too, so both logs of the one flight must find the x, y, z and yaw steps at the
+    same instants (clocks aligned at arming) and score them alike (Mp and Ts within 10 %)."""
+    pf, ps, px = scored(logs, STOCK)
+    nf, ns, nx = scored(logs, "sih_px4_position_node")
+    offset = _arm_time_px4(ps) - _arm_time_node(nf, ns)
+    pos = ("x", "y", "z", "yaw")
+    p_steps = [s for s in px["extras"]["steps"] if _base(s["axis"]) in pos and s["source"] == "position setpoint"]
+    n_steps = [s for s in nx["extras"]["steps"] if _base(s["axis"]) in pos]
+    assert sorted(_base(s["axis"]) for s in n_steps) == sorted(pos)
+    for m in n_steps:
+        match = [s for s in p_steps if _base(s["axis"]) == _base(m["axis"]) and abs(m["t_s"] + offset - s["t_s"]) < 0.1]
+        assert len(match) == 1, (m, p_steps)
+        a, b = px["axes"][match[0]["axis"]], nx["axes"][m["axis"]]
+        for key in ("overshoot_pct", "settling_time_s"):
+            assert (a[key] is None) == (b[key] is None), (m["axis"], key, a[key], b[key])
+            if a[key] is not None:
+                assert a[key] == pytest.approx(b[key], rel=0.10, abs=0.05), (m["axis"], key)
