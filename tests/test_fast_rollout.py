@@ -90,7 +90,7 @@ def test_plain_python_loop_is_the_same_loop(cfg, paper_gains):
     loop = R._make_loop(smc_mod._smc_kernel)
     gk = pack_smc_gains(paper_gains)
     S, TAU = np.empty((prep.n_ctrl, 12)), np.empty((prep.n_ctrl, 4))
-    j, div = loop(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab, prep.env_tab,
+    j, div = loop(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.law_vp, prep.sp_tab, prep.env_tab,
                   np.zeros((0, 12)), 8, S, TAU, 0)
     fast = R.fly(prep, "smc", paper_gains)
     assert j == prep.n_ctrl and not div

@@ -44,8 +44,18 @@ def test_a_heavier_vehicle_is_held_by_the_z_observer_with_the_weight_the_model_l
     assert np.mean(np.abs(np.asarray(nominal.outputs["d_z"])[hold])) < 0.05 * expect  # nothing to read there
 
 
-def test_the_compiled_rollout_refuses_a_plant_it_would_fly_as_the_model():
-    from px4_smc.tuning.rollout import prepare_flight
+def test_the_compiled_rollout_flies_the_plant_with_the_laws_model_as_simulate_does():
+    """The PSO's compiled loop gives the law its model and the RK4 the plant, as ``simulate``: the same
+    flight within 1e-9 for a 25 % heavier plant, and not the flight of a law that knew the mass."""
+    from px4_smc.tuning.rollout import fly, prepare_flight
 
-    with pytest.raises(ValueError, match="plant"):
-        prepare_flight(load_scenario("step"), load_config(sets=["plant.mass=1.0"]), 1.0)
+    loaded = load_gains(gain_path("smc", "tuned"))
+    sc = load_scenario("step")
+    heavy = load_config(sets=["plant.mass=1.0"])
+    prep = prepare_flight(sc, heavy, 8.0)
+    fast = fly(prep, "smc", loaded.gains)
+    ref = simulate(sc, make_controller(loaded, heavy), heavy, estimator="truth", duration=8.0)
+    n = min(len(fast.t), len(ref.t))
+    assert np.max(np.abs(fast.state[:n] - ref.state[:n])) < 1e-9
+    nominal = fly(prepare_flight(sc, load_config(), 8.0), "smc", loaded.gains)
+    assert np.max(np.abs(nominal.state[:n, 2] - fast.state[:n, 2])) > 1e-3  # the plant did change

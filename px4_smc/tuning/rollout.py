@@ -186,6 +186,13 @@ class PreparedFlight:
     outer_delay_steps: int = 0
     #: PX4's inner loop on a PX4 airframe (None: the paper's controller on the paper's plant).
     px4: Px4Inner | None = None
+    #: pack_vehicle of the laws' model when it is not the plant (``plant.*`` overrides); None: ``vp``.
+    vp_law: tuple | None = None
+
+    @property
+    def law_vp(self) -> tuple:
+        """The vehicle the law's kernel is given (its model), ``vp`` unless the plant differs."""
+        return self.vp if self.vp_law is None else self.vp_law
 
     @property
     def n_ctrl(self) -> int:
@@ -235,10 +242,6 @@ def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = Non
     """
     if not (math.isfinite(outer_delay) and 0.0 <= outer_delay <= 1.0):
         raise ValueError(f"outer_delay: expected 0 <= s <= 1, got {outer_delay!r}")
-    if cfg.plant_overrides:
-        # the compiled loop hands one packed vehicle to the law and to the RK4 plant
-        raise ValueError("fast rollout: a plant that differs from the laws' model (plant.*) is not supported; "
-                         "use px4_smc.simulate (px4-smc simulate --set plant.KEY=VALUE)")
     px4 = None
     if airframe is not None:
         px4 = px4_inner(airframe, cfg, outer_rate)
@@ -277,8 +280,10 @@ def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = Non
             if disturbed:
                 env_tab[k, 3:6] = scenario.disturbances.force.at(tk)
                 env_tab[k, 6:9] = scenario.disturbances.torque.at(tk)
-    return PreparedFlight(scenario, x0, n_phys, ratio, dt, _dyn.pack_vehicle(cfg.vehicle, cfg.home.gravity),
-                          t, sp_tab, env_tab, int(round(outer_delay / (ratio * dt))), px4)
+    # the RK4 plant flies cfg.plant; the law keeps its model (with an airframe, the PX4 loop's vp_outer)
+    vp_law = (_dyn.pack_vehicle(cfg.vehicle, cfg.home.gravity) if cfg.plant_overrides and px4 is None else None)
+    return PreparedFlight(scenario, x0, n_phys, ratio, dt, _dyn.pack_vehicle(cfg.plant, cfg.home.gravity),
+                          t, sp_tab, env_tab, int(round(outer_delay / (ratio * dt))), px4, vp_law)
 
 
 def _profile_is_zero(profile: Any) -> bool:
@@ -297,7 +302,8 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
     pmin, pmax = _dyn.VP_PMIN, _dyn.VP_PMAX
     limit = _dyn.DIVERGENCE_LIMIT
 
-    def loop(x0, n_phys, ratio, dt, gk, vp, sp_tab, env_tab, noise, n_cstate, S, TAU, delay):
+    def loop(x0, n_phys, ratio, dt, gk, vp, vpl, sp_tab, env_tab, noise, n_cstate, S, TAU, delay):
+        # vp: the plant (RK4, the mixer's PWM range); vpl: the law's model of it
         state = x0.copy()
         cs = np.zeros(n_cstate)
         motors = np.zeros(4)
@@ -313,12 +319,12 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
                 for i in range(12):
                     est[i] = state[i] + noise[j, i] if noisy else state[i]
                 if delay == 0:
-                    tau = ctrl(gk, vp, cs, est, sp_tab[j], est, dt_ctrl)
+                    tau = ctrl(gk, vpl, cs, est, sp_tab[j], est, dt_ctrl)
                 else:  # the outer law runs on what it saw ``delay`` steps ago (before that: the first)
                     for i in range(12):
                         seen[j % (delay + 1), i] = est[i]
                     jo = j - delay if j >= delay else 0
-                    tau = ctrl(gk, vp, cs, seen[jo % (delay + 1)], sp_tab[jo], est, dt_ctrl)
+                    tau = ctrl(gk, vpl, cs, seen[jo % (delay + 1)], sp_tab[jo], est, dt_ctrl)
                 v = mix(tau[0], tau[1], tau[2], tau[3], vp[pmin], vp[pmax], True)
                 motors[0], motors[1], motors[2], motors[3] = v[0], v[1], v[2], v[3]
                 for i in range(12):
@@ -546,7 +552,7 @@ def fly(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | No
                                  int(prep.outer_delay_steps))
         sp = prep.sp_tab[:j][:, [0, 1, 2, 9]]
         return FastResult(t=prep.t[:j].copy(), state=S[:j], tau=TAU[:j], setpoint=sp, diverged=bool(diverged))
-    j, diverged = kern.loop(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab,
+    j, diverged = kern.loop(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.law_vp, prep.sp_tab,
                             prep.env_tab, nz, kern.n_state, S, TAU, int(prep.outer_delay_steps))
     sp = prep.sp_tab[:j][:, [0, 1, 2, 9]]
     return FastResult(t=prep.t[:j].copy(), state=S[:j], tau=TAU[:j], setpoint=sp, diverged=bool(diverged))

@@ -70,6 +70,8 @@ def _space_id(space: SearchSpace) -> dict[str, Any]:
 def _meta(space: SearchSpace, cfg: Config, particles: int, seed: int, params: PsoParams,
           noise: NoiseSpec | None, duration: float, px4: Any = None) -> dict[str, Any]:
     vehicle = json.dumps(asdict(cfg.vehicle), sort_keys=True)
+    if cfg.plant_overrides:  # a plant apart from the laws' model (unchanged hash without one)
+        vehicle += json.dumps([list(kv) for kv in cfg.plant_overrides])
     if px4 is not None:  # the airframe's PX4 loop, plant and the node's profile instead of cfg.vehicle
         vehicle = json.dumps({"pk": list(px4.pk), "alloc": px4.alloc.tolist(), "fac": px4.thr_mdl_fac,
                               "alpha": px4.motor_alpha, "drag": [px4.linear_drag, px4.linear_rot_drag],
