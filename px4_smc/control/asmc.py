@@ -32,7 +32,7 @@ from functools import cached_property
 
 from ..estimate import StateEstimate
 from ..model.dynamics import pack_vehicle
-from ..model.mixer import _TAU_P_HI, _TAU_P_LO, _TAU_R_HI, _TAU_R_LO, _TAU_T_HI, _TAU_T_LO, _TAU_Y_HI, _TAU_Y_LO
+from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI, TAU_Y_LO
 from ..params import VehicleParams, quantity
 from .base import AttitudeTarget, CascadeController, Setpoint
 from .smc import (G_CX, G_CY, G_EPS, G_K5, G_K7, SMC_GAIN_NAMES, SmcGains, _smc_attitude_core,
@@ -283,8 +283,8 @@ def _asmc_kernel(gk, vp, cs, eo, sp, est, dt):
     cs[9], cs[10], cs[11], cs[12] = i[3], i[4], i[5], 1.0
     cs[13], cs[14], cs[15] = ki[0], ki[1], ki[2]
     # CascadeController clips the assembled command once more
-    return (min(max(o[2], _TAU_T_LO), _TAU_T_HI), min(max(i[0], _TAU_P_LO), _TAU_P_HI),
-            min(max(i[1], _TAU_R_LO), _TAU_R_HI), min(max(i[2], _TAU_Y_LO), _TAU_Y_HI))
+    return (min(max(o[2], TAU_T_LO), TAU_T_HI), min(max(i[0], TAU_P_LO), TAU_P_HI),
+            min(max(i[1], TAU_R_LO), TAU_R_HI), min(max(i[2], TAU_Y_LO), TAU_Y_HI))
 
 
 def asmc_controller(gains: AsmcGains, vehicle: VehicleParams, gravity: float) -> CascadeController:

@@ -41,7 +41,7 @@ from typing import Sequence
 from ..estimate import StateEstimate
 from ..frames import wrap_pi
 from ..model.dynamics import VP_G, VP_M, VP_TMAX, pack_vehicle
-from ..model.mixer import _TAU_P_HI, _TAU_P_LO, _TAU_R_HI, _TAU_R_LO, _TAU_T_HI, _TAU_T_LO, _TAU_Y_HI, _TAU_Y_LO
+from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI, TAU_Y_LO
 from ..params import VehicleParams, quantity
 from .base import AttitudeTarget, CascadeController, Setpoint, attitude_from_u
 
@@ -633,8 +633,8 @@ def _pid_rate_kernel(gk, vp, s, started, x, y, z, vx, vy, vz, phi, theta, psi,
 
 def _clip_tau(tau_t, tau_p, tau_r, tau_y):
     """The clip :class:`~px4_smc.control.base.CascadeController` applies to the assembled command."""
-    return (min(max(tau_t, _TAU_T_LO), _TAU_T_HI), min(max(tau_p, _TAU_P_LO), _TAU_P_HI),
-            min(max(tau_r, _TAU_R_LO), _TAU_R_HI), min(max(tau_y, _TAU_Y_LO), _TAU_Y_HI))
+    return (min(max(tau_t, TAU_T_LO), TAU_T_HI), min(max(tau_p, TAU_P_LO), TAU_P_HI),
+            min(max(tau_r, TAU_R_LO), TAU_R_HI), min(max(tau_y, TAU_Y_LO), TAU_Y_HI))
 
 
 def _pid_position_controller_kernel(gk, vp, cs, eo, sp, est, dt):

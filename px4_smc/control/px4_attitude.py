@@ -43,7 +43,7 @@ from dataclasses import dataclass, fields
 
 from ..estimate import StateEstimate
 from ..frames import euler_to_quat
-from ..model.mixer import _TAU_P_HI, _TAU_P_LO, _TAU_R_HI, _TAU_R_LO, _TAU_Y_HI, _TAU_Y_LO
+from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_Y_HI, TAU_Y_LO
 from .base import AttitudeTarget
 
 __all__ = ["Px4AttitudeParams", "Px4AttitudeState", "Px4AttitudeLaw", "quat_mul", "quat_conj",
@@ -238,7 +238,7 @@ def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev
     """
     if pk[A_PAPER_LIMITS] != 0.0:
         s = pk[A_TORQUE_SCALE]
-        lr, lp, ly = _TAU_R_HI / s, _TAU_P_HI / s, _TAU_Y_HI / s
+        lr, lp, ly = TAU_R_HI / s, TAU_P_HI / s, TAU_Y_HI / s
     else:  # a PX4 airframe: PX4's normalised torque saturates at +-1
         lr, lp, ly = 1.0, 1.0, 1.0
     u0, i0 = _rate_axis(pk[A_RR_P], pk[A_RR_I], pk[A_RR_D], pk[A_RR_FF], pk[A_RR_K], pk[A_RR_ILIM],
@@ -288,9 +288,9 @@ def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0
     s = pk[A_TORQUE_SCALE]
     tau_r, tau_p, tau_y = -s * u0, -s * u1, s * u2
     if pk[A_PAPER_LIMITS] != 0.0:
-        tau_r = _clip(tau_r, _TAU_R_LO, _TAU_R_HI)
-        tau_p = _clip(tau_p, _TAU_P_LO, _TAU_P_HI)
-        tau_y = _clip(tau_y, _TAU_Y_LO, _TAU_Y_HI)
+        tau_r = _clip(tau_r, TAU_R_LO, TAU_R_HI)
+        tau_p = _clip(tau_p, TAU_P_LO, TAU_P_HI)
+        tau_y = _clip(tau_y, TAU_Y_LO, TAU_Y_HI)
     return (tau_p, tau_r, tau_y, i0, i1, i2, rs0, rs1, rs2, u0, u1, u2, yf)
 
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, fields
 from ..estimate import StateEstimate
 from ..frames import wrap_pi
 from ..model.dynamics import VP_G, VP_JX, VP_JY, VP_JZ, VP_K1, VP_K2, VP_L, VP_M, VP_QMAX, VP_TMAX, pack_vehicle
-from ..model.mixer import _TAU_P_HI, _TAU_P_LO, _TAU_R_HI, _TAU_R_LO, _TAU_T_HI, _TAU_T_LO, _TAU_Y_HI, _TAU_Y_LO
+from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI, TAU_Y_LO
 from ..params import VehicleParams, quantity
 from .base import AttitudeTarget, Setpoint, attitude_from_u, sat
 from .observer import dob_step
@@ -288,7 +288,7 @@ def _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, th
              + (-K1 * vz * abs(vz) + m * gravity - m * paz) / (4.0 * Tmax * cc)
              + 1.0)
     tau_t += d_z * m / (4.0 * Tmax * cc)  # observer feedback, as eq. (40) for z
-    tau_t = min(_TAU_T_HI, max(_TAU_T_LO, tau_t))
+    tau_t = min(TAU_T_HI, max(TAU_T_LO, tau_t))
     thrust = Tmax * (4.0 * tau_t - 4.0)  # eq. (5)
     thrust_ctrl = max(thrust, 0.05 * 4.0 * Tmax)  # the x/y laws divide by Thrust
 
@@ -465,9 +465,9 @@ def _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
     tau_r += d_p * Jx / (2 * SQRT2 * lT)
     tau_p += d_q * Jy / (2 * SQRT2 * lT)
     tau_y -= d_r * Jz / (4 * Qm)
-    tau_p = min(_TAU_P_HI, max(_TAU_P_LO, tau_p))
-    tau_r = min(_TAU_R_HI, max(_TAU_R_LO, tau_r))
-    tau_y = min(_TAU_Y_HI, max(_TAU_Y_LO, tau_y))
+    tau_p = min(TAU_P_HI, max(TAU_P_LO, tau_p))
+    tau_r = min(TAU_R_HI, max(TAU_R_LO, tau_r))
+    tau_y = min(TAU_Y_HI, max(TAU_Y_LO, tau_y))
 
     # observers: model angular accelerations of eq. (1)/(41) with the applied controls
     f_p = (-2 * SQRT2 * lT * tau_r - q * r * (Jz - Jy) - K2 * p * abs(p)) / Jx
@@ -498,8 +498,8 @@ def _smc_kernel(gk, vp, cs, eo, sp, est, dt):
     cs[0], cs[1], cs[2], cs[3] = o[3], o[4], o[5], 1.0
     cs[4], cs[5], cs[6], cs[7] = i[3], i[4], i[5], 1.0
     # CascadeController clips the assembled command once more
-    return (min(max(o[2], _TAU_T_LO), _TAU_T_HI), min(max(i[0], _TAU_P_LO), _TAU_P_HI),
-            min(max(i[1], _TAU_R_LO), _TAU_R_HI), min(max(i[2], _TAU_Y_LO), _TAU_Y_HI))
+    return (min(max(o[2], TAU_T_LO), TAU_T_HI), min(max(i[0], TAU_P_LO), TAU_P_HI),
+            min(max(i[1], TAU_R_LO), TAU_R_HI), min(max(i[2], TAU_Y_LO), TAU_Y_HI))
 
 
 def smc_controller(gains: SmcGains, vehicle: VehicleParams, gravity: float):

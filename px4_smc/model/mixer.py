@@ -24,6 +24,8 @@ __all__ = [
     "PWM_PER_TAU",
     "TAU_MIN",
     "TAU_MAX",
+    "TAU_T_LO", "TAU_P_LO", "TAU_R_LO", "TAU_Y_LO",
+    "TAU_T_HI", "TAU_P_HI", "TAU_R_HI", "TAU_Y_HI",
     "clip_virtual",
     "pwm_from_virtual",
     "motors_from_virtual",
@@ -46,9 +48,9 @@ PWM_PER_TAU = 1000.0
 #: Section 2.1 ranges of [tau_T, tau_P, tau_R, tau_Y].
 TAU_MIN = np.array([1.0, -0.05, -0.05, -0.1])
 TAU_MAX = np.array([2.0, 0.05, 0.05, 0.1])
-# the same ranges as plain floats, for the scalar kernels
-_TAU_T_LO, _TAU_P_LO, _TAU_R_LO, _TAU_Y_LO = (float(x) for x in TAU_MIN)
-_TAU_T_HI, _TAU_P_HI, _TAU_R_HI, _TAU_Y_HI = (float(x) for x in TAU_MAX)
+# the same ranges as plain floats, for the scalar kernels (public: the laws clip to them)
+TAU_T_LO, TAU_P_LO, TAU_R_LO, TAU_Y_LO = (float(x) for x in TAU_MIN)
+TAU_T_HI, TAU_P_HI, TAU_R_HI, TAU_Y_HI = (float(x) for x in TAU_MAX)
 
 
 def clip_virtual(tau: np.ndarray) -> np.ndarray:
@@ -69,10 +71,10 @@ def _mixer_kernel(tau_t: float, tau_p: float, tau_r: float, tau_y: float,
     (the fast rollout of :mod:`px4_smc.tuning.rollout` jit-compiles it).
     """
     if clip:  # section 2.1 ranges
-        tau_t = min(max(tau_t, _TAU_T_LO), _TAU_T_HI)
-        tau_p = min(max(tau_p, _TAU_P_LO), _TAU_P_HI)
-        tau_r = min(max(tau_r, _TAU_R_LO), _TAU_R_HI)
-        tau_y = min(max(tau_y, _TAU_Y_LO), _TAU_Y_HI)
+        tau_t = min(max(tau_t, TAU_T_LO), TAU_T_HI)
+        tau_p = min(max(tau_p, TAU_P_LO), TAU_P_HI)
+        tau_r = min(max(tau_r, TAU_R_LO), TAU_R_HI)
+        tau_y = min(max(tau_y, TAU_Y_LO), TAU_Y_HI)
     # rows of MIX: PWM_i = 1000 (M tau)_i
     pwm1 = PWM_PER_TAU * (tau_t - tau_p + tau_r + tau_y)
     pwm2 = PWM_PER_TAU * (tau_t + tau_p - tau_r + tau_y)
