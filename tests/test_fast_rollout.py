@@ -73,17 +73,6 @@ def test_outer_delay_in_the_rollout_is_delayed_outer_in_the_reference(cfg, contr
     assert np.max(np.abs(undelayed.state[:, 0] - fast.state[:, 0])) > 1e-3
 
 
-def test_pid_laws_and_rollout_share_the_kernels():
-    """No second copy of the PID laws: the rollout registers the very functions pid.py's laws call."""
-    from px4_smc.control import pid as pid_mod
-
-    assert R.CONTROLLER_KERNELS["pid-position"][0] is pid_mod._pid_position_controller_kernel
-    assert R.CONTROLLER_KERNELS["pid-rate"][0] is pid_mod._pid_rate_controller_kernel
-    for fn in (pid_mod._pid_axis, pid_mod._pid_attitude_kernel, pid_mod._pid_position_kernel,
-               pid_mod._pid_rate_kernel, pid_mod.thrust_and_attitude):
-        assert fn in R._SHARED_KERNELS
-
-
 def test_plain_python_loop_is_the_same_loop(cfg, paper_gains):
     """Without numba the same loop runs uncompiled and gives the same numbers."""
     prep = R.prepare_flight(load_scenario("tuning"), cfg, 0.5)

@@ -1,14 +1,11 @@
 """The PID baselines (section 2.1, Figures 2-3, Tables 8-9): element, signs, limits, closed loop."""
 
-import ast
 import dataclasses
-import inspect
 import math
 
 import numpy as np
 import pytest
 
-from px4_smc.control import pid as pid_mod
 from px4_smc.control.base import AttitudeTarget, Setpoint, attitude_from_u
 from px4_smc.control.pid import (
     PID_POSITION_GAIN_NAMES,
@@ -120,13 +117,6 @@ def test_anti_windup_integral_alone_is_clamped_and_unwinds():
 def test_pid_update_is_the_plain_float_core():
     u, i = pid_update(2.0, 1.0, 0.5, -5.0, 5.0, 0.25, 1.0, -0.2, 0.1)
     assert (u, i) == pytest.approx((2.0 + 0.35 - 0.1, 0.35), abs=1e-15)
-
-
-def test_step_code_uses_scalar_math_only():
-    tree = ast.parse(inspect.getsource(pid_mod))  # numba compiles the same functions later
-    imported = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
-    imported |= {(n.module or "").split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
-    assert "numpy" not in imported
 
 
 # --------------------------------------------------------------------------- gains

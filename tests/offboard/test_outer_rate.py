@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 
@@ -39,13 +38,30 @@ def test_outer_law_runs_at_the_first_control_step_after_each_period_and_is_held_
         OuterAtRate(_Counting(), 0.0)
 
 
-def test_simulate_cli_inner_px4_outer_rate():
-    out = subprocess.run([sys.executable, "-m", "px4_smc.cli", "simulate", "step", "--inner", "px4",
-                          "--outer-rate", "100", "--duration", "6", "--json"], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 0, out.stderr
-    d = json.loads(out.stdout)
-    assert d["extras"]["inner"] == "px4" and d["extras"]["outer_rate_hz"] == 100.0
+def test_simulate_cli_inner_px4_outer_rate(tmp_path):
+    """What the flight did, not what the JSON echoes: at --outer-rate 100 the outer law's commanded
+    attitude and thrust change only at 10 ms boundaries of the 250 Hz control clock (4 ms), and at
+    --outer-rate 250 at every step."""
+    import numpy as np
+
+    def changes(rate):
+        out = subprocess.run([sys.executable, "-m", "px4_smc.cli", "simulate", "step", "--inner", "px4",
+                              "--outer-rate", str(rate), "--duration", "10", "--out", str(tmp_path / str(rate))],
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        d = np.genfromtxt(tmp_path / str(rate) / "step_smc.csv", delimiter=",", names=True)
+        cmd = np.column_stack([d["des_phi"], d["des_theta"], d["tau_T"]])
+        moved = np.any(np.diff(cmd, axis=0) != 0.0, axis=1)
+        return d["t"][1:][moved]
+
+    t100 = changes(100)
+    assert t100.size > 100  # the climb moves the thrust command
+    gaps = np.diff(t100)
+    assert np.min(gaps) >= 0.008 - 1e-9  # never two 4 ms steps in a row: the law is held between its runs
+    busy = gaps[gaps < 0.02]  # while the command moves: 12 ms / 8 ms alternating, 10 ms on average
+    assert abs(np.mean(busy) - 0.010) < 2e-4, np.mean(busy)
+    t250 = changes(250)
+    assert np.min(np.diff(t250)) < 0.0041 and t250.size > 2 * t100.size
     bad = subprocess.run([sys.executable, "-m", "px4_smc.cli", "simulate", "step", "--outer-rate", "-1",
                           "--duration", "1"], capture_output=True, text=True, timeout=120)
     assert bad.returncode != 0 and "--outer-rate" in bad.stderr
