@@ -235,8 +235,7 @@ def _cmd(args: argparse.Namespace) -> int:
                       position_source="odometry" if args.odometry else "local_position",
                       log_path=log_path, land=not args.no_land, signing=signing,
                       delay_compensation=delay_compensation_for(args), yaw_law=args.yaw, origin=args.origin,
-                      yaw_feedforward=args.yaw_feedforward, velocity_blend_s=(profile.velocity_blend_s if args.velocity_blend is None
-                                        else args.velocity_blend))
+                      yaw_feedforward=args.yaw_feedforward, velocity_blend_s=args.velocity_blend)
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
                         allow_unstable=args.allow_unstable_gains, airframe=airframe)

@@ -168,11 +168,12 @@ class NodeConfig:
         PX4's P-only yaw loop lags a shaped yaw by its rate / MC_YAW_P: without the feed-forward no
         yaw reference settles a 90 deg step on jMAVSim in under 3.16 s (scripts/tune_yaw_reference.py);
         with it and the PX4 gain files' a4, k7 (tuned for it) 2.24 s at 0.6 % on the calibrated fake.
-    velocity_blend_s : float
-        > 0: the law sees the estimate's velocity with its slow offset from the position's own rate
+    velocity_blend_s : float or None
+        None (default): the vehicle profile's ``velocity_blend_s`` (PX4 profiles: on; the paper
+        profile: off). > 0: the law sees the estimate's velocity with its slow offset from the position's own rate
         of change removed, over this time constant (s) (:mod:`px4_smc.estimation.consistency`:
-        EKF2's output velocity and position disagree for seconds after a manoeuvre). 0 (default):
-        the velocity as reported. Logged inputs (``offboard_law_io``) are the blended ones.
+        EKF2's output velocity and position disagree for seconds after a manoeuvre). 0: the
+        velocity as reported. Logged inputs (``offboard_law_io``) are the blended ones.
     """
 
     url: str = "udpin://127.0.0.1:14540"
@@ -198,7 +199,7 @@ class NodeConfig:
     liftoff_height_m: float = 0.3
     yaw_law: str = "controller"
     yaw_feedforward: bool = True
-    velocity_blend_s: float = 0.0
+    velocity_blend_s: float | None = None
 
     def __post_init__(self):
         if self.delay_compensation not in DELAY_COMPENSATION_MODES:
@@ -358,7 +359,8 @@ class OffboardNode:
         self._airborne = config.liftoff_height_m <= 0.0
         self._px4_texts: deque = deque(maxlen=PX4_TEXTS_KEPT)  # (wall, severity, text)
         self._stop_at: float | None = None
-        self._vblend = VelocityBlend(tau_s=config.velocity_blend_s) if config.velocity_blend_s > 0 else None
+        tau = profile.velocity_blend_s if config.velocity_blend_s is None else config.velocity_blend_s
+        self._vblend = VelocityBlend(tau_s=tau) if tau > 0 else None
         self._vblend_state = VelocityBlendState()
         self._yaw_ref = yaw_reference if (config.yaw_law == "controller" and mode == "attitude") else None
         self._yaw_state = None

@@ -12,20 +12,13 @@ import asyncio
 import pytest
 
 mavsdk = pytest.importorskip("mavsdk")
+from mavsdk_helpers import first  # noqa: E402
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import OffboardAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 from mavsdk.plugins.offboard import Attitude  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode  # noqa: E402
-
-
-async def _first(gen, cond=lambda x: True, timeout=5.0):
-    async def run():
-        async for x in gen:
-            if cond(x):
-                return x
-    return await asyncio.wait_for(run(), timeout)
 
 
 def test_mavsdk_offboard_attitude_flight(vehicle_factory, udp_port):
@@ -39,20 +32,20 @@ def test_mavsdk_offboard_attitude_flight(vehicle_factory, udp_port):
             system = await sdk.first_autopilot(timeout_s=10.0)
             assert system is not None
             tel, act, off = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
-            pos = await _first(tel.subscribe_position())
+            pos = await first(tel.subscribe_position())
             assert abs(pos.relative_altitude_m) < 0.05
-            att = await _first(tel.subscribe_attitude_euler())
+            att = await first(tel.subscribe_attitude_euler())
             assert abs(att.roll_deg) < 1.0
-            assert await _first(tel.subscribe_flight_mode()) == FlightMode.HOLD
+            assert await first(tel.subscribe_flight_mode()) == FlightMode.HOLD
             await act.arm()
             await off.set_attitude(Attitude(0.0, 0.0, 0.0, hover_thrust + 0.15))
             await off.start()
-            await _first(tel.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD)
-            high = await _first(tel.subscribe_position(), lambda p: p.relative_altitude_m > 1.0, timeout=6.0)
+            await first(tel.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD)
+            high = await first(tel.subscribe_position(), lambda p: p.relative_altitude_m > 1.0, timeout=6.0)
             assert high.relative_altitude_m > 1.0
             await off.set_attitude(Attitude(0.0, 0.0, 0.0, hover_thrust))
             await off.stop()
-            mode = await _first(tel.subscribe_flight_mode(), lambda m: m != FlightMode.OFFBOARD)
+            mode = await first(tel.subscribe_flight_mode(), lambda m: m != FlightMode.OFFBOARD)
             assert mode in (FlightMode.HOLD, FlightMode.POSCTL)
             return True
 

@@ -8,20 +8,13 @@ import asyncio
 import pytest
 
 pytest.importorskip("mavsdk")
+from mavsdk_helpers import first  # noqa: E402
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.ftp import FtpAsync  # noqa: E402
 from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 from mavsdk.plugins.ftp import FtpError  # noqa: E402
-
-
-async def _first(gen, cond=lambda x: True, timeout=10.0):
-    async def run():
-        async for x in gen:
-            if cond(x):
-                return x
-    return await asyncio.wait_for(run(), timeout)
 
 
 def test_mavsdk_ftp_lists_and_downloads_the_log(vehicle_factory, udp_port, tmp_path):
@@ -36,7 +29,7 @@ def test_mavsdk_ftp_lists_and_downloads_the_log(vehicle_factory, udp_port, tmp_p
             # a short "flight": armed on the ground, disarmed by PX4's preflight timeout (one ULog)
             await par.set_param_float("COM_DISARM_PRFLT", 1.0)
             await act.arm()
-            await _first(tel.subscribe_armed(), lambda a: not a, timeout=10.0)
+            await first(tel.subscribe_armed(), lambda a: not a, timeout=10.0)
             await asyncio.sleep(0.5)
             listing = await ftp.list_directory("/log")
             out = {}
