@@ -25,7 +25,7 @@ from .estimate import StateEstimate, estimate_from_state
 from .model.dynamics import DIVERGENCE_LIMIT, _env, initial_state, pack_vehicle, rk4_step
 from .model.ground import apply_ground
 from .model.mixer import motors_from_virtual
-from .model.wind import WindModel, gust_step
+from .model.wind import WindModel, gust_table
 from .params import Config
 from .scenarios import Scenario, reference
 
@@ -141,7 +141,6 @@ def simulate(
 
     rng = np.random.default_rng(seed)
     wind_model = WindModel(cfg.wind, scenario.wind)
-    gust = np.zeros(3)
     vehicle, g = (cfg.plant if airframe is None else airframe.vehicle), cfg.home.gravity  # what flies, not the law's model
     if airframe is not None:
         from dataclasses import replace as _replace
@@ -174,6 +173,7 @@ def simulate(
 
     plant = _plant_step(vehicle, g, compiled_plant)
     has_gust = wind_model.has_gust  # loop invariants, hoisted
+    gusts = gust_table(wind_model, n_phys, dt, rng) if has_gust else None
     disturbed = not scenario.disturbances.force.is_zero or not scenario.disturbances.torque.is_zero
     cstate = controller.initial_state()
     motors = np.zeros(4)
@@ -186,7 +186,7 @@ def simulate(
             est = estimate_from_state(t, state) if chain is None else chain.estimate(t)
             sp = reference(scenario, t)
             cmd, cstate = controller.step(cstate, est, sp, dt_ctrl)
-            wind = wind_model.at(t, gust if has_gust else None)
+            wind = wind_model.at(t, gusts[k] if has_gust else None)
             if disturbed:
                 fd = scenario.disturbances.force.at(t)
                 td = scenario.disturbances.torque.at(t)
@@ -210,7 +210,7 @@ def simulate(
                 arr[j] = val
             j += 1
         else:
-            wind = wind_model.at(t, gust if has_gust else None)
+            wind = wind_model.at(t, gusts[k] if has_gust else None)
             if disturbed:
                 fd = scenario.disturbances.force.at(t)
                 td = scenario.disturbances.torque.at(t)
@@ -219,8 +219,6 @@ def simulate(
             state = apply_ground(plant(state, motors, dt, wind, fd + drag_f, td + drag_t))
         else:
             state = apply_ground(plant(state, motors, dt, wind, fd, td))
-        if has_gust:
-            gust = gust_step(gust, dt, wind_model, rng)
         if chain is not None:
             chain.step(t + dt, state_prev, state, motors, (wind, fd, td))
         if not (np.isfinite(state).all() and abs(state[0]) + abs(state[1]) + abs(state[2]) < DIVERGENCE_LIMIT):

@@ -35,6 +35,7 @@ saturation fed back to the rate integrators), the rotor lag and the airframe's l
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from dataclasses import dataclass
@@ -53,12 +54,14 @@ from ..model import dynamics as _dyn
 from ..model import ground as _ground
 from ..model import mixer as _mixer
 from ..model import px4_airframe as _airframe
+from ..model import wind as _wind
 from ..model.wind import WindModel
 from ..params import Config
 from ..scenarios import Scenario, reference
 
 __all__ = [
     "NoiseSpec",
+    "noise_table",
     "PreparedFlight",
     "Px4Inner",
     "FastResult",
@@ -127,24 +130,81 @@ _SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
 if _numba is not None:
     for _fn in _SHARED_KERNELS:
         _register_jitable(_fn)  # returns _fn itself: the Python API keeps calling the same object
+    _GUST_RECURSION = _numba.njit(cache=False)(_wind._gust_recursion)
+else:  # pragma: no cover - exercised when numba is absent
+    _GUST_RECURSION = _wind._gust_recursion
 
 
 @dataclass(frozen=True)
 class NoiseSpec:
-    """White noise (std per component) on the state the controller sees; all 0 = noise-free.
+    """Noise (std per component) on the state the controller sees; all 0 = noise-free.
 
-    Defaults for the benchmark: position 0.1 m (Table 1 baro), velocity
-    0.05 m/s, attitude 0.005 rad, rates 0.01 rad/s (Table 1 gyro).
+    Each group is white by default, or a first-order Gauss-Markov process with the group's
+    correlation time ``*_tau`` (s) and the same stationary std: the estimate error of a filter
+    wanders slowly, it does not jump every control step. Defaults for the benchmark: white,
+    position 0.1 m (Table 1 baro), velocity 0.05 m/s, attitude 0.005 rad, rates 0.01 rad/s
+    (Table 1 gyro). :meth:`ekf_like` is the error of this project's EKF as measured.
     """
 
     position: float = 0.1
     velocity: float = 0.05
     attitude: float = 0.005
     rates: float = 0.01
+    position_tau: float = 0.0
+    velocity_tau: float = 0.0
+    attitude_tau: float = 0.0
+    rates_tau: float = 0.0
 
     def vector(self) -> np.ndarray:
         return np.repeat([self.position, self.velocity, self.attitude, self.rates], 3).astype(float)
 
+    def tau_vector(self) -> np.ndarray:
+        return np.repeat([self.position_tau, self.velocity_tau, self.attitude_tau, self.rates_tau], 3).astype(float)
+
+    def scaled(self, k: float) -> "NoiseSpec":
+        """Every std times ``k`` (the correlation times kept)."""
+        from dataclasses import replace as _replace
+
+        return _replace(self, position=self.position * k, velocity=self.velocity * k,
+                        attitude=self.attitude * k, rates=self.rates * k)
+
+    @classmethod
+    def ekf_like(cls) -> "NoiseSpec":
+        """The estimate error of ``simulate --estimator ekf`` (Table 1 sensors), as Gauss-Markov groups.
+
+        Measured by ``python scripts/fit_estimate_noise.py`` (the step scenario, tuned SMC, seeds
+        1-4, after the first 2 s): RMS std over each group's three components and the correlation
+        time of their mean lag-one autocorrelation at the control rate.
+        """
+        return cls(position=0.0060, velocity=0.0064, attitude=0.0009, rates=0.0088,
+                   position_tau=4.5, velocity_tau=3.18, attitude_tau=1.79, rates_tau=0.0124)
+
+
+def noise_table(noise: NoiseSpec, n: int, dt: float, seed: int) -> np.ndarray:
+    """(n, 12) noise at the control steps ``dt`` (s) apart, seeded (numpy ``default_rng``).
+
+    White groups are the draws times their std (as before correlation times existed, bit for
+    bit); a group with ``*_tau > 0`` is the stationary AR(1) ``e_k = a e_(k-1) + sqrt(1 - a^2) std n_k``,
+    ``a = exp(-dt / tau)``, started in its stationary distribution.
+    """
+    nz = np.random.default_rng(seed).standard_normal((n, 12)) * noise.vector()
+    tau = noise.tau_vector()
+    if np.any(tau > 0.0) and n > 1:
+        a = np.where(tau > 0.0, np.exp(-dt / np.where(tau > 0.0, tau, 1.0)), 0.0)
+        kick = nz[1:] * np.sqrt(1.0 - a * a)
+        _AR1(a, kick, nz)
+    return nz
+
+
+def _ar1_columns(a: np.ndarray, kick: np.ndarray, out: np.ndarray) -> None:
+    """``out[k, i] = a[i] out[k-1, i] + kick[k-1, i]`` for columns with ``a[i] > 0``, in place."""
+    for i in range(out.shape[1]):
+        if a[i] > 0.0:
+            for k in range(1, out.shape[0]):
+                out[k, i] = a[i] * out[k - 1, i] + kick[k - 1, i]
+
+
+_AR1 = _numba.njit(_ar1_columns) if _numba is not None else _ar1_columns  # compiled on first use
 
 @dataclass(frozen=True)
 class Px4Inner:
@@ -232,13 +292,16 @@ def px4_inner(airframe: Any, cfg: Config, outer_rate: float = 100.0) -> Px4Inner
 
 
 def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = None,
-                   outer_delay: float = 0.0, airframe: Any = None, outer_rate: float = 100.0) -> PreparedFlight:
+                   outer_delay: float = 0.0, airframe: Any = None, outer_rate: float = 100.0,
+                   seed: int | None = None) -> PreparedFlight:
     """Tabulate a scenario for :func:`fly` (same timing rules as :func:`px4_smc.simulate.simulate`).
 
     ``outer_delay`` (s, rounded to control steps): the round trip over which the outer
     law sees the vehicle, as a MAVLink link adds it (0: the paper's in-process loop).
     ``airframe`` (name, file or Px4Airframe): fly it with PX4's inner loop, the outer law at
-    ``outer_rate`` Hz (see the module docstring).
+    ``outer_rate`` Hz (see the module docstring). ``seed``: the gust seed when the wind has a
+    Table 3 deviation, the gust tabulated as ``simulate(..., seed=seed)`` draws it (it depends
+    on time alone); without a seed such a wind is refused.
     """
     if not (math.isfinite(outer_delay) and 0.0 <= outer_delay <= 1.0):
         raise ValueError(f"outer_delay: expected 0 <= s <= 1, got {outer_delay!r}")
@@ -247,7 +310,6 @@ def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = Non
         px4 = px4_inner(airframe, cfg, outer_rate)
         af = airframe if isinstance(airframe, _airframe.Px4Airframe) else _airframe.load_airframe(airframe)
         from dataclasses import replace as _replace
-
         cfg = _replace(cfg, vehicle=af.vehicle)
     sim = cfg.simulation
     duration = scenario.duration if duration is None else float(duration)
@@ -257,33 +319,55 @@ def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = Non
     n_ctrl = (n_phys + ratio - 1) // ratio
     home = (cfg.home.init_north, cfg.home.init_east, cfg.home.init_down)
     x0 = _dyn.initial_state(tuple(a + b for a, b in zip(home, scenario.start)))
-
     t = np.arange(n_ctrl) * (ratio * dt)
+    sp_tab = _reference_table(scenario, n_ctrl, ratio, dt)
+    wind_model = WindModel(cfg.wind, scenario.wind)
+    if wind_model.has_gust and seed is None:
+        raise ValueError("fast rollout: stochastic wind gusts (Table 3 deviation) need a seed; "
+                         "pass prepare_flight(..., seed=...) or use px4_smc.simulate")
+    env_tab = _scenario_env_table(scenario, n_phys, dt)  # the scenario's own wind profile and disturbances
+    steady = wind_model.steady
+    if np.any(steady) or wind_model.has_gust:
+        env_tab = env_tab.copy()
+        env_tab[:, 0:3] += steady
+        if wind_model.has_gust:
+            gust = _wind.gust_table(wind_model, n_phys, dt, np.random.default_rng(seed), _GUST_RECURSION)
+            env_tab = np.repeat(env_tab, n_phys, axis=0) if env_tab.shape[0] == 1 else env_tab
+            env_tab[:, 0:3] += gust
+    # the RK4 plant flies cfg.plant; the law keeps its model (with an airframe, the PX4 loop's vp_outer)
+    vp_law = (_dyn.pack_vehicle(cfg.vehicle, cfg.home.gravity) if cfg.plant_overrides and px4 is None else None)
+    return PreparedFlight(scenario, x0, n_phys, ratio, dt, _dyn.pack_vehicle(cfg.plant, cfg.home.gravity),
+                          t, sp_tab, env_tab, int(round(outer_delay / (ratio * dt))), px4, vp_law)
+
+
+@functools.lru_cache(maxsize=16)
+def _reference_table(scenario: Scenario, n_ctrl: int, ratio: int, dt: float) -> np.ndarray:
+    """(n_ctrl, 12) references at the control steps (read-only: shared by every flight of a scenario)."""
     sp_tab = np.empty((n_ctrl, 12))
     for j in range(n_ctrl):
         sp = reference(scenario, j * ratio * dt)
         sp_tab[j] = (*sp.position, *sp.velocity, *sp.acceleration, sp.yaw, sp.yaw_rate, sp.yaw_accel)
+    sp_tab.flags.writeable = False
+    return sp_tab
 
-    wind_model = WindModel(cfg.wind, scenario.wind)
-    if wind_model.has_gust:
-        raise ValueError("fast rollout: stochastic wind gusts (Table 3 deviation) are not supported; "
-                         "set the wind *_dev to 0 or use px4_smc.simulate")
+
+@functools.lru_cache(maxsize=16)
+def _scenario_env_table(scenario: Scenario, n_phys: int, dt: float) -> np.ndarray:
+    """The scenario's wind profile and force / torque disturbances per physics step, (n_phys, 9),
+    or (1, 9) zeros when it has none (read-only); the config's steady wind and gust come on top."""
     disturbed = not scenario.disturbances.force.is_zero or not scenario.disturbances.torque.is_zero
-    steady = not np.any(wind_model.steady) and _profile_is_zero(scenario.wind)
-    if steady and not disturbed:
+    if _profile_is_zero(scenario.wind) and not disturbed:
         env_tab = np.zeros((1, 9))
     else:
         env_tab = np.zeros((n_phys, 9))
         for k in range(n_phys):
             tk = k * dt
-            env_tab[k, 0:3] = wind_model.at(tk)
+            env_tab[k, 0:3] = scenario.wind.at(tk)
             if disturbed:
                 env_tab[k, 3:6] = scenario.disturbances.force.at(tk)
                 env_tab[k, 6:9] = scenario.disturbances.torque.at(tk)
-    # the RK4 plant flies cfg.plant; the law keeps its model (with an airframe, the PX4 loop's vp_outer)
-    vp_law = (_dyn.pack_vehicle(cfg.vehicle, cfg.home.gravity) if cfg.plant_overrides and px4 is None else None)
-    return PreparedFlight(scenario, x0, n_phys, ratio, dt, _dyn.pack_vehicle(cfg.plant, cfg.home.gravity),
-                          t, sp_tab, env_tab, int(round(outer_delay / (ratio * dt))), px4, vp_law)
+    env_tab.flags.writeable = False
+    return env_tab
 
 
 def _profile_is_zero(profile: Any) -> bool:
@@ -539,7 +623,7 @@ def fly(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | No
     if noise is None:
         nz = np.zeros((0, 12))
     else:
-        nz = np.random.default_rng(seed).standard_normal((n, 12)) * noise.vector()
+        nz = noise_table(noise, n, prep.ratio * prep.dt, seed)
     S = np.empty((n, 12))
     TAU = np.empty((n, 4))
     if prep.px4 is not None:
