@@ -5,7 +5,7 @@ A new command is a new module here plus one line in ``REGISTRARS``.
 
 from __future__ import annotations
 
-from . import fake_vehicle, fly, replay, reproduce, simulate, tune
+from . import campaign, fake_vehicle, fly, replay, reproduce, simulate, tune
 
 REGISTRARS: list = [
     simulate.register,
@@ -14,4 +14,5 @@ REGISTRARS: list = [
     tune.register,
     fake_vehicle.register,
     replay.register,
+    campaign.register,
 ]

@@ -1,0 +1,30 @@
+# Issue 15: how robust is each controller over the vehicles, winds and sensors one might really have?
+# The plant is sampled, each law keeps its model of the Table 5 vehicle; every controller flies the
+# same 500 samples (common random numbers).
+name: robustness
+description: >-
+  The step scenario (section 3.1.1) on a plant that is not Table 5: mass +-25 %, inertia +-30 %,
+  thrust constant +-10 %, drag x0.5-2, a steady wind of 0-10 m/s from any direction with
+  Gauss-Markov gusts of 0-2 m/s std, and sensor noise x1-3, the laws keeping their Table 5 model.
+samples: 500
+seed: 1
+scenarios: [step]
+controllers: [smc, pid-position, pid-rate]
+# noisy: the true state plus the rollout's white noise (NoiseSpec x noise), compiled (~1000x real time);
+# ekf flies the Table 1 sensor chain and the EKF (~10x real time: 1500 flights take about an hour here)
+estimator: ekf-like
+parameters:
+  mass: {uniform: [0.75, 1.25]}          # x Table 5
+  inertia: {uniform: [0.70, 1.30]}       # x Table 5 (Jx, Jy, Jz together)
+  thrust: {uniform: [0.90, 1.10]}        # x T_max
+  drag: {uniform: [0.5, 2.0]}            # x K1 and K2
+  wind_speed: {uniform: [0.0, 10.0]}     # m/s, horizontal
+  wind_direction: {uniform: [0.0, 360.0]}  # deg, where it blows to
+  gust: {uniform: [0.0, 2.0]}            # m/s, N-DEV and E-DEV
+  noise: {uniform: [1.0, 3.0]}           # x the NoiseSpec std
+# the project's step targets (issue 4; report.py): z Ts <= 1.3 x the minimum-time 20 m climb of the
+# Table 5 vehicle (2.547 s)
+targets:
+  x: {overshoot_pct: 4.5, settling_time_s: 2.4}
+  y: {overshoot_pct: 4.5, settling_time_s: 2.4}
+  z: {overshoot_pct: 3.1, settling_time_s: 3.311}
