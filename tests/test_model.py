@@ -75,6 +75,20 @@ def test_mixer_saturates_outside_ranges(vehicle):
     assert np.all(motors_from_virtual(np.array([0.0, 0, 0, 0]), vehicle) == 0.0)
 
 
+@pytest.mark.parametrize("tau", [[2.0, 0.05, -0.03, 0.02], [1.96, -0.04, 0.05, -0.1], [1.02, 0.03, 0.01, -0.05]])
+def test_mixer_keeps_the_torques_when_a_motor_saturates(vehicle, tau):
+    """At full (or zero) collective the four commands shift together by the excess: the differences
+    (the torques of eq. 1) are those of the unclipped eq. (4), the collective gives way."""
+    free = motors_from_virtual(np.array(tau), vehicle, clip=False)
+    v = motors_from_virtual(np.array(tau), vehicle)
+    assert np.all((v >= 0) & (v <= 1)) and (free.max() > 1 or free.min() < 0)
+    excess = free.max() - 1.0 if free.max() > 1 else free.min()
+    assert np.allclose(v, free - excess, atol=1e-12)
+    _, L, M, N = forces_from_motors(v, vehicle)
+    _, L0, M0, N0 = forces_from_motors(free, vehicle)
+    assert (L, M, N) == pytest.approx((L0, M0, N0), abs=1e-12)
+
+
 def test_forces_of_full_and_zero_thrust(vehicle):
     thrust, L, M, N = forces_from_motors(np.ones(4), vehicle)
     assert thrust == pytest.approx(4 * vehicle.T_max)

@@ -86,10 +86,19 @@ def _mixer_kernel(tau_t: float, tau_p: float, tau_r: float, tau_y: float,
     v3 = (pwm3 - pwm_min) / span
     v4 = (pwm4 - pwm_min) / span
     if clip:
-        v1 = min(max(v1, 0.0), 1.0)
-        v2 = min(max(v2, 0.0), 1.0)
-        v3 = min(max(v3, 0.0), 1.0)
-        v4 = min(max(v4, 0.0), 1.0)
+        # attitude before thrust, as PX4's mixer desaturates: a motor past a limit shifts all four
+        # by the excess (the collective gives way, the torques stay) while the spread fits in [0, 1]
+        hi = max(max(v1, v2), max(v3, v4))
+        lo = min(min(v1, v2), min(v3, v4))
+        shift = 0.0
+        if hi > 1.0 and lo > 0.0:
+            shift = -min(hi - 1.0, lo)
+        elif lo < 0.0 and hi < 1.0:
+            shift = min(-lo, 1.0 - hi)
+        v1 = min(max(v1 + shift, 0.0), 1.0)
+        v2 = min(max(v2 + shift, 0.0), 1.0)
+        v3 = min(max(v3 + shift, 0.0), 1.0)
+        v4 = min(max(v4 + shift, 0.0), 1.0)
     return v1, v2, v3, v4
 
 
