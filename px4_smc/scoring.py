@@ -60,6 +60,7 @@ def score_flight(
     tilt_cmd: np.ndarray | None = None,
     tau: np.ndarray | None = None,
     tilt_limit_deg: float | None = None,
+    settling_band: float = 0.02,
 ) -> dict[str, Any]:
     """Metrics of one flight in the ``--json`` schema.
 
@@ -85,6 +86,9 @@ def score_flight(
         Applied [tau_T, tau_P, tau_R, tau_Y].
     tilt_limit_deg : float, optional
         The law's tilt limit (deg), for ``time_at_limit_share``.
+    settling_band : float
+        Settling band as a share of the step (0.02: MATLAB's ``stepinfo``; the PX4 SITL
+        campaigns score SIH in 0.05).
 
     Returns
     -------
@@ -99,7 +103,7 @@ def score_flight(
     extras: dict[str, Any] = {"diverged": bool(diverged), "duration_s": float(t[-1]) if len(t) else 0.0}
     if sc.metrics == "step":
         for ax, t_step in step_axes(sc).items():
-            m = metrics.axis_metrics(t, flown[ax], refs[ax], t_step)
+            m = metrics.axis_metrics(t, flown[ax], refs[ax], t_step, settling_band)
             axes[ax] = _clean(m)
     start = sc.hold_from
     sel = t >= start

@@ -8,6 +8,9 @@ description: >-
 samples: 300
 seed: 3
 scenarios: [step]
+# cut before the yaw step at 40 s: in a wind the 90 deg yaw turn pushes x/y off the hold point, and the
+# x/y settling time would be that turn's disturbance, not the x/y step's (24.5 s after the step at 15 s)
+duration: 39.5
 controllers: [smc]
 estimator: ekf-like
 airframe: sih_quadx
@@ -17,6 +20,8 @@ parameters:
   mass: {uniform: [0.85, 1.15]}          # x the airframe's vehicle
   wind_speed: {uniform: [0.0, 5.0]}
   wind_direction: {uniform: [0.0, 360.0]}
+# issue 13's targets, Ts in the 5 % band its SIH campaigns use (scripts/px4_sitl_campaign.py --band 0.05)
+settling_band: 0.05
 targets:
   x: {overshoot_pct: 4.5, settling_time_s: 3.0}
   y: {overshoot_pct: 4.5, settling_time_s: 3.0}

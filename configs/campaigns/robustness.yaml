@@ -9,7 +9,10 @@ description: >-
 samples: 500
 seed: 1
 scenarios: [step]
-controllers: [smc, pid-position, pid-rate]
+# cut before the yaw step at 40 s: in a wind the 90 deg yaw turn pushes x/y off the hold point, and the
+# x/y settling time would be that turn's disturbance, not the x/y step's (24.5 s after the step at 15 s)
+duration: 39.5
+controllers: [smc, asmc, pid-position, pid-rate]
 # noisy: the true state plus the rollout's white noise (NoiseSpec x noise), compiled (~1000x real time);
 # ekf flies the Table 1 sensor chain and the EKF (~10x real time: 1500 flights take about an hour here)
 estimator: ekf-like

@@ -174,7 +174,7 @@ def _fly_rollout(rollout, prep, e: ControllerEntry, loaded, spec: CampaignSpec, 
         noise = base.scaled(sample.get("noise", 1.0))
     r = rollout.fly(prep, e.controller, gk, noise, sample.seed)
     scored = score_flight(sc, r.t, r.state[:, 0:3], r.state[:, 8], r.setpoint, controller=e.label,
-                          seed=sample.seed, diverged=r.diverged)
+                          seed=sample.seed, diverged=r.diverged, settling_band=spec.settling_band)
     return scored, r.diverged
 
 
@@ -186,5 +186,6 @@ def _fly_ekf(e: ControllerEntry, loaded, cfg: Config, spec: CampaignSpec, sample
     scored = score_flight(sc, res.t, res.state[:, 0:3], res.state[:, 8], res.setpoint, controller=e.label,
                           seed=sample.seed, observers=res.outputs, force_dist=res.force_dist,
                           torque_dist=res.torque_dist, diverged=res.diverged, tilt_cmd=res.target[:, :2],
-                          tau=res.tau, tilt_limit_deg=getattr(loaded.gains, "tilt_max_deg", None))
+                          tau=res.tau, tilt_limit_deg=getattr(loaded.gains, "tilt_max_deg", None),
+                          settling_band=spec.settling_band)
     return scored, res.diverged

@@ -15,6 +15,7 @@
       noise: 2.0            # a plain number: fixed
     targets:                # per axis, on the scenarios with step metrics
       x: {overshoot_pct: 4.5, settling_time_s: 2.4}
+    settling_band: 0.02     # Ts band, share of the step
 
 Every error is a :class:`~px4_smc.config.ConfigError`: one line naming the file and key.
 """
@@ -147,6 +148,7 @@ class CampaignSpec:
     airframe: str | None = None
     outer_rate: float = 100.0
     duration: float | None = None
+    settling_band: float = 0.02
     description: str = ""
     source: str = field(default="", compare=False)
 
@@ -167,6 +169,7 @@ class CampaignSpec:
             "parameters": {n: d.args[0] if d.kind == "fixed" else {d.kind: list(d.args)} for n, d in self.parameters},
             "targets": {ax: dict(m) for ax, m in self.targets},
             "airframe": self.airframe, "outer_rate": self.outer_rate, "duration": self.duration,
+            "settling_band": self.settling_band,
         }
 
 
@@ -228,7 +231,7 @@ def spec_from_mapping(data: Any, f: str = "<spec>", samples: int | None = None) 
     if not isinstance(data, Mapping):
         raise ConfigError(f, "", "a mapping of campaign keys", data)
     known = ("name", "description", "samples", "seed", "scenarios", "controllers", "estimator", "parameters",
-             "targets", "airframe", "outer_rate", "duration")
+             "targets", "airframe", "outer_rate", "duration", "settling_band")
     for k in data:
         if k not in known:
             raise ConfigError(f, str(k), "a campaign key (one of: " + ", ".join(known) + ")")
@@ -296,6 +299,9 @@ def spec_from_mapping(data: Any, f: str = "<spec>", samples: int | None = None) 
         duration = _number(duration, f, "duration")
         if not 0 < duration <= 3600:
             raise ConfigError(f, "duration", "0 < s <= 3600", duration)
+    band = _number(data.get("settling_band", 0.02), f, "settling_band")
+    if not 0 < band < 1:
+        raise ConfigError(f, "settling_band", "a share of the step in (0, 1), e.g. 0.02", band)
     pars = data.get("parameters") or {}
     if not isinstance(pars, Mapping):
         raise ConfigError(f, "parameters", "a mapping of parameter: distribution", pars)
@@ -323,5 +329,5 @@ def spec_from_mapping(data: Any, f: str = "<spec>", samples: int | None = None) 
         targets.append((ax, tuple((k, _number(v, f, f"targets.{ax}.{k}")) for k, v in m.items())))
     return CampaignSpec(name=name, samples=n, seed=seed, scenarios=tuple(scs), controllers=tuple(entries),
                         estimator=est, parameters=tuple(dists), targets=tuple(targets), airframe=airframe,
-                        outer_rate=outer_rate, duration=duration, description=str(data.get("description", "")),
-                        source=f)
+                        outer_rate=outer_rate, duration=duration, settling_band=band,
+                        description=str(data.get("description", "")), source=f)

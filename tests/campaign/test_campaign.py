@@ -186,3 +186,15 @@ def test_dask_cluster_gives_the_same_rows(small, small_rows, tmp_path):
         addr = cluster.scheduler_address.replace("tcp://", "dask://")
         run = runner.run_campaign(small, tmp_path, addr)
     assert run.executor.startswith("dask:") and json.dumps(run.rows) == json.dumps(small_rows)
+
+
+def test_a_wider_settling_band_settles_no_later(small):
+    """The same flight scored in a 5 % band: every Ts <= its 2 % Ts, the other metrics unchanged."""
+    wide = spec_from_mapping({**SMALL, "settling_band": 0.05})
+    a, b = fly_sample(small, 0, "step", ("smc",))[0], fly_sample(wide, 0, "step", ("smc",))[0]
+    for ax in ("x", "y", "z"):
+        ts2 = math.inf if a[f"{ax}_settling_time_s"] is None else a[f"{ax}_settling_time_s"]
+        assert b[f"{ax}_settling_time_s"] <= ts2
+        assert b[f"{ax}_overshoot_pct"] == a[f"{ax}_overshoot_pct"]
+    with pytest.raises(ConfigError, match="settling_band"):
+        spec_from_mapping({**SMALL, "settling_band": 2.0})
