@@ -24,7 +24,7 @@ from ..config import load_config
 from ..gains import gain_path, load_gains, make_controller, px4_gain_path
 from ..params import Config
 from ..scenarios import load_scenario
-from ..scoring import score_flight
+from ..scoring import score_flight, step_axes
 from .spec import PARAMETERS, CampaignSpec, ControllerEntry
 
 __all__ = ["Sample", "draw_sample", "fly_sample", "ID_COLUMNS"]
@@ -157,7 +157,9 @@ def fly_sample(spec: CampaignSpec, index: int, scenario: str, labels: tuple[str,
         row = {"sample": index, "seed": sample.seed, "scenario": scenario, "controller": e.label,
                "diverged": bool(diverged), "targets_met": meets_targets(spec, scored, diverged)}
         row.update({f"p_{n}": v for n, v in sample.values})
-        row.update(_flat(scored))
+        end = spec.duration if spec.duration is not None else sc.duration
+        late = [ax for ax, t0 in step_axes(sc).items() if t0 >= end]  # a step the record ends before
+        row.update(_flat({**scored, "axes": {ax: m for ax, m in scored["axes"].items() if ax not in late}}))
         rows.append(row)
     return rows
 

@@ -198,3 +198,9 @@ def test_a_wider_settling_band_settles_no_later(small):
         assert b[f"{ax}_overshoot_pct"] == a[f"{ax}_overshoot_pct"]
     with pytest.raises(ConfigError, match="settling_band"):
         spec_from_mapping({**SMALL, "settling_band": 2.0})
+
+
+def test_an_axis_whose_step_comes_after_the_record_has_no_metrics(small_rows):
+    """SMALL ends at 24 s, before the yaw step at 40 s: no yaw columns (not a 'never settled')."""
+    assert all(not k.startswith("yaw_") for r in small_rows for k in r)
+    assert all("x_settling_time_s" in r for r in small_rows)
