@@ -13,8 +13,9 @@ scenarios: [step]
 # x/y settling time would be that turn's disturbance, not the x/y step's (24.5 s after the step at 15 s)
 duration: 39.5
 controllers: [smc, asmc, pid-position, pid-rate]
-# noisy: the true state plus the rollout's white noise (NoiseSpec x noise), compiled (~1000x real time);
-# ekf flies the Table 1 sensor chain and the EKF (~10x real time: 1500 flights take about an hour here)
+# ekf-like: the true state plus Gauss-Markov noise with the EKF's measured error (NoiseSpec.ekf_like()
+# x noise), compiled (~1500x real time); ekf flies the Table 1 sensor chain and the EKF (~6x real time
+# per core: 1500 flights take about 80 minutes here); docs/campaigns.md compares the two
 estimator: ekf-like
 parameters:
   mass: {uniform: [0.75, 1.25]}          # x Table 5

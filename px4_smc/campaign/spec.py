@@ -40,7 +40,7 @@ CAMPAIGN_DIR = CONFIG_DIR / "campaigns"
 #: (``truth``), plus the rollout's white noise (``noisy``: ``NoiseSpec()`` times ``noise``), or plus
 #: Gauss-Markov noise with the std and correlation times measured on this project's EKF
 #: (``ekf-like``: ``NoiseSpec.ekf_like()`` times ``noise``); or the full Table 1 sensor chain and EKF
-#: of ``simulate --estimator ekf`` (``ekf``, Python, ~10x real time).
+#: of ``simulate --estimator ekf`` (``ekf``, Python, ~6x real time per core here).
 ESTIMATORS = ("truth", "noisy", "ekf-like", "ekf")
 
 
