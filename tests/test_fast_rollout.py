@@ -191,3 +191,57 @@ def test_px4_rollout_with_a_link_delay_is_simulate_with_outer_delay(cfg):
     undelayed = R.fly(R.prepare_flight(sc, cfg, 20.0, airframe=af), "smc",
                       smc_gains_for(tuned.gains, prep.px4.profile.vehicle))
     assert np.max(np.abs(fast.state[:, 0] - undelayed.state[:, 0])) > 0.01  # the delay is flown
+
+
+def _swarm(controller, gains, n, seed, spread=0.3):
+    """n packed gain tuples scattered around ``gains`` (seeded), ``gains`` itself first."""
+    g = np.array(R.pack_gains(controller, gains))
+    rng = np.random.default_rng(seed)
+    return [tuple(g)] + [tuple(g * (1.0 + spread * rng.standard_normal(g.size))) for _ in range(n - 1)]
+
+
+@pytest.mark.parametrize("controller,delay", [("smc", 0.0), ("pid-rate", 0.02)])
+def test_a_batch_flies_every_lane_as_fly_does(cfg, controller, delay):
+    """fly_batch (one compiled call, the lanes in parallel) gives fly's flight for every lane, to the last
+    bit: with and without noise, one seed for all or one per lane, a tumbling lane and one that raises
+    inside the kernel (None, where fly raises)."""
+    loaded = load_gains(gain_path(controller, "paper"), controller)
+    prep = R.prepare_flight(load_scenario("tuning"), cfg, 3.0, outer_delay=delay)
+    swarm = _swarm(controller, loaded.gains, 5, seed=11, spread=0.6)
+    if controller == "smc":
+        broken = list(swarm[1])
+        broken[smc_mod.G_EPS] = 0.0  # sat(s / 0): ZeroDivisionError in the kernel
+        swarm[1] = tuple(broken)
+        tumbling = list(swarm[2])
+        tumbling[smc_mod.G_A3], tumbling[smc_mod.G_K5], tumbling[smc_mod.G_K6] = -8.0, -0.04, -0.02
+        swarm[2] = tuple(tumbling)
+    for noise, seed in ((None, 0), (R.NoiseSpec(), 7), (R.NoiseSpec(), [3, 4, 5, 6, 7])):
+        batch = R.fly_batch(prep, controller, swarm, noise, seed)
+        assert len(batch) == len(swarm)
+        for i, (gk, b) in enumerate(zip(swarm, batch)):
+            s = seed if np.ndim(seed) == 0 else seed[i]
+            try:
+                f = R.fly(prep, controller, gk, noise, s)
+            except ArithmeticError:
+                assert b is None and controller == "smc" and i == 1
+                continue
+            assert b is not None and b.diverged == f.diverged
+            assert np.array_equal(b.state, f.state) and np.array_equal(b.tau, f.tau)
+            assert np.array_equal(b.t, f.t) and np.array_equal(b.setpoint, f.setpoint)
+        flown = [b for b in batch if b is not None]
+        assert all(not np.array_equal(a.state, flown[0].state) for a in flown[1:])  # every lane its own flight
+    with pytest.raises(ValueError, match="seed"):
+        R.fly_batch(prep, controller, swarm, R.NoiseSpec(), [1, 2])
+
+
+def test_a_batch_on_a_px4_airframe_is_fly(cfg):
+    from px4_smc.offboard.profile import smc_gains_for
+
+    prep = R.prepare_flight(load_scenario("tuning"), cfg, 2.0, outer_delay=0.02, airframe="sih_quadx")
+    base = smc_gains_for(load_gains(gain_path("smc", "tuned")).gains, prep.px4.profile.vehicle)
+    swarm = _swarm("smc", base, 3, seed=2, spread=0.2)
+    for b, gk in zip(R.fly_batch(prep, "smc", swarm, R.NoiseSpec(), 1), swarm):
+        f = R.fly(prep, "smc", gk, R.NoiseSpec(), 1)
+        assert np.array_equal(b.state, f.state) and np.array_equal(b.tau, f.tau)
+    with pytest.raises(ValueError, match="outer SMC only"):
+        R.fly_batch(prep, "pid-position", [()])

@@ -93,6 +93,56 @@ def test_local_processes_give_the_serial_result(cfg, short_space):
     assert p.state.history == s.state.history and np.array_equal(p.state.gbest, s.state.gbest)
 
 
+def test_batch_executor_scores_a_seeded_swarm_as_the_per_flight_path(cfg):
+    """The batch (one compiled call per flight and chunk of lanes) and the per-flight path score a seeded
+    swarm identically: two flights, sensor noise, chunks of 2 lanes (so the pipeline of flying one call
+    while scoring the one before runs), and a lane that raises in the kernel (the per-flight path's 0)."""
+    from px4_smc.control import smc as smc_mod
+    from px4_smc.scenarios import load_scenario
+    from px4_smc.tuning.executor import BatchExecutor, FlightJob, evaluate_chunk, make_executor
+    from px4_smc.tuning.rollout import NoiseSpec, batch_available, pack_gains, prepare_flight
+
+    if not batch_available():
+        pytest.skip("the batch path needs numba")
+    s = load_space(space_path("smc"))
+    rng = np.random.default_rng(4)
+    swarm = [pack_gains("smc", s.gains(s.low + rng.random(s.dim) * (s.high - s.low), cfg.vehicle))
+             for _ in range(5)]
+    broken = list(swarm[3])
+    broken[smc_mod.G_EPS] = 0.0
+    swarm[3] = tuple(broken)
+    a = prepare_flight(load_scenario("tuning"), cfg, 3.0)
+    b = prepare_flight(load_scenario("step"), cfg, 6.0, outer_delay=0.02)
+    job = FlightJob("smc", a, 3.0, NoiseSpec(), 9, "normalized", more=((b, 6.0),))
+    ref = evaluate_chunk(job, swarm)
+    ex = BatchExecutor(job, threads=2, lanes=2)
+    try:
+        got = ex.map(swarm)
+    finally:
+        ex.close()
+    assert got == ref
+    assert got[3]["total"] == 0.0 and len({r["total"] for r in got}) == len(got)
+    assert make_executor("local", job).name.startswith("batch")
+    for bad in ("batch:0", "batch:x", "processes:0"):
+        with pytest.raises(ValueError, match="executor"):
+            make_executor(bad, job)
+
+
+def test_batch_tune_is_the_serial_tune_and_resumes_a_serial_checkpoint(cfg, short_space, tmp_path):
+    from px4_smc.tuning.rollout import batch_available
+
+    if not batch_available():
+        pytest.skip("the batch path needs numba")
+    kw = dict(particles=4, iterations=3, seed=2)
+    s = tune(short_space, cfg, executor="serial", **kw)
+    b = tune(short_space, cfg, executor="batch", **kw)
+    assert b.executor.startswith("batch") and b.state.history == s.state.history
+    assert np.array_equal(b.state.gbest, s.state.gbest)
+    tune(short_space, cfg, executor="serial", checkpoint_dir=tmp_path, stop_after=0, **kw)
+    r = tune(short_space, cfg, executor="batch", checkpoint_dir=tmp_path, resume=True, **kw)
+    assert r.state.history == s.state.history and np.array_equal(r.state.x, s.state.x)
+
+
 def test_dask_local_cluster_gives_the_local_result(cfg, short_space):
     distributed = pytest.importorskip("distributed")
     kw = dict(particles=4, iterations=2, seed=2)

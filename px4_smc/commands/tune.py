@@ -28,7 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--particles", type=number(int, ge=1), default=30, help="swarm size N (default 30)")
     p.add_argument("--seed", type=number(int, ge=0), default=0, help="PSO seed (default 0)")
     p.add_argument("--executor", default="local",
-                   help="local (one process per core), local:N, serial, or dask://HOST:PORT (default local)")
+                   help="local (batch with numba, else processes), batch[:N] (each flight of an iteration for "
+                   "the whole swarm in one compiled call on one thread per core or N), processes (one process per "
+                   "core, one job per flight), local:N (N processes), serial, or dask://HOST:PORT (default local)")
     p.add_argument("--space", metavar="FILE", help="search-space YAML (default configs/tuning/<controller>.yaml)")
     p.add_argument("--resume", metavar="DIR", help="continue the run checkpointed in DIR")
     p.add_argument("--checkpoint", metavar="DIR", help="checkpoint folder (default <out>.tune/)")

@@ -1,8 +1,13 @@
-"""Where the flights of one PSO iteration run: local processes or a Dask scheduler.
+"""Where the flights of one PSO iteration run: a compiled batch, local processes or a Dask scheduler.
 
-* ``local`` (default): a :class:`concurrent.futures.ProcessPoolExecutor` with one
-  process per core, forked after the rollout is compiled, so no worker compiles;
-* ``local:N``: N processes; ``serial``: in this process (tests, debugging);
+* ``local`` (default): ``batch`` when numba is installed, else ``processes``;
+* ``batch`` / ``batch:N``: the whole swarm of an iteration in one compiled call per flight
+  (:func:`px4_smc.tuning.rollout.fly_batch`: one lane per particle, numba ``prange`` over
+  one thread per core or N); this process scores one flight's lanes while the next flies;
+* ``processes`` / ``local:N``: one Python-level job per flight on a
+  :class:`concurrent.futures.ProcessPoolExecutor` of one process per core (or N),
+  forked after the rollout is compiled, so no worker compiles;
+* ``serial``: one flight after the other in this process (tests, debugging);
 * ``dask://HOST:PORT`` (or ``tcp://HOST:PORT``): an existing dask.distributed
   scheduler (``pip install px4-smc[dask]``); the flight definition is broadcast
   once, each worker compiles the rollout on its first flight.
@@ -15,14 +20,15 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Sequence
 
-from .rollout import NoiseSpec, PreparedFlight, fly
+from .rollout import FastResult, NoiseSpec, PreparedFlight, batch_available, fly, fly_batch
 from .score import breakdown_to_dict, score_flight, worst_score
 
-__all__ = ["FlightJob", "evaluate_chunk", "sum_breakdowns", "make_executor", "SerialExecutor", "LocalExecutor", "DaskExecutor"]
+__all__ = ["FlightJob", "evaluate_chunk", "sum_breakdowns", "make_executor", "SerialExecutor", "LocalExecutor",
+           "BatchExecutor", "DaskExecutor"]
 
 
 @dataclass(frozen=True)
@@ -50,6 +56,13 @@ class FlightJob:
 def _score_one(job: FlightJob, prep: PreparedFlight, duration: float, gk: tuple) -> dict[str, Any]:
     try:
         r = fly(prep, job.controller, tuple(gk), job.noise, job.seed)
+    except (ArithmeticError, ValueError):
+        return breakdown_to_dict(worst_score())
+    return _score_result(job, prep, duration, r)
+
+
+def _score_result(job: FlightJob, prep: PreparedFlight, duration: float, r: FastResult) -> dict[str, Any]:
+    try:
         b = score_flight(r.t, r.state, r.setpoint, prep.scenario, r.diverged, duration, job.weighting)
     except (ArithmeticError, ValueError):
         b = worst_score()
@@ -152,13 +165,69 @@ def cpu_count() -> int:
     return os.cpu_count() or 1  # pragma: no cover
 
 
-def warm_up(job: FlightJob, gains: tuple) -> None:
-    """Compile the loop for this job's argument types with one control step of ``gains``."""
+def warm_up(job: FlightJob, gains: tuple, batch: bool = False) -> None:
+    """Compile the loop for this job's argument types with one control step of ``gains``
+    (``batch``: the loop of :func:`fly_batch`)."""
     from dataclasses import replace
 
     for prep, _ in job.flights:
         short = replace(prep, n_phys=min(prep.n_phys, prep.ratio))
-        evaluate_chunk(FlightJob(job.controller, short, 0.0, job.noise, job.seed, job.weighting), [gains])
+        if batch:
+            fly_batch(short, job.controller, [tuple(gains)], job.noise, job.seed)
+        else:
+            evaluate_chunk(FlightJob(job.controller, short, 0.0, job.noise, job.seed, job.weighting), [gains])
+
+
+#: Lanes per compiled call: a 60 s flight records about 2 MB per lane.
+MAX_LANES = 64
+
+
+class BatchExecutor:
+    """Each flight of an iteration flown for every particle in one compiled call (:func:`fly_batch`).
+
+    The kernel runs (without the GIL) on a helper thread, ``threads`` numba threads wide,
+    while this thread scores the lanes of the call before: the scores are the per-flight
+    path's (:func:`evaluate_chunk`) to the last bit. A lane that raised inside the kernel is
+    flown again on the per-flight path, which decides its score.
+    """
+
+    def __init__(self, job: FlightJob, threads: int | None = None, warm: tuple | None = None,
+                 lanes: int = MAX_LANES):
+        if lanes < 1:
+            raise ValueError(f"executor: expected lanes >= 1, got {lanes!r}")
+        self.job = job
+        self.threads = threads or cpu_count()
+        self.lanes = int(lanes)
+        self.workers = self.threads
+        self.name = f"batch:{self.threads}"
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="px4-smc-batch")
+        if warm is not None:
+            warm_up(job, warm, batch=True)  # compile before the first iteration is timed
+
+    def _fly(self, prep: PreparedFlight, gains: list[tuple]) -> list[FastResult | None]:
+        return fly_batch(prep, self.job.controller, gains, self.job.noise, self.job.seed, self.threads)
+
+    def map(self, gains: Sequence[tuple]) -> list[dict[str, Any]]:
+        gains = [tuple(g) for g in gains]
+        flights = self.job.flights
+        names = [p.scenario.name for p, _ in flights]
+        parts: list[list[dict[str, Any] | None]] = [[None] * len(flights) for _ in gains]
+        calls = [(f, a, min(a + self.lanes, len(gains))) for f in range(len(flights))
+                 for a in range(0, len(gains), self.lanes)]
+        fut = self._pool.submit(self._fly, flights[calls[0][0]][0], gains[calls[0][1]:calls[0][2]]) if calls else None
+        for c, (f, a, b) in enumerate(calls):
+            results = fut.result()
+            if c + 1 < len(calls):  # fly the next call while this thread scores this one
+                nf, na, nb = calls[c + 1]
+                fut = self._pool.submit(self._fly, flights[nf][0], gains[na:nb])
+            prep, duration = flights[f]
+            for i, r in zip(range(a, b), results):
+                parts[i][f] = (_score_one(self.job, prep, duration, gains[i]) if r is None
+                               else _score_result(self.job, prep, duration, r))
+        return [sum_breakdowns(p, names) for p in parts]
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 class DaskExecutor:
@@ -188,21 +257,33 @@ class DaskExecutor:
             self.client.close()
 
 
+def _count(spec: str) -> int:
+    try:
+        n = int(spec.split(":", 1)[1])
+    except ValueError:
+        raise ValueError(f"executor: expected {spec.split(':', 1)[0]}:N with an integer N, got {spec!r}") from None
+    if n < 1:
+        raise ValueError(f"executor: expected {spec.split(':', 1)[0]}:N with N >= 1, got {spec!r}")
+    return n
+
+
 def make_executor(spec: str, job: FlightJob, warm: tuple | None = None):
-    """``local``, ``local:N``, ``serial`` or ``dask://HOST:PORT`` -> an executor with ``map`` and ``close``."""
+    """``local``, ``batch[:N]``, ``processes``, ``local:N``, ``serial`` or ``dask://HOST:PORT`` -> an
+    executor with ``map`` and ``close`` (module docstring)."""
     if spec == "serial":
         return SerialExecutor(job)
-    if spec == "local" or spec.startswith("local:"):
-        n = None
-        if spec.startswith("local:"):
-            try:
-                n = int(spec.split(":", 1)[1])
-            except ValueError:
-                raise ValueError(f"executor: expected local:N with an integer N, got {spec!r}") from None
-            if n < 1:
-                raise ValueError(f"executor: expected local:N with N >= 1, got {spec!r}")
-        return LocalExecutor(job, n, warm)
+    if spec == "local":
+        return BatchExecutor(job, None, warm) if batch_available() else LocalExecutor(job, None, warm)
+    if spec == "batch" or spec.startswith("batch:"):
+        if not batch_available():
+            raise ValueError("executor: batch needs numba (pip install numba), or use processes")
+        return BatchExecutor(job, _count(spec) if ":" in spec else None, warm)
+    if spec == "processes":
+        return LocalExecutor(job, None, warm)
+    if spec.startswith("local:") or spec.startswith("processes:"):
+        return LocalExecutor(job, _count(spec), warm)
     if spec.startswith("dask://") or spec.startswith("tcp://"):
         addr = "tcp://" + spec.split("://", 1)[1]
         return DaskExecutor(job, addr)
-    raise ValueError(f"executor: expected local, local:N, serial or dask://HOST:PORT, got {spec!r}")
+    raise ValueError(f"executor: expected local, batch, batch:N, processes, local:N, serial or dask://HOST:PORT, "
+                     f"got {spec!r}")

@@ -64,6 +64,8 @@ __all__ = [
     "FastResult",
     "prepare_flight",
     "fly",
+    "fly_batch",
+    "batch_available",
     "controller_kernel",
     "pack_gains",
     "numba_available",
@@ -81,6 +83,11 @@ except ImportError:  # pragma: no cover - exercised when numba is absent
 
 def numba_available() -> bool:
     """True when the loop is compiled (numba importable and not disabled)."""
+    return _numba is not None
+
+
+def batch_available() -> bool:
+    """True when :func:`fly_batch` flies a batch in one compiled, parallel call (numba present)."""
     return _numba is not None
 
 
@@ -556,3 +563,148 @@ def fly(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | No
                             prep.env_tab, nz, kern.n_state, S, TAU, int(prep.outer_delay_steps))
     sp = prep.sp_tab[:j][:, [0, 1, 2, 9]]
     return FastResult(t=prep.t[:j].copy(), state=S[:j], tau=TAU[:j], setpoint=sp, diverged=bool(diverged))
+
+
+
+# --------------------------------------------------------------------------- a batch of flights
+
+
+def _make_guard(loop: Callable[..., Any]) -> Callable[..., Any]:
+    """``loop`` with any exception of a lane turned into a flag (a ``try`` in the ``prange`` body
+    itself would make numba run the batch serially)."""
+
+    def guarded(*args):
+        try:
+            j, d = loop(*args)
+            return j, d, False
+        except Exception:  # noqa: BLE001 - the caller re-flies the lane on the per-flight path
+            return 0, True, True
+
+    return guarded
+
+
+def _make_batch(loop: Callable[..., Any]) -> Callable[..., Any]:
+    """One call flying a batch of particles (one lane each) through the per-flight ``loop``.
+
+    Every lane runs the very loop :func:`fly` runs (same compiled arithmetic, so the same
+    numbers); ``prange`` spreads the lanes over the cores. ``noise`` is (1 or P, n, 12).
+    """
+    guarded = _numba.njit(nogil=True)(_make_guard(loop))
+
+    def batch(x0, n_phys, ratio, dt, GK, vp, vpl, sp_tab, env_tab, noise, n_cstate, S, TAU, delay, J, D, E):
+        shared = noise.shape[0] == 1
+        for i in _numba.prange(GK.shape[0]):
+            nz = noise[0] if shared else noise[i]
+            j, d, e = guarded(x0, n_phys, ratio, dt, GK[i], vp, vpl, sp_tab, env_tab, nz, n_cstate, S[i], TAU[i],
+                              delay)
+            J[i], D[i], E[i] = j, d, e
+
+    return _numba.njit(parallel=True, nogil=True)(batch)
+
+
+def _make_px4_batch(loop: Callable[..., Any]) -> Callable[..., Any]:
+    """As :func:`_make_batch` for the PX4 inner loop on an airframe (:func:`px4_loop`)."""
+    guarded = _numba.njit(nogil=True)(_make_guard(loop))
+
+    def batch(x0, n_phys, ratio, dt, GK, vp, sp_tab, env_tab, noise, S, TAU, pk, A, P, fac, alpha, kdv, kdw,
+              vpo, scale, period, delay_steps, J, D, E):
+        shared = noise.shape[0] == 1
+        for i in _numba.prange(GK.shape[0]):
+            nz = noise[0] if shared else noise[i]
+            j, d, e = guarded(x0, n_phys, ratio, dt, GK[i], vp, sp_tab, env_tab, nz, S[i], TAU[i], pk, A, P, fac,
+                              alpha, kdv, kdw, vpo, scale, period, delay_steps)
+            J[i], D[i], E[i] = j, d, e
+
+    return _numba.njit(parallel=True, nogil=True)(batch)
+
+
+_BATCH: dict[str, Callable[..., Any]] = {}
+
+
+def _batch_loop(controller: str, px4: bool) -> Callable[..., Any]:
+    key = "px4" if px4 else controller
+    b = _BATCH.get(key)
+    if b is None:
+        b = _BATCH[key] = _make_px4_batch(px4_loop()) if px4 else _make_batch(controller_kernel(controller).loop)
+    return b
+
+
+def fly_batch(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | None = None,
+              seed: int | Any = 0, threads: int | None = None) -> list[FastResult | None]:
+    """A batch of fast flights of one prepared flight, one per gain set, in one compiled call.
+
+    The lanes fly in parallel (numba ``prange``, ``threads`` of them; None: numba's default,
+    one per core), each through the loop :func:`fly` runs, so lane i is ``fly(prep, controller,
+    gains[i], noise, seed)`` to the last bit. Without numba the flights are flown one by one.
+
+    Parameters
+    ----------
+    prep, controller, noise
+        As :func:`fly`.
+    gains : sequence
+        P gain dataclasses or packed tuples (all of one controller).
+    seed : int or sequence of int
+        One noise seed for every lane (the PSO's common random numbers) or one per lane.
+    threads : int, optional
+        numba threads for this call.
+
+    Returns
+    -------
+    list of FastResult or None
+        One per lane; None where the lane raised inside the kernel (:func:`fly` on it raises).
+    """
+    gks = [g if isinstance(g, tuple) else pack_gains(controller, g) for g in gains]
+    seeds = [int(seed)] if np.ndim(seed) == 0 else [int(s) for s in seed]
+    if len(seeds) not in (1, len(gks)):
+        raise ValueError(f"fly_batch: expected one seed or {len(gks)}, got {len(seeds)}")
+    kern = controller_kernel(controller)  # an unknown controller: ValueError, as fly
+    if prep.px4 is not None and controller != "smc":
+        raise ValueError(f"fast rollout: PX4's inner loop flies the outer SMC only, not {controller!r}")
+    if _numba is None or not gks:
+        out: list[FastResult | None] = []
+        for i, gk in enumerate(gks):
+            try:
+                out.append(fly(prep, controller, gk, noise, seeds[0 if len(seeds) == 1 else i]))
+            except (ArithmeticError, ValueError):
+                out.append(None)
+        return out
+    P, n = len(gks), prep.n_ctrl
+    GK = np.array(gks, dtype=float).reshape(P, -1)
+    if noise is None:
+        nz = np.zeros((1, 0, 12))
+    else:
+        v = noise.vector()
+        nz = np.stack([np.random.default_rng(s).standard_normal((n, 12)) * v for s in seeds])
+    S = np.empty((P, n, 12))
+    TAU = np.empty((P, n, 4))
+    J = np.zeros(P, dtype=np.int64)
+    D = np.zeros(P, dtype=np.bool_)
+    E = np.zeros(P, dtype=np.bool_)
+    old = _numba.get_num_threads()
+    if threads is not None:
+        _numba.set_num_threads(max(1, min(int(threads), _numba.config.NUMBA_NUM_THREADS)))
+    # one lane at a time to whichever thread is free: a diverged lane stops early, a static split would idle
+    old_chunk = _numba.set_parallel_chunksize(1)
+    try:
+        if prep.px4 is not None:
+            x = prep.px4
+            _batch_loop(controller, True)(prep.x0, prep.n_phys, prep.ratio, prep.dt, GK, prep.vp, prep.sp_tab,
+                                          prep.env_tab, nz, S, TAU, x.pk, x.alloc, x.alloc_pinv, x.thr_mdl_fac,
+                                          x.motor_alpha, x.linear_drag, x.linear_rot_drag, x.vp_outer,
+                                          x.thrust_scale, 1.0 / x.outer_rate, int(prep.outer_delay_steps), J, D, E)
+        else:
+            _batch_loop(controller, False)(prep.x0, prep.n_phys, prep.ratio, prep.dt, GK, prep.vp, prep.law_vp,
+                                           prep.sp_tab, prep.env_tab, nz, kern.n_state, S, TAU,
+                                           int(prep.outer_delay_steps), J, D, E)
+    finally:
+        _numba.set_num_threads(old)
+        _numba.set_parallel_chunksize(old_chunk)
+    out = []
+    for i in range(P):
+        if E[i]:
+            out.append(None)
+            continue
+        j = int(J[i])
+        out.append(FastResult(t=prep.t[:j].copy(), state=S[i, :j], tau=TAU[i, :j],
+                              setpoint=prep.sp_tab[:j][:, [0, 1, 2, 9]], diverged=bool(D[i])))
+    return out

@@ -119,7 +119,9 @@ def tune(
     particles, iterations, seed, params
         Swarm size N, rounds K (iteration 0 is the initial swarm), seed, eq. (44) constants.
     executor : str
-        ``local``, ``local:N``, ``serial`` or ``dask://HOST:PORT``.
+        ``local`` (``batch`` with numba, else ``processes``), ``batch[:N]``, ``processes``, ``local:N``,
+        ``serial`` or ``dask://HOST:PORT`` (:func:`~px4_smc.tuning.executor.make_executor`); every one
+        gives the same scores.
     checkpoint_dir : path, optional
         Where ``checkpoint.json`` goes after every iteration (none if None).
     resume : bool
