@@ -14,7 +14,8 @@ floating-point operations are counted from the kernels' source (the Python AST o
 :func:`px4_smc.control.smc._smc_kernel` and the mixer for a control step): every ``+ - * /``
 and ``**`` counts 1, every ``abs``/``min``/``max`` and comparison 1, a libm call (sin, cos, tan,
 asin, hypot, sqrt, radians, ...) is counted apart; every branch is counted (an upper bound on
-the path flown), loops inside a kernel once per stated trip count. The estimate assumes a
+the path flown; so are constant calls such as ``math.sqrt(2.0)`` and the sin and cos of one angle,
+which LLVM fuses into one ``sincos`` call). The estimate assumes a
 scalar core retiring one floating-point operation per clock cycle at the clock /proc/cpuinfo
 states (else 2.5 GHz) and a libm call at the cost measured here for ``math.sin`` (compiled,
 independent calls). The plant alone (RK4 + ground, 60 000 steps) and the controller alone
@@ -80,15 +81,21 @@ def _resolve(f: ast.expr, glb: dict) -> Callable[..., Any] | None:
     return None
 
 
-def clock_hz() -> tuple[float, str]:
+def cpuinfo(key: str) -> str | None:
+    """The first ``key`` line of /proc/cpuinfo (None off Linux)."""
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
-                if line.lower().startswith("cpu mhz"):
-                    return float(line.split(":")[1]) * 1e6, "/proc/cpuinfo"
+                if line.lower().startswith(key):
+                    return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return 2.5e9, "assumed"
+    return None
+
+
+def clock_hz() -> tuple[float, str]:
+    mhz = cpuinfo("cpu mhz")
+    return (float(mhz) * 1e6, "/proc/cpuinfo") if mhz else (2.5e9, "assumed")
 
 
 def main() -> None:
@@ -126,7 +133,7 @@ def main() -> None:
     ref = best(lambda: simulate(sc, ctrl, cfg, duration=args.duration), 1)
 
     d = args.duration
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+    print(f"machine: {cpuinfo('model name') or platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"python {platform.python_version()}, numba {'on' if R.numba_available() else 'OFF'}, "
           f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print(f"flight: {d:.0f} s of the step scenario, plant 1 kHz RK4, SMC + 6 DOB at "
