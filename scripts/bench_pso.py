@@ -40,6 +40,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=number(int, ge=1), default=3)
     ap.add_argument("--compare-iterations", type=number(int, ge=0), default=4,
                     help="maps of the swarm per executor and round in part 1 (0: skip part 1)")
+    ap.add_argument("--noise", action="store_true", help="part 1 with sensor white noise (px4-smc tune --noise)")
     ap.add_argument("--no-budget", action="store_true")
     ap.add_argument("--no-dask", action="store_true")
     args = ap.parse_args()
@@ -55,7 +56,8 @@ def main() -> None:
 
     cfg = load_config()
     space = load_space(space_path("smc"))
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores ({cpu_count()} usable), "
+    print(f"machine: {_model() or platform.processor() or platform.machine()}, {os.cpu_count()} cores "
+          f"({cpu_count()} usable), "
           f"load average {_load()}")
     if args.compare_iterations and not batch_available():
         print("batch vs per-flight: numba not installed, skipped")
@@ -102,6 +104,14 @@ def main() -> None:
                   f"min {min(walls):.2f} s, max {max(walls):.2f} s)")
 
 
+def _model() -> str | None:
+    try:
+        with open("/proc/cpuinfo") as f:
+            return next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), None)
+    except OSError:
+        return None
+
+
 def _load() -> str:
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
@@ -112,20 +122,22 @@ def _compare(args: argparse.Namespace, cfg, space) -> None:
 
     from px4_smc.scenarios import load_scenario
     from px4_smc.tuning.executor import FlightJob, make_executor
-    from px4_smc.tuning.rollout import pack_gains, prepare_flight
+    from px4_smc.tuning.rollout import NoiseSpec, pack_gains, prepare_flight
 
     flights = []
     for (name, dur), delay in zip(space.flights, space.delays):
         sc = load_scenario(name)
         dur = dur if dur is not None else sc.duration
         flights.append((prepare_flight(sc, cfg, dur, outer_delay=delay), dur))
-    job = FlightJob("smc", flights[0][0], flights[0][1], None, 0, space.weighting, tuple(flights[1:]))
+    noise = NoiseSpec() if args.noise else None
+    job = FlightJob("smc", flights[0][0], flights[0][1], noise, 0, space.weighting, tuple(flights[1:]))
     rng = np.random.default_rng(0)
     xs = space.low + rng.random((args.particles, space.dim)) * (space.high - space.low)
     gains = [pack_gains("smc", space.gains(x, cfg.vehicle)) for x in xs]
     per_map = len(gains) * len(job.flights)
     what = " + ".join(f"{p.scenario.name} {d:.0f} s" for p, d in flights)
-    print(f"batch vs per-flight: {len(gains)} particles x ({what}) = {per_map} flights per map, "
+    print(f"batch vs per-flight: {len(gains)} particles x ({what}{', sensor noise' if noise else ''}) = "
+          f"{per_map} flights per map, "
           f"{args.compare_iterations} maps per executor and round, {args.repeats} rounds, load {_load()}")
     exs = {name: make_executor(name, job, warm=gains[0]) for name in ("batch", "processes")}
     try:
