@@ -9,7 +9,9 @@
    call, numba ``prange`` over the cores) and the per-flight executor (``processes``: one process
    per core, one Python-level job per flight), both on the same seeded swarm, timed alternately
    (``--repeats`` rounds of ``--compare-iterations`` maps each, compile and pool start-up before the
-   clock); flights/s of each, their ratio, and whether the scores are identical.
+   clock); flights/s of each, the CPU seconds a flight takes (this process and the pool's workers,
+   from /proc: the figure a shared machine disturbs least), their ratios, and whether the scores
+   are identical.
 2. The full budget (``--iterations`` x ``--particles``) with ``px4-smc tune``'s default executor,
    end to end (compile, flights, scoring, checkpoints).
 3. Flights (of the tuning flight) per second on a Dask LocalCluster on loopback
@@ -143,25 +145,44 @@ def _compare(args: argparse.Namespace, cfg, space) -> None:
     try:
         first = {name: ex.map(gains) for name, ex in exs.items()}  # compiled and started before the clock
         walls: dict[str, list[float]] = {name: [] for name in exs}
+        cpus: dict[str, list[float]] = {name: [] for name in exs}
         for _ in range(args.repeats):
             for name, ex in exs.items():
-                t0 = time.perf_counter()
+                c0, t0 = _cpu(ex), time.perf_counter()
                 for _ in range(args.compare_iterations):
                     ex.map(gains)
                 walls[name].append(time.perf_counter() - t0)
-        rate = {}
+                cpus[name].append(_cpu(ex) - c0)
+        rate, cpu = {}, {}
+        n = per_map * args.compare_iterations
         for name, ex in exs.items():
             w = statistics.median(walls[name])
-            rate[name] = per_map * args.compare_iterations / w
-            print(f"  {ex.name:<12} {rate[name]:7.1f} flights/s (median of {args.repeats}: "
-                  f"{w:.2f} s for {per_map * args.compare_iterations} flights; min {min(walls[name]):.2f} s, "
-                  f"max {max(walls[name]):.2f} s)")
+            rate[name] = n / w
+            cpu[name] = statistics.median(cpus[name]) / n
+            print(f"  {ex.name:<12} {rate[name]:7.1f} flights/s (median of {args.repeats}: {w:.2f} s for {n} flights; "
+                  f"min {min(walls[name]):.2f} s, max {max(walls[name]):.2f} s), {cpu[name] * 1e3:.1f} ms CPU a flight")
     finally:
         for ex in exs.values():
             ex.close()
     same = first["batch"] == first["processes"]
-    print(f"  batch / per-flight: {rate['batch'] / rate['processes']:.2f}x; scores identical: "
-          f"{'yes' if same else 'NO'}; load {_load()}")
+    print(f"  batch / per-flight: {rate['batch'] / rate['processes']:.2f}x the flights/s, "
+          f"{cpu['processes'] / cpu['batch']:.2f}x less CPU a flight; scores identical: {'yes' if same else 'NO'}; "
+          f"load {_load()}")
+
+
+def _cpu(ex) -> float:
+    """CPU seconds used so far by this process (all its threads) and the executor's worker processes."""
+    t = os.times()
+    total = t.user + t.system
+    pool = getattr(ex, "_pool", None)
+    for pid in getattr(pool, "_processes", None) or {}:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime
+        except (OSError, IndexError, ValueError):
+            pass
+    return total
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Sequence
 
-from .rollout import FastResult, NoiseSpec, PreparedFlight, batch_available, fly, fly_batch
+from .rollout import FastResult, NoiseSpec, PreparedFlight, batch_available, batch_threads, fly, fly_batch
 from .score import breakdown_to_dict, score_flight, worst_score
 
 __all__ = ["FlightJob", "evaluate_chunk", "sum_breakdowns", "make_executor", "SerialExecutor", "LocalExecutor",
@@ -196,7 +196,7 @@ class BatchExecutor:
         if lanes < 1:
             raise ValueError(f"executor: expected lanes >= 1, got {lanes!r}")
         self.job = job
-        self.threads = threads or cpu_count()
+        self.threads = batch_threads(threads or cpu_count())  # what numba will give (batch:8 on 2 cores: 2)
         self.lanes = int(lanes)
         self.workers = self.threads
         self.name = f"batch:{self.threads}"

@@ -66,6 +66,7 @@ __all__ = [
     "fly",
     "fly_batch",
     "batch_available",
+    "batch_threads",
     "controller_kernel",
     "pack_gains",
     "numba_available",
@@ -89,6 +90,15 @@ def numba_available() -> bool:
 def batch_available() -> bool:
     """True when :func:`fly_batch` flies a batch in one compiled, parallel call (numba present)."""
     return _numba is not None
+
+
+def batch_threads(threads: int | None = None) -> int:
+    """The threads :func:`fly_batch` flies on when asked for ``threads`` (None: numba's current
+    count); at most numba's ``NUMBA_NUM_THREADS`` (one per core by default), 1 without numba."""
+    if _numba is None:
+        return 1
+    n = _numba.get_num_threads() if threads is None else int(threads)
+    return max(1, min(n, _numba.config.NUMBA_NUM_THREADS))
 
 
 #: Every scalar function the loop reaches, in the modules that own them.
@@ -682,7 +692,7 @@ def fly_batch(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpe
     E = np.zeros(P, dtype=np.bool_)
     old = _numba.get_num_threads()
     if threads is not None:
-        _numba.set_num_threads(max(1, min(int(threads), _numba.config.NUMBA_NUM_THREADS)))
+        _numba.set_num_threads(batch_threads(threads))
     # one lane at a time to whichever thread is free: a diverged lane stops early, a static split would idle
     old_chunk = _numba.set_parallel_chunksize(1)
     try:
