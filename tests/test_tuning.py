@@ -122,7 +122,9 @@ def test_batch_executor_scores_a_seeded_swarm_as_the_per_flight_path(cfg):
         ex.close()
     assert got == ref
     assert got[3]["total"] == 0.0 and len({r["total"] for r in got}) == len(got)
-    assert make_executor("local", job).name.startswith("batch")
+    default = make_executor("local", job)
+    default.close()
+    assert default.name.startswith("batch")
     for bad in ("batch:0", "batch:x", "processes:0"):
         with pytest.raises(ValueError, match="executor"):
             make_executor(bad, job)
