@@ -215,7 +215,7 @@ def test_a_batch_flies_every_lane_as_fly_does(cfg, controller, delay):
         tumbling = list(swarm[2])
         tumbling[smc_mod.G_A3], tumbling[smc_mod.G_K5], tumbling[smc_mod.G_K6] = -8.0, -0.04, -0.02
         swarm[2] = tuple(tumbling)
-    for noise, seed in ((None, 0), (R.NoiseSpec(), 7), (R.NoiseSpec(), [3, 4, 5, 6, 7])):
+    for noise, seed in ((None, 0), (R.NoiseSpec(), 7), (R.NoiseSpec(), [3, 4, 5, 6, 7]), (R.NoiseSpec.ekf_like(), 2)):
         batch = R.fly_batch(prep, controller, swarm, noise, seed)
         assert len(batch) == len(swarm)
         for i, (gk, b) in enumerate(zip(swarm, batch)):

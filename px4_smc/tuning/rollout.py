@@ -767,8 +767,7 @@ def fly_batch(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpe
     if noise is None:
         nz = np.zeros((1, 0, 12))
     else:
-        v = noise.vector()
-        nz = np.stack([np.random.default_rng(s).standard_normal((n, 12)) * v for s in seeds])
+        nz = np.stack([noise_table(noise, n, prep.ratio * prep.dt, s) for s in seeds])  # as fly draws it
     S = np.empty((P, n, 12))
     TAU = np.empty((P, n, 4))
     J = np.zeros(P, dtype=np.int64)
