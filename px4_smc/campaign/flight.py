@@ -20,14 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from ..config import load_config
+from ..config import ConfigError, load_config
 from ..gains import gain_path, load_gains, make_controller, px4_gain_path
 from ..params import Config
 from ..scenarios import load_scenario
 from ..scoring import score_flight, step_axes
 from .spec import PARAMETERS, CampaignSpec, ControllerEntry
 
-__all__ = ["Sample", "draw_sample", "fly_sample", "ID_COLUMNS"]
+__all__ = ["Sample", "draw_sample", "fly_sample", "sample_config", "tuning_flights", "ID_COLUMNS"]
 
 #: The columns that name a flight (then the sample's parameters ``p_*``, then metrics ``AXIS_METRIC``).
 ID_COLUMNS = ("sample", "seed", "scenario", "controller", "diverged", "targets_met")
@@ -191,3 +191,31 @@ def _fly_ekf(e: ControllerEntry, loaded, cfg: Config, spec: CampaignSpec, sample
                           tau=res.tau, tilt_limit_deg=getattr(loaded.gains, "tilt_max_deg", None),
                           settling_band=spec.settling_band)
     return scored, res.diverged
+
+
+def tuning_flights(spec: CampaignSpec, samples: int, seed: int) -> tuple[tuple[Any, float], ...]:
+    """Prepared rollout flights of ``samples`` plants of ``spec`` for ``px4-smc tune --plants``.
+
+    The samples are drawn with ``seed`` in place of the spec's, so a tuning never sees the plants
+    the campaign then judges it on; every scenario of the spec on every sample, (prep, duration)
+    as :class:`px4_smc.tuning.executor.FlightJob` takes them. The sample's ``noise`` scale is not
+    used: the tuning's noise is one NoiseSpec for every flight.
+    """
+    from ..tuning import rollout
+
+    if spec.estimator == "ekf":
+        raise ConfigError(spec.source, "estimator", "truth, noisy or ekf-like for tuning (the compiled rollout)",
+                          spec.estimator)
+    tspec = replace(spec, seed=seed, samples=samples)
+    cfg0, scenarios, _, airframe = _context(tspec)
+    nominal = airframe.vehicle if airframe is not None else cfg0.vehicle
+    out = []
+    for i in range(samples):
+        sample = draw_sample(tspec, i)
+        cfg = sample_config(cfg0, tspec, sample, nominal)
+        for name, sc in scenarios.items():
+            dur = spec.duration if spec.duration is not None else sc.duration
+            out.append((rollout.prepare_flight(sc, cfg, dur, outer_delay=sample.get("link_delay", 0.0),
+                                               airframe=airframe, outer_rate=spec.outer_rate, seed=sample.seed),
+                        dur))
+    return tuple(out)

@@ -40,8 +40,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--c1", type=number(ge=0), default=0.5, help="personal acceleration constant (default 0.5)")
     p.add_argument("--c2", type=number(ge=0), default=0.5, help="global acceleration constant (default 0.5)")
     p.add_argument("--lr", type=number(ge=0, le=1), default=0.5, help="learn rate, 0..1 (default 0.5)")
-    p.add_argument("--noise", action="store_true",
-                   help="white noise on the state the controller sees (default: the noise-free model)")
+    p.add_argument("--noise", nargs="?", const="white", choices=["white", "ekf-like"],
+                   help="noise on the state the controller sees: white (NoiseSpec(), the flag alone) or ekf-like "
+                   "(the EKF's measured estimate error, NoiseSpec.ekf_like()); default: the noise-free model")
+    p.add_argument("--plants", metavar="SPEC:N",
+                   help="every particle also flies N sampled plants of the campaign SPEC (configs/campaigns "
+                   "or a YAML: its parameters, scenarios and duration), drawn with --plants-seed, not the "
+                   "campaign's seed; their eq. (45) scores add to the particle's")
+    p.add_argument("--plants-seed", type=number(int, ge=0), default=1000,
+                   help="seed of the --plants samples (default 1000)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_config_args(p)
     p.set_defaults(func=_cmd_tune)
@@ -63,6 +70,17 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         raise UserError(f"--lr: {exc}") from None
     cfg = config_from_args(args)
     space = load_space(args.space or space_path(args.controller))
+    more, more_meta = (), None
+    if args.plants:
+        from ..campaign.flight import tuning_flights
+        from ..campaign.spec import load_spec
+
+        name, _, n = args.plants.rpartition(":")
+        if not name or not n.isdigit() or int(n) < 1:
+            raise UserError(f"--plants: expected SPEC:N with N >= 1 samples, got {args.plants!r}")
+        pspec = load_spec(name)
+        more = tuning_flights(pspec, int(n), args.plants_seed)
+        more_meta = {"spec": pspec.to_json(), "samples": int(n), "seed": args.plants_seed}
     if space.controller != args.controller:
         raise ConfigError(space.path, "controller", f"a search space for {args.controller}", space.controller)
     out = Path(args.out)
@@ -70,8 +88,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     try:
         res = tune(space, cfg, particles=args.particles, iterations=args.iterations, seed=args.seed,
                    params=params, executor=args.executor, checkpoint_dir=ckpt, resume=bool(args.resume),
-                   noise=NoiseSpec() if args.noise else None,
-                   progress=None if args.quiet else progress_bar(sys.stderr))
+                   noise={None: None, "white": NoiseSpec(), "ekf-like": NoiseSpec.ekf_like()}[args.noise],
+                   progress=None if args.quiet else progress_bar(sys.stderr), more_flights=more,
+                   more_meta=more_meta)
     except ValueError as exc:
         if isinstance(exc, ConfigError):
             raise
@@ -81,12 +100,16 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     on = " + ".join(f"{name} ({dur if dur is not None else load_scenario(name).duration} s"
                     + (f", outer loop {delay:g} s late" if delay else "") + ")"
                     for (name, dur), delay in zip(space.flights, space.delays))
+    if args.plants:
+        on += f", and {args.plants.rpartition(':')[0]} x {len(more)} sampled-plant flights (seed {args.plants_seed})"
+    if args.noise:
+        on += f", {args.noise} noise"
     if space.airframe:
         on += (f", PX4 airframe {space.airframe} with PX4's inner loop (outer SMC at {space.outer_rate:g} Hz, "
                f"as simulate --airframe)")
     source = (f"PSO (px4-smc tune): {args.iterations} iterations x {args.particles} particles, seed "
               f"{args.seed}, on {on}, {space.weighting} eq. (45) score "
-              f"{'(sum of the flights) ' if len(space.flights) > 1 else ''}{res.state.gbest_score:.4f}")
+              f"{'(sum of the flights) ' if len(space.flights) + len(more) > 1 else ''}{res.state.gbest_score:.4f}")
     write_gain_file(out, args.controller, res.values, source, res.breakdown)
     write_history(history_path(out), res.state.history, source)
     plot = Path(args.plot) if args.plot else out.with_suffix(".png")

@@ -108,6 +108,8 @@ def tune(
     noise: NoiseSpec | None = None,
     progress: Callable[[int, int, float, float], None] | None = None,
     stop_after: int | None = None,
+    more_flights: tuple = (),
+    more_meta: Any = None,
 ) -> TuneResult:
     """Run (or resume) a PSO over ``space``; ``iterations`` rounds of ``particles`` flights.
 
@@ -132,6 +134,11 @@ def tune(
         ``progress(iteration, iterations, best, elapsed_s)`` after every iteration.
     stop_after : int, optional
         Stop after this iteration index (tests: simulate a killed run).
+    more_flights : tuple of (PreparedFlight, duration)
+        Flights every particle flies besides the space's (e.g. sampled plants of a campaign, which
+        :func:`px4_smc.campaign.flight.tuning_flights` prepares); their scores add to the particle's.
+    more_meta : JSON-able, optional
+        What ``more_flights`` are, for the checkpoint: a resume must name the same.
     """
     if particles < 1 or iterations < 1:
         raise ValueError("particles and iterations: expected >= 1")
@@ -141,9 +148,11 @@ def tune(
         dur = dur if dur is not None else scenario.duration
         preps.append((prepare_flight(scenario, cfg, dur, outer_delay=delay, airframe=space.airframe,
                                      outer_rate=space.outer_rate), dur))
-    (prep, duration), more = preps[0], tuple(preps[1:])
+    (prep, duration), more = preps[0], tuple(preps[1:]) + tuple(more_flights)
     job = FlightJob(space.controller, prep, duration, noise, seed, space.weighting, more)
     meta = _meta(space, cfg, particles, seed, params, noise, duration, prep.px4)
+    if more_flights:
+        meta["more_flights"] = more_meta if more_meta is not None else len(more_flights)
     if prep.px4 is not None:  # the plant in the meta's model hash is the airframe's
         meta["model"] = hashlib.sha256((meta["model"] + json.dumps(asdict(prep.px4.profile.vehicle), sort_keys=True)
                                         + repr(prep.vp)).encode()).hexdigest()[:16]
