@@ -22,14 +22,19 @@ import numpy as np
 from . import metrics
 from .scenarios import Scenario
 
-__all__ = ["AXES", "score_flight", "format_table", "step_axes"]
+__all__ = ["AXES", "score_flight", "format_table", "step_axes", "step_metrics"]
 
 AXES = ("x", "y", "z", "yaw")
 _KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "iae", "itae", "ise", "itse")
 
 
 def step_axes(sc: Scenario) -> dict[str, float]:
-    """Axes of ``sc`` whose reference is one step, with the step time (s)."""
+    """Axes of ``sc`` whose reference is one step, with the step time (s).
+
+    The one rule for which axis steps when, for the ``--json`` metrics and the PSO score of
+    eq. (45) alike: an axis steps if its reference is a single non-zero step term (x and y not
+    under the flower trajectory); any other axis has no step metrics.
+    """
     out = {}
     for ax in AXES:
         terms = getattr(sc, ax)
@@ -42,6 +47,35 @@ def step_axes(sc: Scenario) -> dict[str, float]:
 
 def _clean(d: Mapping[str, Any]) -> dict[str, Any]:
     return {k: metrics.json_value(v) if isinstance(v, (float, np.floating)) else v for k, v in d.items()}
+
+
+def step_metrics(sc: Scenario, t: np.ndarray, position: np.ndarray, yaw: np.ndarray,
+                 setpoint: np.ndarray) -> dict[str, dict[str, Any]]:
+    """:func:`px4_smc.metrics.axis_metrics` of each axis of :func:`step_axes` (positions in m, yaw in deg).
+
+    Parameters
+    ----------
+    sc : Scenario
+    t : numpy.ndarray, shape (N,)
+        Time (s) from the scenario's start.
+    position : numpy.ndarray, shape (N, 3)
+        Flown position, NED (m).
+    yaw : numpy.ndarray, shape (N,)
+        Flown yaw (rad); unwrapped here and scored in degrees (Table 10's unit).
+    setpoint : numpy.ndarray, shape (N, 4)
+        des_x, des_y, des_z (m), des_psi (rad).
+
+    Returns
+    -------
+    dict
+        ``{axis: metrics}`` for the axes that step; an axis that does not step is absent.
+    """
+    t = np.asarray(t, dtype=float)
+    flown = {"x": position[:, 0], "y": position[:, 1], "z": position[:, 2],
+             "yaw": np.degrees(np.unwrap(np.asarray(yaw, dtype=float)))}
+    refs = {"x": setpoint[:, 0], "y": setpoint[:, 1], "z": setpoint[:, 2],
+            "yaw": np.degrees(np.asarray(setpoint[:, 3], dtype=float))}
+    return {ax: _clean(metrics.axis_metrics(t, flown[ax], refs[ax], t_step)) for ax, t_step in step_axes(sc).items()}
 
 
 def score_flight(
@@ -98,9 +132,7 @@ def score_flight(
     axes: dict[str, Any] = {}
     extras: dict[str, Any] = {"diverged": bool(diverged), "duration_s": float(t[-1]) if len(t) else 0.0}
     if sc.metrics == "step":
-        for ax, t_step in step_axes(sc).items():
-            m = metrics.axis_metrics(t, flown[ax], refs[ax], t_step)
-            axes[ax] = _clean(m)
+        axes.update(step_metrics(sc, t, position, yaw, setpoint))
     start = sc.hold_from
     sel = t >= start
     if sc.metrics in ("tracking", "hold") and np.any(sel):

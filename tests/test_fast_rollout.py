@@ -11,7 +11,7 @@ from px4_smc.gains import gain_path, load_gains
 from px4_smc.scenarios import load_scenario
 from px4_smc.simulate import simulate
 from px4_smc.tuning import rollout as R
-from px4_smc.tuning.score import score_flight
+from px4_smc.tuning.score import pso_flight_score
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +120,7 @@ def test_failing_particles_get_the_worst_finite_score(cfg, paper_gains):
     assert max(totals) < 0.5 * paper
     # a flight stopped as diverged scores 0 whatever its samples
     r = R.fly(R.prepare_flight(sc, cfg, 2.0), "smc", paper_gains)
-    assert score_flight(r.t, r.state, r.setpoint, sc, True).total == 0.0
+    assert pso_flight_score(r.t, r.state, r.setpoint, sc, True).total == 0.0
 
 
 def test_unknown_controller_is_a_clear_error(cfg):

@@ -309,3 +309,32 @@ def test_convergence_figure_gives_each_part_one_colour_in_every_panel():
         assert sum(len(ax.get_lines()) for ax in fig.axes) == 4 + 3 * 3
     finally:
         plt.close(fig)
+
+
+def test_pso_and_json_scores_share_one_step_rule(cfg):
+    """The PSO score (eq. 45) and the --json metrics read the same step axes at the same times: the
+    step scenario steps z at 5 s, x and y at 15 s, yaw at 40 s; the PSO criteria are the JSON's
+    settling times and ITAE (x+y summed); a ramp axis does not step, so PSO gives it no criteria."""
+    import math
+
+    from px4_smc.gains import gain_path
+    from px4_smc.scenarios import load_scenario
+    from px4_smc.scoring import score_flight, step_axes
+    from px4_smc.tuning import rollout as R
+    from px4_smc.tuning.score import pso_flight_score
+
+    sc = load_scenario("step")
+    assert step_axes(sc) == {"x": 15.0, "y": 15.0, "z": 5.0, "yaw": 40.0}
+    assert step_axes(load_scenario("flower")) == {"z": 0.0}  # x, y follow the flower, not a step
+    assert step_axes(load_scenario("ramp_x")) == {"z": 1.0}
+    g = load_gains(gain_path("smc", "tuned"), "smc").gains
+    r = R.fly(R.prepare_flight(sc, cfg, 60.0), "smc", g)
+    js = score_flight(sc, r.t, r.state[:, :3], r.state[:, 8], r.setpoint)["axes"]
+    b = pso_flight_score(r.t, r.state, r.setpoint, sc, r.diverged, 60.0)
+    assert math.isfinite(b.criteria["z"]["ts"]) and b.criteria["z"]["ts"] == js["z"]["settling_time_s"]
+    assert b.criteria["yaw"]["itae"] == js["yaw"]["itae"]
+    assert b.criteria["xy"]["ts"] == js["x"]["settling_time_s"] + js["y"]["settling_time_s"]
+    ramp = load_scenario("ramp_x")
+    r = R.fly(R.prepare_flight(ramp, cfg, 12.0), "smc", g)
+    b = pso_flight_score(r.t, r.state, r.setpoint, ramp, r.diverged, 12.0)
+    assert all(math.isnan(v) for v in b.criteria["xy"].values()) and b.part_totals["xy"] == 0.0

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 from .rollout import NoiseSpec, PreparedFlight, fly
-from .score import breakdown_to_dict, score_flight, worst_score
+from .score import breakdown_to_dict, pso_flight_score as score_flight, worst_score
 
 __all__ = ["FlightJob", "evaluate_chunk", "sum_breakdowns", "make_executor", "SerialExecutor", "LocalExecutor", "DaskExecutor"]
 

@@ -1,7 +1,9 @@
 """The PSO score of a flight: eq. (45) via :mod:`px4_smc.metrics` on the step axes of a scenario.
 
-ITAE, Ts and OsUs per part (x+y, z, yaw) from :func:`px4_smc.metrics.axis_metrics`
-(yaw in degrees, see docs/metrics.md), scored with the Table 6 sigmas by
+ITAE, Ts and OsUs per part (x+y, z, yaw) from :func:`px4_smc.scoring.step_metrics`
+(the axes that step and when by :func:`px4_smc.scoring.step_axes`, the same rule as the
+``--json`` metrics; yaw in degrees, see docs/metrics.md; an axis that does not step has no
+criteria, which score 0), scored with the Table 6 sigmas by
 :func:`px4_smc.metrics.pso_score`. A diverged flight, or one whose metrics
 cannot be computed, gets the worst score (0, every criterion NaN): never a
 crash, never a NaN total.
@@ -20,38 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from ..metrics import (CRITERIA, PARTS, ScoreBreakdown, ScoreSigmas, axis_metrics, normal_score, pso_score,
-                       score_criteria)
+from ..metrics import CRITERIA, PARTS, ScoreBreakdown, ScoreSigmas, normal_score, pso_score, score_criteria
 from ..scenarios import Scenario
+from ..scoring import step_metrics
 
-__all__ = ["WEIGHTINGS", "weighted_score", "step_times", "flight_axis_metrics", "score_flight", "worst_score", "breakdown_to_dict"]
-
-
-def step_times(scenario: Scenario) -> dict[str, float]:
-    """Time of the (first) reference step of each axis (s); 0 for an axis without terms."""
-    out = {}
-    for axis in ("x", "y", "z", "yaw"):
-        terms = getattr(scenario, axis)
-        out[axis] = float(terms[0].t0) if terms else 0.0
-    return out
-
-
-def flight_axis_metrics(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, scenario: Scenario,
-                        ) -> dict[str, dict]:
-    """:func:`~px4_smc.metrics.axis_metrics` of x, y, z (m) and yaw (deg, unwrapped) of one flight.
-
-    ``state`` is (N, 12) as :mod:`px4_smc.model.dynamics`; ``setpoint`` (N, 4)
-    des_x, des_y, des_z, des_psi (rad).
-    """
-    ts = step_times(scenario)
-    yaw = np.degrees(np.unwrap(state[:, 8]))
-    yaw_ref = np.degrees(setpoint[:, 3])
-    return {
-        "x": axis_metrics(t, state[:, 0], setpoint[:, 0], ts["x"]),
-        "y": axis_metrics(t, state[:, 1], setpoint[:, 1], ts["y"]),
-        "z": axis_metrics(t, state[:, 2], setpoint[:, 2], ts["z"]),
-        "yaw": axis_metrics(t, yaw, yaw_ref, ts["yaw"]),
-    }
+__all__ = ["WEIGHTINGS", "weighted_score", "pso_flight_score", "worst_score", "breakdown_to_dict"]
 
 
 #: ``literal``: eq. (45) as printed, summed (:func:`px4_smc.metrics.pso_score`); each criterion's
@@ -86,8 +61,8 @@ def worst_score() -> ScoreBreakdown:
     return pso_score({p: {c: math.nan for c in CRITERIA} for p in PARTS})
 
 
-def score_flight(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, scenario: Scenario,
-                 diverged: bool, duration: float | None = None, weighting: str = "literal") -> ScoreBreakdown:
+def pso_flight_score(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, scenario: Scenario,
+                     diverged: bool, duration: float | None = None, weighting: str = "literal") -> ScoreBreakdown:
     """Eq. (45) of one flight; the worst score when it diverged or stopped early.
 
     Parameters
@@ -108,11 +83,11 @@ def score_flight(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, scenari
     if duration is not None and t[-1] < duration - 0.5:
         return worst_score()
     try:
-        m = flight_axis_metrics(t, state, setpoint, scenario)
+        m = step_metrics(scenario, t, state[:, 0:3], state[:, 8], setpoint)
         for axis in m.values():
             if axis.get("rise_time_s") is None:  # never reached 90 %: no over- or undershoot to speak of
                 axis["overshoot_pct"] = axis["undershoot_pct"] = None
-        b = weighted_score(score_criteria(m["x"], m["y"], m["z"], m["yaw"]), weighting)
+        b = weighted_score(score_criteria(*(m.get(ax, {}) for ax in ("x", "y", "z", "yaw"))), weighting)
     except (ValueError, FloatingPointError, ZeroDivisionError):
         return worst_score()
     if not math.isfinite(b.total):
