@@ -1,4 +1,4 @@
-"""Frame conventions: NED world frame, FRD body frame, ZYX Euler angles.
+"""Frame conventions (NED world frame, FRD body frame, ZYX Euler angles) and the quaternion maths.
 
 Everything inside the package uses these, as PX4 does:
 
@@ -8,6 +8,12 @@ Everything inside the package uses these, as PX4 does:
   so that R = Rz(psi) Ry(theta) Rx(phi) maps body vectors into NED;
 * quaternions are Hamilton, scalar first (w, x, y, z), body -> NED, as PX4's
   ``vehicle_attitude.q`` and MAVLink's ``ATTITUDE_QUATERNION``.
+
+The package's one quaternion module: the laws (PX4's attitude controller), the estimator's
+strapdown and EKF, the node and the log reader use these. The helpers on plain floats and
+tuples (``quat_mul`` ... ``quat_between``) are also the scalar kernels the compiled loops
+reach (:data:`px4_smc.control.px4_attitude.KERNELS` lists them for numba); rotation matrices
+there are 9-tuples, row-major.
 """
 
 from __future__ import annotations
@@ -22,8 +28,23 @@ __all__ = [
     "rotation_matrix",
     "euler_to_quat",
     "quat_to_euler",
+    "quats_to_euler",
     "quat_to_rotation",
+    "dcm_to_quat",
+    "quat_mul",
+    "quat_conj",
+    "quat_normalise",
+    "quat_canonical",
+    "quat_between",
+    "quat_from_rotvec",
+    "quat_to_dcm",
+    "quat_left_matrix",
+    "dcm_apply",
+    "skew",
 ]
+
+Quat = tuple[float, float, float, float]
+Vec3 = tuple[float, float, float]
 
 
 def wrap_pi(angle: float) -> float:
@@ -117,6 +138,31 @@ def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
     return phi, theta, psi
 
 
+def quats_to_euler(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ZYX Euler angles of many unit quaternions (:func:`quat_to_euler` on arrays).
+
+    Parameters
+    ----------
+    q : ndarray, shape (N, 4)
+        Quaternions ``[w, x, y, z]`` (Hamilton, body -> NED, as PX4). They are
+        normalised first; zero or non-finite rows give NaN.
+
+    Returns
+    -------
+    roll, pitch, yaw : ndarray, shape (N,)
+        Angles [rad]; roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2].
+    """
+    q = np.asarray(q, dtype=np.float64).reshape(-1, 4)
+    with np.errstate(all="ignore"):
+        n = np.linalg.norm(q, axis=1)
+        n = np.where(n > 0, n, np.nan)
+        w, x, y, z = (q / n[:, None]).T
+        roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
 def quat_to_rotation(q: np.ndarray) -> np.ndarray:
     """Unit quaternion (w, x, y, z) -> body -> NED rotation matrix.
 
@@ -139,6 +185,33 @@ def quat_to_rotation(q: np.ndarray) -> np.ndarray:
     )
 
 
+def dcm_to_quat(R) -> tuple[float, float, float, float]:
+    """Rotation matrix (rows of 3, body -> NED) -> unit quaternion (w, x, y, z), Shepperd's branches.
+
+    Parameters
+    ----------
+    R : sequence of 3 rows of 3 floats
+        A proper rotation matrix.
+
+    Returns
+    -------
+    tuple of float
+        The quaternion of the largest of w, x, y, z first computed (no sign convention).
+    """
+    tr = R[0][0] + R[1][1] + R[2][2]
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        return (0.25 * s, (R[2][1] - R[1][2]) / s, (R[0][2] - R[2][0]) / s, (R[1][0] - R[0][1]) / s)
+    if R[0][0] > R[1][1] and R[0][0] > R[2][2]:
+        s = math.sqrt(1.0 + R[0][0] - R[1][1] - R[2][2]) * 2
+        return ((R[2][1] - R[1][2]) / s, 0.25 * s, (R[0][1] + R[1][0]) / s, (R[0][2] + R[2][0]) / s)
+    if R[1][1] > R[2][2]:
+        s = math.sqrt(1.0 + R[1][1] - R[0][0] - R[2][2]) * 2
+        return ((R[0][2] - R[2][0]) / s, (R[0][1] + R[1][0]) / s, 0.25 * s, (R[1][2] + R[2][1]) / s)
+    s = math.sqrt(1.0 + R[2][2] - R[0][0] - R[1][1]) * 2
+    return ((R[1][0] - R[0][1]) / s, (R[0][2] + R[2][0]) / s, (R[1][2] + R[2][1]) / s, 0.25 * s)
+
+
 def tilt_at_yaw(phi: float, theta: float, psi_from: float, psi_to: float) -> tuple[float, float]:
     """Roll and pitch that point the body z axis where ``(phi, theta, psi_from)`` points it, at yaw ``psi_to``.
 
@@ -157,3 +230,95 @@ def tilt_at_yaw(phi: float, theta: float, psi_from: float, psi_to: float) -> tup
     bx, by, bz = cf * st, -sf, cf * ct  # at yaw 0
     bx, by = cd * bx - sd * by, sd * bx + cd * by
     return math.asin(max(-1.0, min(1.0, -by))), math.atan2(bx, bz)
+
+
+def quat_mul(a: Quat, b: Quat) -> Quat:
+    """Hamilton product ``a * b`` (rotation b first, then a)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
+
+
+def quat_conj(q: Quat) -> Quat:
+    """Conjugate (the inverse of a unit quaternion)."""
+    return (q[0], -q[1], -q[2], -q[3])
+
+
+def quat_normalise(q: Quat) -> Quat:
+    """Unit quaternion with a non-negative scalar part."""
+    w, x, y, z = q
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if w < 0.0:
+        n = -n
+    return (w / n, x / n, y / n, z / n)
+
+
+def quat_canonical(q: Quat) -> Quat:
+    """The same rotation with a non-negative scalar part (PX4 ``Quatf::canonical``), not renormalised."""
+    w, x, y, z = q
+    return (w, x, y, z) if w >= 0.0 else (-w, -x, -y, -z)
+
+
+def quat_between(u: Vec3, v: Vec3) -> Quat:
+    """Shortest rotation taking unit vector u to unit vector v (PX4 ``Quatf(src, dst)``)."""
+    u0, u1, u2 = u
+    v0, v1, v2 = v
+    cx = u1 * v2 - u2 * v1
+    cy = u2 * v0 - u0 * v2
+    cz = u0 * v1 - u1 * v0
+    d = u0 * v0 + u1 * v1 + u2 * v2
+    if d < -1.0 + 1e-6:  # opposite: rotate 180 deg about an axis orthogonal to u
+        if abs(u0) < abs(u2):
+            qw, qx, qy, qz = 0.0, 0.0, u2, -u1
+        else:
+            qw, qx, qy, qz = 0.0, u1, -u0, 0.0
+    else:
+        qw, qx, qy, qz = d + math.sqrt(d * d + cx * cx + cy * cy + cz * cz), cx, cy, cz
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    return (qw / n, qx / n, qy / n, qz / n)
+
+
+def quat_from_rotvec(rx: float, ry: float, rz: float) -> Quat:
+    """Exponential map: rotation vector (rad) -> unit quaternion."""
+    a = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if a < 1e-9:
+        return quat_normalise((1.0, 0.5 * rx, 0.5 * ry, 0.5 * rz))
+    s = math.sin(0.5 * a) / a
+    return (math.cos(0.5 * a), rx * s, ry * s, rz * s)
+
+
+def quat_to_dcm(q: Quat) -> tuple[float, ...]:
+    """Body -> NED rotation matrix of a unit quaternion, row-major 9-tuple."""
+    w, x, y, z = q
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    return (1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy),
+            2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx),
+            2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy))
+
+
+def dcm_apply(R: tuple[float, ...], v: Vec3) -> Vec3:
+    """``R @ v`` for a row-major 9-tuple R."""
+    x, y, z = v
+    return (R[0] * x + R[1] * y + R[2] * z,
+            R[3] * x + R[4] * y + R[5] * z,
+            R[6] * x + R[7] * y + R[8] * z)
+
+
+def quat_left_matrix(q: Quat) -> np.ndarray:
+    """4x4 matrix L with ``L @ p == quat_mul(q, p)`` for any quaternion p."""
+    w, x, y, z = q
+    return np.array([[w, -x, -y, -z],
+                     [x, w, -z, y],
+                     [y, z, w, -x],
+                     [z, -y, x, w]])
+
+
+def skew(v) -> np.ndarray:
+    """Cross-product matrix: ``skew(a) @ b == cross(a, b)``."""
+    x, y, z = (float(c) for c in v)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])

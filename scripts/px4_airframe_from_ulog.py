@@ -137,10 +137,10 @@ def identify(ulog, px4: dict) -> dict:
                                      "gain": round(fits[best][1], 3), "r2_unfiltered": round(fits[0.0][0], 4)}
     if "vehicle_attitude_setpoint" in d and "vehicle_rates_setpoint" in d:
         sp, rs = d["vehicle_attitude_setpoint"], d["vehicle_rates_setpoint"]
-        from px4_smc.logs.reader import quaternion_to_euler
+        from px4_smc.frames import quats_to_euler
 
         q = np.stack([sp[f"q_d[{i}]"] for i in range(4)], 1)
-        eul = np.degrees(np.stack(quaternion_to_euler(q)))
+        eul = np.degrees(np.stack(quats_to_euler(q)))
         lags = []
         for ax, name in ((0, "roll"), (1, "pitch")):
             for j in np.where(np.abs(np.diff(eul[ax])) > 3.0)[0]:

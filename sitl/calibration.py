@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from px4_smc.logs.reader import quaternion_to_euler
+from px4_smc.frames import quats_to_euler
 from px4_smc.metrics import step_info
 
 __all__ = ["LoggedFlight", "read_sysid_log", "replay", "step_responses", "STEPS"]
@@ -47,7 +47,7 @@ class LoggedFlight:
 
 
 def _euler_deg(q: np.ndarray) -> np.ndarray:
-    return np.degrees(np.stack(quaternion_to_euler(q)))
+    return np.degrees(np.stack(quats_to_euler(q)))
 
 
 def read_sysid_log(path) -> LoggedFlight:

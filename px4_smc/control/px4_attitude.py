@@ -42,12 +42,12 @@ import math
 from dataclasses import dataclass, fields
 
 from ..estimate import StateEstimate
-from ..frames import euler_to_quat
+from ..frames import euler_to_quat, quat_between, quat_canonical, quat_conj, quat_mul
 from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_Y_HI, TAU_Y_LO
 from .base import AttitudeTarget
 
-__all__ = ["Px4AttitudeParams", "Px4AttitudeState", "Px4AttitudeLaw", "quat_mul", "quat_conj",
-           "pack_px4_attitude_params", "PX4_ATT_PARAM_NAMES"]
+__all__ = ["Px4AttitudeParams", "Px4AttitudeState", "Px4AttitudeLaw", "pack_px4_attitude_params",
+           "PX4_ATT_PARAM_NAMES"]
 
 
 @dataclass(frozen=True)
@@ -136,48 +136,9 @@ def pack_px4_attitude_params(p: Px4AttitudeParams) -> tuple[float, ...]:
     return tuple(float(getattr(p, n)) for n in PX4_ATT_PARAM_NAMES)
 
 
-def _qmul(aw, ax, ay, az, bw, bx, by, bz):
-    """Hamilton product of two (w, x, y, z) quaternions given as 8 floats -> 4-tuple."""
-    return (aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw)
-
-
-def quat_mul(a, b) -> tuple[float, float, float, float]:
-    """Hamilton product a * b of (w, x, y, z) quaternions."""
-    return _qmul(a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3])
-
-
-def quat_conj(q) -> tuple[float, float, float, float]:
-    """Conjugate (= inverse of a unit quaternion)."""
-    return (q[0], -q[1], -q[2], -q[3])
-
-
 def _dcm_z(w, x, y, z):
-    """Third column of the rotation body -> NED (the body z axis in NED)."""
+    """Third column of the rotation body -> NED (the body z axis in NED), in PX4's ``Dcmf`` arithmetic."""
     return (2 * (w * y + x * z), 2 * (y * z - w * x), w * w - x * x - y * y + z * z)
-
-
-def _quat_between(u0, u1, u2, v0, v1, v2):
-    """Shortest rotation taking unit vector u to unit vector v (PX4 ``Quatf(src, dst)``)."""
-    cx = u1 * v2 - u2 * v1
-    cy = u2 * v0 - u0 * v2
-    cz = u0 * v1 - u1 * v0
-    d = u0 * v0 + u1 * v1 + u2 * v2
-    if d < -1.0 + 1e-6:  # opposite: rotate 180 deg about an axis orthogonal to u
-        if abs(u0) < abs(u2):
-            qw, qx, qy, qz = 0.0, 0.0, u2, -u1
-        else:
-            qw, qx, qy, qz = 0.0, u1, -u0, 0.0
-    else:
-        qw, qx, qy, qz = d + math.sqrt(d * d + cx * cx + cy * cy + cz * cz), cx, cy, cz
-    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    return (qw / n, qx / n, qy / n, qz / n)
-
-
-def _canonical(w, x, y, z):
-    return (w, x, y, z) if w >= 0.0 else (-w, -x, -y, -z)
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -186,21 +147,19 @@ def _clip(x: float, lo: float, hi: float) -> float:
 
 def _px4_rate_sp_kernel(pk, qw, qx, qy, qz, dw, dx, dy, dz):
     """PX4 ``AttitudeControl::update`` in scalar form: attitude q, setpoint qd -> body rate setpoint (rad/s)."""
-    ez0, ez1, ez2 = _dcm_z(qw, qx, qy, qz)
-    ed0, ed1, ed2 = _dcm_z(dw, dx, dy, dz)
-    r = _quat_between(ez0, ez1, ez2, ed0, ed1, ed2)
+    q = (qw, qx, qy, qz)
+    qd = (dw, dx, dy, dz)
+    r = quat_between(_dcm_z(qw, qx, qy, qz), _dcm_z(dw, dx, dy, dz))
     if abs(r[1]) > 1.0 - 1e-5 or abs(r[2]) > 1.0 - 1e-5:
-        r = (dw, dx, dy, dz)  # 180 deg tilt error: use the full setpoint
+        r = qd  # 180 deg tilt error: use the full setpoint
     else:
-        r = _qmul(r[0], r[1], r[2], r[3], qw, qx, qy, qz)
-    m = _qmul(r[0], -r[1], -r[2], -r[3], dw, dx, dy, dz)
-    m = _canonical(m[0], m[1], m[2], m[3])
+        r = quat_mul(r, q)
+    m = quat_canonical(quat_mul(quat_conj(r), qd))
     w0 = _clip(m[0], -1.0, 1.0)
     w3 = _clip(m[3], -1.0, 1.0)
     yw = pk[A_YAW_WEIGHT]
-    d2 = _qmul(r[0], r[1], r[2], r[3], math.cos(yw * math.acos(w0)), 0.0, 0.0, math.sin(yw * math.asin(w3)))
-    e = _qmul(qw, -qx, -qy, -qz, d2[0], d2[1], d2[2], d2[3])
-    e = _canonical(e[0], e[1], e[2], e[3])
+    d2 = quat_mul(r, (math.cos(yw * math.acos(w0)), 0.0, 0.0, math.sin(yw * math.asin(w3))))
+    e = quat_canonical(quat_mul(quat_conj(q), d2))
     # PX4: the yaw gain is divided by the yaw weight so that it is MC_YAW_P overall
     gy = pk[A_YAW_P] / yw if yw > 0 else 0.0
     return (2.0 * e[1] * pk[A_ROLL_P], 2.0 * e[2] * pk[A_PITCH_P], 2.0 * e[3] * gy)
@@ -363,6 +322,7 @@ class Px4AttitudeLaw:
         return [u0, u1, u2], Px4AttitudeState((i0, i1, i2), (p, q, r), yf)
 
 
-#: Every scalar function of this law, for a caller that compiles them (``sitl.physics``).
-KERNELS = (_qmul, _dcm_z, _quat_between, _canonical, _clip, _px4_rate_sp_kernel, _rate_axis,
+#: Every scalar function of this law, with the quaternion helpers of :mod:`px4_smc.frames` it calls, for a
+#: caller that compiles them (``sitl.physics``, the rollout).
+KERNELS = (quat_mul, quat_conj, quat_canonical, quat_between, _dcm_z, _clip, _px4_rate_sp_kernel, _rate_axis,
            _px4_rate_pid_kernel, _px4_attitude_kernel)

@@ -24,7 +24,7 @@ import math
 from dataclasses import dataclass
 
 from ..estimate import StateEstimate
-from ..frames import quat_to_euler
+from ..frames import dcm_to_quat, quat_to_euler
 from .base import AttitudeTarget, Setpoint, normalized_to_tau_thrust
 
 __all__ = ["Px4PositionParams", "Px4PositionState", "Px4PositionLaw", "Px4Trajectory"]
@@ -213,17 +213,4 @@ def _thrust_to_attitude(thr, yaw: float):
     else:
         bx = tuple(c / nx for c in bx)
     by = (bz[1] * bx[2] - bz[2] * bx[1], bz[2] * bx[0] - bz[0] * bx[2], bz[0] * bx[1] - bz[1] * bx[0])
-    # rotation matrix columns bx, by, bz -> quaternion
-    R = ((bx[0], by[0], bz[0]), (bx[1], by[1], bz[1]), (bx[2], by[2], bz[2]))
-    tr = R[0][0] + R[1][1] + R[2][2]
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        return (0.25 * s, (R[2][1] - R[1][2]) / s, (R[0][2] - R[2][0]) / s, (R[1][0] - R[0][1]) / s)
-    if R[0][0] > R[1][1] and R[0][0] > R[2][2]:
-        s = math.sqrt(1.0 + R[0][0] - R[1][1] - R[2][2]) * 2
-        return ((R[2][1] - R[1][2]) / s, 0.25 * s, (R[0][1] + R[1][0]) / s, (R[0][2] + R[2][0]) / s)
-    if R[1][1] > R[2][2]:
-        s = math.sqrt(1.0 + R[1][1] - R[0][0] - R[2][2]) * 2
-        return ((R[0][2] - R[2][0]) / s, (R[0][1] + R[1][0]) / s, 0.25 * s, (R[1][2] + R[2][1]) / s)
-    s = math.sqrt(1.0 + R[2][2] - R[0][0] - R[1][1]) * 2
-    return ((R[1][0] - R[0][1]) / s, (R[0][2] + R[2][0]) / s, (R[1][2] + R[2][1]) / s, 0.25 * s)
+    return dcm_to_quat(((bx[0], by[0], bz[0]), (bx[1], by[1], bz[1]), (bx[2], by[2], bz[2])))

@@ -18,8 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import EstimatorParams
-from .quaternion import (
+from ..frames import (
     dcm_apply,
     quat_from_rotvec,
     quat_mul,
@@ -27,6 +26,7 @@ from .quaternion import (
     quat_to_dcm,
     skew,
 )
+from .params import EstimatorParams
 
 __all__ = ["N_ERR", "strapdown", "ErrorStateEkf"]
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 from collections import deque
 
 from .ekf import strapdown
-from .quaternion import dcm_apply, quat_conj, quat_mul, quat_normalise, quat_to_dcm
+from ..frames import dcm_apply, quat_conj, quat_mul, quat_normalise, quat_to_dcm
 
 __all__ = ["OutputPredictor", "REBASE_AFTER"]
 

@@ -19,7 +19,6 @@ from .reader import (
     VehicleStatus,
     load_flight,
     nav_state_name,
-    quaternion_to_euler,
 )
 from .rerun import RerunError, RerunInputs, RerunResult, RerunSetup, rerun, rerun_inputs, rerun_report, setup_from_log
 from .score import NODE_TOPICS, FlightSeries, ScoreOptions, compare_scored, flight_series, score_log
@@ -51,7 +50,6 @@ __all__ = [
     "LogMessage",
     "TopicSeries",
     "FLIGHT_TOPICS",
-    "quaternion_to_euler",
     "nav_state_name",
     "NODE_TOPICS",
     "ScoreOptions",

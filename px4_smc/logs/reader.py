@@ -56,6 +56,7 @@ from typing import Any
 import numpy as np
 from pyulog import ULog, ULogException
 
+from ..frames import quats_to_euler
 from ..io_util import clean_text
 from .px4_topics import ARMING_STATE_ARMED
 
@@ -74,7 +75,6 @@ __all__ = [
     "LogMessage",
     "TopicSeries",
     "load_flight",
-    "quaternion_to_euler",
     "nav_state_name",
     "FLIGHT_TOPICS",
 ]
@@ -369,31 +369,6 @@ class Flight:
 # helpers
 
 
-def quaternion_to_euler(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """ZYX Euler angles of unit quaternions.
-
-    Parameters
-    ----------
-    q : ndarray, shape (N, 4)
-        Quaternions ``[w, x, y, z]`` (Hamilton, body -> NED, as PX4). They are
-        normalised first; zero or non-finite rows give NaN.
-
-    Returns
-    -------
-    roll, pitch, yaw : ndarray, shape (N,)
-        Angles [rad]; roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2].
-    """
-    q = np.asarray(q, dtype=np.float64).reshape(-1, 4)
-    with np.errstate(all="ignore"):
-        n = np.linalg.norm(q, axis=1)
-        n = np.where(n > 0, n, np.nan)
-        w, x, y, z = (q / n[:, None]).T
-        roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
 def nav_state_name(nav_state: int) -> str:
     """Name of a PX4 ``vehicle_status.nav_state`` value (``"UNKNOWN(n)"`` if unknown)."""
     return _NAV_STATE_NAMES.get(int(nav_state), f"UNKNOWN({int(nav_state)})")
@@ -509,7 +484,7 @@ def _attitude(d, start, name):
     t = _times(d, start)
     q = _vec(d, "q", 4)
     if q is not None:
-        roll, pitch, yaw = quaternion_to_euler(q)
+        roll, pitch, yaw = quats_to_euler(q)
         return Attitude(t, q, roll, pitch, yaw, name)
     roll, pitch, yaw = _need(name, d, "roll", "pitch", "yaw")
     return Attitude(t, np.full((len(t), 4), np.nan), roll, pitch, yaw, name)
@@ -530,7 +505,7 @@ def _attitude_setpoint(d, start, notes):
         if "q_d_valid" in d:
             valid &= np.asarray(d["q_d_valid"]) != 0
         q_d = np.where(valid[:, None], q_d, np.nan)
-        roll, pitch, yaw = quaternion_to_euler(q_d)
+        roll, pitch, yaw = quats_to_euler(q_d)
         if have_body:
             roll = np.where(valid, roll, body[0])
             pitch = np.where(valid, pitch, body[1])

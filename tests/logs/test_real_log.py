@@ -23,7 +23,8 @@ import numpy as np
 import pytest
 from pyulog import ULog
 
-from px4_smc.logs import Flight, load_flight, quaternion_to_euler
+from px4_smc.frames import quats_to_euler
+from px4_smc.logs import Flight, load_flight
 
 LOG = Path(__file__).resolve().parents[2].parent / "shared" / "ulog" / "px4_real_flight_small.ulg"
 GOLDEN = Path(__file__).parent / "golden" / "px4_real_flight_small.json"
@@ -203,7 +204,7 @@ def test_euler_angles_agree_with_px4(flight, golden, ulog):
     assert len(common) > 100
     dyaw = np.angle(np.exp(1j * (att.yaw[i_att] - lp["heading"][i_lp])))
     assert np.max(np.abs(dyaw)) < 1e-4
-    roll, pitch, yaw = quaternion_to_euler(att.q)
+    roll, pitch, yaw = quats_to_euler(att.q)
     np.testing.assert_array_equal(roll, att.roll)
 
 
