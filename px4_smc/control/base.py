@@ -46,6 +46,7 @@ __all__ = [
     "tau_thrust_to_normalized",
     "normalized_to_tau_thrust",
     "sat",
+    "limit_tilt",
 ]
 
 _Z3 = (0.0, 0.0, 0.0)
@@ -223,19 +224,44 @@ def normalized_to_tau_thrust(thrust: float) -> float:
     return 1.0 + min(1.0, max(0.0, thrust))
 
 
+def limit_tilt(h1: float, h2: float, tilt_max_deg: float) -> tuple[float, float, bool]:
+    """The tilt limit of section 2.1, the one tilt guard of the package (laws, PX4's position law, the node).
+
+    A unit thrust axis (the body z axis in NED) tilted by ``tilt`` from the vertical has a
+    horizontal part ``(h1, h2)`` of length ``sin(tilt)``. When longer than ``sin(tilt_max)`` it is
+    scaled down to that length, its direction kept, so the axis tilts by ``tilt_max`` towards
+    where it was asked to (an axis below the horizon must be brought above it first).
+
+    Parameters
+    ----------
+    h1, h2 : float
+        North and east parts of the unit thrust axis (-), e.g. eq. (13)'s u1, u2.
+    tilt_max_deg : float
+        The limit (deg), in (0, 90).
+
+    Returns
+    -------
+    tuple
+        ``(h1, h2, limited)``: the limited parts (-) and whether they were scaled.
+    """
+    h = math.hypot(h1, h2)
+    h_max = math.sin(math.radians(tilt_max_deg))
+    if h > h_max:
+        return h1 * h_max / h, h2 * h_max / h, True
+    return h1, h2, False
+
+
 def attitude_from_u(u1: float, u2: float, psi: float, tilt_max_deg: float = 50.0) -> tuple[float, float]:
     """Eq. (13) with the tilt limit of section 2.1: (u1, u2) -> (des_phi, des_theta) (rad).
 
     ``u1 = sin phi sin psi + cos phi sin theta cos psi`` and
     ``u2 = -sin phi cos psi + cos phi sin theta sin psi`` are the bracketed
-    direction factors of eq. (1)'s x and y rows (x-ddot = -(T/m) u1 - ...).
-    The vector (u1, u2) is scaled down to length sin(tilt_max) when longer,
-    and the arcsin arguments are clipped to [-1, 1].
+    direction factors of eq. (1)'s x and y rows (x-ddot = -(T/m) u1 - ...),
+    the horizontal part of the thrust axis: :func:`limit_tilt` scales them
+    down to length sin(tilt_max) when longer, and the arcsin arguments are
+    clipped to [-1, 1].
     """
-    h = math.hypot(u1, u2)
-    h_max = math.sin(math.radians(tilt_max_deg))
-    if h > h_max:
-        u1, u2 = u1 * h_max / h, u2 * h_max / h
+    u1, u2, _ = limit_tilt(u1, u2, tilt_max_deg)
     sps, cps = math.sin(psi), math.cos(psi)
     des_phi = math.asin(max(-1.0, min(1.0, u1 * sps - u2 * cps)))
     des_theta = math.asin(max(-1.0, min(1.0, (u1 * cps + u2 * sps) / math.cos(des_phi))))

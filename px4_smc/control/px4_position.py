@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from ..estimate import StateEstimate
 from ..frames import dcm_to_quat, quat_to_euler
-from .base import AttitudeTarget, Setpoint, normalized_to_tau_thrust
+from .base import AttitudeTarget, Setpoint, limit_tilt, normalized_to_tau_thrust
 
 __all__ = ["Px4PositionParams", "Px4PositionState", "Px4PositionLaw", "Px4Trajectory"]
 
@@ -165,11 +165,9 @@ class Px4PositionLaw:
         bz = (-acc_sp[0], -acc_sp[1], g)
         n = math.sqrt(bz[0] ** 2 + bz[1] ** 2 + bz[2] ** 2)
         bz = [c / n for c in bz]
-        tilt_max = math.radians(P.MPC_TILTMAX_AIR)
-        tilt = math.acos(_clip(bz[2], -1.0, 1.0))
-        if tilt > tilt_max:
-            h = math.hypot(bz[0], bz[1])
-            bz = [bz[0] / h * math.sin(tilt_max), bz[1] / h * math.sin(tilt_max), math.cos(tilt_max)]
+        bz0, bz1, limited = limit_tilt(bz[0], bz[1], P.MPC_TILTMAX_AIR)  # bz[2] = g / n > 0: never below
+        if limited:
+            bz = [bz0, bz1, math.cos(math.radians(P.MPC_TILTMAX_AIR))]
         thrust_ned_z = acc_sp[2] * (hover / g) - hover
         collective = thrust_ned_z / bz[2]  # negative (up)
         collective = _clip(collective, -P.MPC_THR_MAX, -P.MPC_THR_MIN)

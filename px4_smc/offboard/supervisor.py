@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..control.base import attitude_from_u
 from ..frames import euler_to_quat
 
 __all__ = [
@@ -127,27 +128,24 @@ def tilt_of(phi: float, theta: float) -> float:
 TILT_TOL = 1e-9
 
 
-def _limit_tilt(phi: float, theta: float, tilt_max: float) -> tuple[float, float, bool]:
-    """Scale (phi, theta) towards level until the tilt is <= tilt_max (rad)."""
+def _limit_tilt(phi: float, theta: float, tilt_max_deg: float) -> tuple[float, float, bool]:
+    """(phi, theta) (rad) with the tilt at most ``tilt_max_deg``, by the laws' own limit (section 2.1)."""
+    tilt_max = math.radians(tilt_max_deg)
     phi = math.remainder(phi, math.tau)
     theta = math.remainder(theta, math.tau)
     # a law already at the limit (eq. 13 scales to exactly tilt_max) differs from it by rounding only:
     # within TILT_TOL it is passed on untouched and not counted as a correction
     if tilt_of(phi, theta) <= tilt_max + TILT_TOL and abs(phi) <= tilt_max and abs(theta) <= tilt_max:
         return phi, theta, False
-    # clamp each angle first (also removes the upside-down branch), then bisect on a common scale
+    # clamp each angle first: removes the upside-down branch (cos phi cos theta < 0, thrust axis up)
     phi = max(-tilt_max, min(tilt_max, phi))
     theta = max(-tilt_max, min(tilt_max, theta))
     if tilt_of(phi, theta) <= tilt_max:
         return phi, theta, True
-    lo, hi = 0.0, 1.0
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        if tilt_of(phi * mid, theta * mid) <= tilt_max:
-            lo = mid
-        else:
-            hi = mid
-    return phi * lo, theta * lo, True
+    # then the one tilt guard (control.base.limit_tilt inside eq. 13): the thrust axis at yaw 0,
+    # (cos phi sin theta, -sin phi, cos phi cos theta), tilted back to tilt_max in its own direction
+    phi, theta = attitude_from_u(math.cos(phi) * math.sin(theta), -math.sin(phi), 0.0, tilt_max_deg)
+    return phi, theta, True
 
 
 def supervise_attitude(phi: float, theta: float, psi: float, thrust: float, limits: SafetyLimits,
@@ -180,7 +178,7 @@ def supervise_attitude(phi: float, theta: float, psi: float, thrust: float, limi
         psi = fallback_yaw if math.isfinite(fallback_yaw) else 0.0
         flags |= FLAG_NONFINITE_ANGLE
     psi = math.remainder(psi, math.tau)
-    phi, theta, limited = _limit_tilt(phi, theta, math.radians(limits.tilt_max_deg))
+    phi, theta, limited = _limit_tilt(phi, theta, limits.tilt_max_deg)
     if limited:
         flags |= FLAG_TILT_LIMITED
     if not math.isfinite(thrust):

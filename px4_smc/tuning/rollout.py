@@ -105,6 +105,7 @@ _SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _asmc._asmc_position_kernel,
     _asmc._asmc_attitude_kernel,
     _asmc._asmc_kernel,
+    _base.limit_tilt,
     _base.attitude_from_u,
     _pid.pid_update,
     _pid.lowpass_alpha,

@@ -88,3 +88,43 @@ def test_a_law_output_exactly_at_the_tilt_limit_is_not_a_correction():
         n += bool(out.flags & FLAG_TILT_LIMITED)
         assert out.euler[:2] == (phi, theta)
     assert n == 0
+
+
+@pytest.mark.parametrize("phi,theta,tmax", [(0.4, 0.4, 30.0), (-0.3, 0.5, 30.0), (0.3, -0.3, 20.0)])
+def test_tilt_limit_is_the_laws_limit(phi, theta, tmax):
+    """The supervisor's tilt limit is section 2.1's (control.base.limit_tilt, as eq. 13 applies it): the
+    thrust axis keeps its horizontal direction and tilts exactly tilt_max; the same demand through
+    eq. (13) at yaw 0 gives the same angles."""
+    from px4_smc.control.base import attitude_from_u, limit_tilt
+
+    out = supervise_attitude(phi, theta, 0.0, 0.5, SafetyLimits(tilt_max_deg=tmax))
+    assert out.flags & FLAG_TILT_LIMITED
+    p, t = out.euler[0], out.euler[1]
+    h_in = (math.cos(phi) * math.sin(theta), -math.sin(phi))
+    h_out = (math.cos(p) * math.sin(t), -math.sin(p))
+    assert math.atan2(h_out[1], h_out[0]) == pytest.approx(math.atan2(h_in[1], h_in[0]), abs=1e-12)
+    assert tilt_of(p, t) == pytest.approx(math.radians(tmax), abs=1e-12)
+    assert (p, t) == attitude_from_u(*h_in, 0.0, tmax)
+    h1, h2, limited = limit_tilt(*h_in, tmax)
+    assert limited and math.hypot(h1, h2) == pytest.approx(math.sin(math.radians(tmax)), abs=1e-15)
+    assert limit_tilt(0.1, 0.2, tmax) == (0.1, 0.2, False)  # inside the cone: untouched
+
+
+def test_px4_position_law_tilts_at_most_mpc_tiltmax_air():
+    """PX4's position law limits its thrust axis with the same guard: a setpoint 60 m away asks for more
+    than MPC_TILTMAX_AIR; the attitude it sends tilts exactly that much, in the setpoint's direction."""
+    import numpy as np
+
+    from px4_smc.control.px4_position import Px4PositionLaw, Px4Trajectory
+    from px4_smc.estimate import StateEstimate
+
+    law = Px4PositionLaw()
+    est = StateEstimate(t=0.0, position=np.array([0.0, 0.0, -10.0]), velocity=np.zeros(3),
+                        euler=np.zeros(3), rates=np.zeros(3))
+    tgt, _, out = law.step(law.initial_state(), est, Px4Trajectory(position=(60.0, 0.0, -10.0), yaw=0.0), 0.01)
+    assert math.hypot(out["acc_sp_x"], out["acc_sp_y"]) > 9.81 * math.tan(math.radians(law.params.MPC_TILTMAX_AIR))
+    phi, theta, _ = tgt.euler
+    assert tilt_of(phi, theta) == pytest.approx(math.radians(law.params.MPC_TILTMAX_AIR), abs=1e-12)
+    assert abs(phi) < 1e-12 and theta < 0.0  # north: nose down
+    small, _, _ = law.step(law.initial_state(), est, Px4Trajectory(position=(0.5, 0.0, -10.0), yaw=0.0), 0.01)
+    assert 0.0 < tilt_of(*small.euler[:2]) < math.radians(law.params.MPC_TILTMAX_AIR)
