@@ -53,11 +53,11 @@ def test_fast_pid_rollout_matches_reference_loop(cfg, controller, scenario, dura
 
 @pytest.mark.parametrize("controller", ["smc", "pid-rate"])
 def test_outer_delay_in_the_rollout_is_delayed_outer_in_the_reference(cfg, controller):
-    """The rollout's outer_delay_steps and px4_smc.offboard.laws.DelayedOuter are one model: within 1e-9
+    """The rollout's outer_delay_steps and px4_smc.control.wrappers.DelayedOuter are one model: within 1e-9
     (tuning flight, 40 ms round trip = 10 control steps), and it is not a no-op."""
     from px4_smc.control.base import CascadeController
     from px4_smc.gains import make_controller
-    from px4_smc.offboard.laws import DelayedOuter
+    from px4_smc.control.wrappers import DelayedOuter
 
     loaded = load_gains(gain_path(controller, "tuned"), controller)
     sc = load_scenario("tuning")

@@ -65,7 +65,7 @@ def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg, outer_dela
     outer, law = ctl.outer, ctl.inner
     if inner == "px4":
         from ..control.px4_attitude import Px4AttitudeLaw
-        from ..offboard.laws import Px4Setpoint
+        from ..control.wrappers import Px4Setpoint
 
         law = Px4AttitudeLaw()
         # the setpoints the node sends PX4: eq. (13)'s tilt at the setpoint's yaw, the SMC's yaw law shaping
@@ -88,7 +88,7 @@ def with_inner(ctl, inner: str | None, outer_rate: float | None, cfg, outer_dela
 def _at_rate_and_delay(outer, outer_rate: float | None, outer_delay: float | None, cfg):
     """The outer law stepped at ``outer_rate`` Hz (``OuterAtRate``) and seeing the vehicle ``outer_delay``
     s late (``DelayedOuter``), as the node over a link; either may be None."""
-    from ..offboard.laws import DelayedOuter, OuterAtRate
+    from ..control.wrappers import DelayedOuter, OuterAtRate
 
     if outer_rate is not None:
         try:
@@ -112,7 +112,8 @@ def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: f
     """
     from ..control.base import CascadeController
     from ..control.px4_attitude import Px4AttitudeLaw
-    from ..offboard.laws import Px4Setpoint, build_position_law, build_yaw_reference
+    from ..control.wrappers import Px4Setpoint
+    from ..offboard.laws import build_position_law, build_yaw_reference
     from ..offboard.profile import profile_for_airframe, thrust_scale
 
     profile = profile_for_airframe(airframe)

@@ -94,7 +94,7 @@ def shaped_setpoint(yaw_reference: YawReference, state: YawReferenceState | None
                     dt: float) -> tuple[Setpoint, YawReferenceState]:
     """``sp`` with its yaw replaced by the yaw reference's after one step (started at ``psi_now``, rad).
 
-    The one place the node and the in-process PX4 structure (``offboard.laws.Px4Setpoint``) shape a
+    The one place the node and the in-process PX4 structure (``control.wrappers.Px4Setpoint``) shape a
     setpoint's yaw: yaw = the model's (rad), yaw_rate = its rate (rad/s), yaw_accel = 0.
     """
     if state is None:

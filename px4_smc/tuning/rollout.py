@@ -24,7 +24,7 @@ Differences from :func:`~px4_smc.simulate.simulate`, on purpose:
 With a PX4 airframe (``prepare_flight(..., airframe=...)``) the loop is the one of
 ``simulate --airframe`` / ``fly --airframe``: the outer SMC (:func:`px4_smc.control.smc._smc_position_kernel`,
 built for the node's profile of the airframe) at the telemetry rate as
-:class:`px4_smc.offboard.laws.OuterAtRate` steps it, PX4's attitude + rate loop
+:class:`px4_smc.control.wrappers.OuterAtRate` steps it, PX4's attitude + rate loop
 (:func:`px4_smc.control.px4_attitude._px4_attitude_kernel`, the kernel the fake vehicle's
 compiled path runs) with the airframe's logged parameters every control step, the node's
 thrust model, PX4's allocation (:func:`px4_smc.model.px4_airframe._allocate_kernel`, its
@@ -183,7 +183,7 @@ class PreparedFlight:
     sp_tab: np.ndarray  # (n_ctrl, 12): x y z vx vy vz ax ay az yaw yaw_rate yaw_accel
     env_tab: np.ndarray  # (n_phys, 9) or (1, 9) when constant
     #: Control steps by which the outer (position) law lags the plant: a link's round trip
-    #: (telemetry down, setpoint up) as :class:`px4_smc.offboard.laws.DelayedOuter` models it.
+    #: (telemetry down, setpoint up) as :class:`px4_smc.control.wrappers.DelayedOuter` models it.
     outer_delay_steps: int = 0
     #: PX4's inner loop on a PX4 airframe (None: the paper's controller on the paper's plant).
     px4: Px4Inner | None = None

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from px4_smc.offboard.laws import OuterAtRate
+from px4_smc.control.wrappers import OuterAtRate
 
 
 class _Counting:
