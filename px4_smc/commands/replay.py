@@ -82,7 +82,7 @@ def _options(args):
 
 def _load(path: str):
     from ..logs import ULogReadError, load_flight
-    from ..logs.score import NODE_TOPICS
+    from ..logs.node_log import NODE_TOPICS
 
     try:
         return load_flight(path, NODE_TOPICS)
@@ -119,7 +119,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     result = None
     if args.rerun:
         result = _rerun(args, flight, opts)
-        from ..logs.rerun import rerun_report
+        from ..offboard.rerun import rerun_report
 
         scored["extras"]["rerun"] = rerun_report(result)
     if args.json:
@@ -128,13 +128,14 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         print("\n".join(found_lines(scored)))
         print(format_table([table_view(scored)]))
         if result is not None:
-            from ..logs.rerun import format_rerun
+            from ..offboard.rerun import format_rerun
 
             print(format_rerun(scored["extras"]["rerun"]))
     if flight.partial:
         print(f"px4-smc: note: {args.log} is damaged: the result is partial (extras.partial)", file=sys.stderr)
     if args.out:
-        from ..logs.figures import plot_log, plot_rerun
+        from ..logs.figures import plot_log
+        from ..offboard.rerun import plot_rerun
 
         out = Path(args.out)
         try:
@@ -149,7 +150,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _rerun(args, flight, opts):
-    from ..logs.rerun import RerunError, rerun, rerun_inputs, setup_from_log
+    from ..offboard.rerun import RerunError, rerun, rerun_inputs, setup_from_log
 
     try:
         inputs = rerun_inputs(flight, opts.t_from, opts.t_to)
@@ -164,7 +165,7 @@ def _rerun(args, flight, opts):
 
 
 def _setup_from_args(args, flight, logged):
-    from ..logs.rerun import setup_for_gains
+    from ..offboard.rerun import setup_for_gains
     from ..offboard.profile import load_profile
 
     controller = args.controller or (logged.controller if logged is not None else None) or str(

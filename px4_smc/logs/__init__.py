@@ -1,5 +1,6 @@
 """ULog (.ulg) flight logs: writing (:class:`ULogWriter`), reading (:func:`load_flight`), scoring
-(:func:`score_log`, segmentation in :mod:`.segments`) and re-running the law (:mod:`.rerun`)."""
+(:func:`score_log`, segmentation in :mod:`.segments`) and the node's log schema (:mod:`.node_log`).
+Re-running the node's law on a log is the node's: :mod:`px4_smc.offboard.rerun`."""
 
 from .px4_topics import ARMING_STATE_ARMED, ARMING_STATE_DISARMED, NAV_STATE, PX4_TOPIC_SCHEMAS
 from .reader import (
@@ -20,8 +21,8 @@ from .reader import (
     load_flight,
     nav_state_name,
 )
-from .rerun import RerunError, RerunInputs, RerunResult, RerunSetup, rerun, rerun_inputs, rerun_report, setup_from_log
-from .score import NODE_TOPICS, FlightSeries, ScoreOptions, compare_scored, flight_series, score_log
+from .node_log import NODE_TOPICS
+from .score import FlightSeries, ScoreOptions, compare_scored, flight_series, score_log
 from .segments import Interval, Step, armed_intervals, segment_reference
 from .ulog_writer import LOG_LEVELS, ULOG_TYPES, ULogTopic, ULogWriteError, ULogWriter
 
@@ -61,12 +62,4 @@ __all__ = [
     "Step",
     "armed_intervals",
     "segment_reference",
-    "RerunError",
-    "RerunInputs",
-    "RerunSetup",
-    "RerunResult",
-    "rerun_inputs",
-    "setup_from_log",
-    "rerun",
-    "rerun_report",
 ]

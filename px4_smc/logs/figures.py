@@ -7,10 +7,9 @@ import os
 import numpy as np
 
 from ..plots import _plt, save_figure
-from .rerun import RerunResult
 from .score import FlightSeries
 
-__all__ = ["plot_log", "plot_rerun", "plot_compare"]
+__all__ = ["plot_log", "plot_compare"]
 
 
 def plot_log(s: FlightSeries, scored: dict, path: str | os.PathLike[str]) -> None:
@@ -57,42 +56,6 @@ def plot_log(s: FlightSeries, scored: dict, path: str | os.PathLike[str]) -> Non
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="best", fontsize=8)
     fig.suptitle(f"{s.name}: {scored['controller']} ({s.source} log; t in {s.time_base})", fontsize=10)
-    fig.tight_layout()
-    save_figure(fig, path)
-
-
-def plot_rerun(result: RerunResult, path: str | os.PathLike[str]) -> None:
-    """Logged vs re-run command per channel (roll, pitch, yaw in deg; thrust) and their difference.
-
-    Parameters
-    ----------
-    result : RerunResult
-    path : path-like
-        PNG to write.
-    """
-    plt = _plt()
-    inp = result.inputs
-    chans = [c for c in inp.channels if c[0] in ("roll_d", "pitch_d", "yaw_d", "thrust")]
-    fig, axs = plt.subplots(len(chans), 2, figsize=(11, 2.4 * len(chans)), sharex=True, squeeze=False)
-    names = [c[0] for c in inp.channels]
-    t = inp.t_base
-    for row, (name, unit) in enumerate(chans):
-        j = names.index(name)
-        a, b = result.rerun[:, j], inp.logged[:, j]
-        scale, u = (np.degrees(1.0), "deg") if unit == "rad" else (1.0, unit)
-        axs[row, 0].plot(t, scale * b, "k--", lw=1, label="logged")
-        axs[row, 0].plot(t, scale * a, lw=1, label="re-run")
-        axs[row, 0].set_ylabel(f"{name} ({u})")
-        d = a - b
-        if unit == "rad":
-            d = (d + np.pi) % (2 * np.pi) - np.pi
-        axs[row, 1].plot(t, scale * d, lw=1)
-        axs[row, 1].set_ylabel(f"re-run - logged ({u})")
-    axs[0, 0].legend(loc="best", fontsize=8)
-    for ax in axs[-1]:
-        ax.set_xlabel("time (s)")
-    fig.suptitle(f"re-run of {result.setup.controller} ({result.setup.gains_source}): "
-                 + ("bit for bit identical" if result.bit_exact else "differs"))
     fig.tight_layout()
     save_figure(fig, path)
 

@@ -39,7 +39,8 @@ from ..frames import euler_to_quat
 from .px4_topics import PX4_TOPIC_SCHEMAS
 from .ulog_writer import ULogTopic, ULogWriter
 
-__all__ = ["CTL_KEYS", "IO_FIELDS", "NODE_LOG_SCHEMAS", "PX4_MIRRORS", "open_node_log"]
+__all__ = ["CTL_KEYS", "IO_EST_KEYS", "IO_SP_KEYS", "IO_FIELDS", "NODE_LOG_SCHEMAS", "NODE_TOPICS", "topic_name",
+           "PX4_MIRRORS", "open_node_log"]
 
 _F = "float"
 
@@ -48,10 +49,11 @@ CTL_KEYS = ("s_x", "s_y", "s_z", "d_x", "d_y", "d_z")
 
 #: ``offboard_law_io``: control_step's inputs (t, dt [s], estimate, setpoint), then what was sent; double
 #: (float32 would round the Euler angles computed from the quaternion and the scenario's reference).
-IO_FIELDS = tuple([(n, "double") for n in ("t", "dt", "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw",
-                                            "rollspeed", "pitchspeed", "yawspeed", "sp_x", "sp_y", "sp_z", "sp_vx",
-                                            "sp_vy", "sp_vz", "sp_ax", "sp_ay", "sp_az", "sp_yaw", "sp_yawspeed",
-                                            "sp_yawaccel")]
+#: ``offboard_law_io``'s estimate (NED m, m/s, rad, rad/s) and setpoint (with its feed-forward) fields.
+IO_EST_KEYS = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "rollspeed", "pitchspeed", "yawspeed")
+IO_SP_KEYS = ("sp_x", "sp_y", "sp_z", "sp_vx", "sp_vy", "sp_vz", "sp_ax", "sp_ay", "sp_az", "sp_yaw", "sp_yawspeed",
+              "sp_yawaccel")
+IO_FIELDS = tuple([(n, "double") for n in ("t", "dt", *IO_EST_KEYS, *IO_SP_KEYS)]
                   + [("q_d", "double[4]")]
                   + [(n, "double") for n in ("roll_d", "pitch_d", "yaw_d", "thrust", "tau_thrust", "thrust_raw")]
                   + [("supervisor_flags", "uint8_t")])
@@ -73,6 +75,16 @@ NODE_LOG_SCHEMAS: Mapping[str, tuple[str, tuple[tuple[str, str], ...]]] = {
     "dc": ("offboard_delay_compensation", (("horizon_s", _F), ("x", _F), ("y", _F), ("z", _F), ("vx", _F),
                                            ("vy", _F), ("vz", _F))),
 }
+
+
+
+def topic_name(key: str) -> str:
+    """The ULog topic name of the node's topic ``key`` (a key of :data:`NODE_LOG_SCHEMAS`)."""
+    return NODE_LOG_SCHEMAS[key][0]
+
+
+#: The node's own topics a reader asks for (``load_flight(..., extra_topics=NODE_TOPICS)``) to score and re-run.
+NODE_TOPICS = tuple(topic_name(k) for k in ("io", "est", "sp", "att", "ctl"))
 
 _NAN3 = (math.nan,) * 3
 

@@ -42,11 +42,11 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
+from .node_log import topic_name
 from .reader import Flight
 from .segments import Interval, armed_intervals, intersect, mode_intervals, segment_reference, zoh
 
 __all__ = [
-    "NODE_TOPICS",
     "ScoreOptions",
     "FlightSeries",
     "flight_series",
@@ -57,9 +57,6 @@ __all__ = [
     "json_safe",
 ]
 
-#: The offboard node's own topics (read with ``load_flight(..., extra_topics=NODE_TOPICS)``).
-NODE_TOPICS = ("offboard_law_io", "offboard_estimate", "offboard_reference", "offboard_attitude_target",
-               "offboard_controller")
 
 _POS_AXES = ("x", "y", "z", "yaw")
 _ATT_AXES = (("att_r", "roll"), ("att_p", "pitch"), ("att_y", "hdg"))
@@ -174,10 +171,7 @@ def flight_series(flight: Flight) -> FlightSeries:
     """
     name = os.path.splitext(os.path.basename(flight.path))[0]
     notes = [n for n in flight.notes if not n.startswith("extra topic: offboard_")]
-    io = flight.extra.get(("offboard_law_io", 0))
-    est = flight.extra.get(("offboard_estimate", 0))
-    ref = flight.extra.get(("offboard_reference", 0))
-    tgt = flight.extra.get(("offboard_attitude_target", 0))
+    io, est, ref, tgt = (flight.extra.get((topic_name(k), 0)) for k in ("io", "est", "sp", "att"))
     events = tuple((m.t, m.text) for m in flight.messages
                    if m.text.startswith("[commander]") or flight.info.get("sys_name") == "px4-smc offboard node")
     if io is not None or est is not None:

@@ -19,8 +19,9 @@ import sitl.vehicle  # noqa: F401  (our own package: an import error is a failur
 from px4_smc.cli import main  # noqa: E402
 from px4_smc.gains import gain_path  # noqa: E402
 from px4_smc.logs import load_flight  # noqa: E402
-from px4_smc.logs.rerun import rerun, rerun_inputs, setup_from_log  # noqa: E402
-from px4_smc.logs.score import NODE_TOPICS, flight_series, score_log  # noqa: E402
+from px4_smc.offboard.rerun import rerun, rerun_inputs, setup_from_log  # noqa: E402
+from px4_smc.logs.node_log import NODE_TOPICS  # noqa: E402
+from px4_smc.logs.score import flight_series, score_log  # noqa: E402
 
 REAL = Path(__file__).resolve().parents[2].parent / "shared" / "ulog" / "px4_real_flight_small.ulg"
 

@@ -29,7 +29,8 @@ import pytest
 
 from px4_smc.cli import main
 from px4_smc.logs import load_flight
-from px4_smc.logs.score import NODE_TOPICS, flight_series, score_log
+from px4_smc.logs.node_log import NODE_TOPICS
+from px4_smc.logs.score import flight_series, score_log
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared"
 FLIGHTS = SHARED / "px4-sitl-flights"

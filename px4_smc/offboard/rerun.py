@@ -25,7 +25,8 @@ Where the inputs come from
   ``vehicle_attitude_setpoint`` (roll, pitch, yaw, thrust). A PX4 log was not
   flown by this law: the difference is a comparison, not a regression.
 
-Pure functions and frozen dataclasses; the only I/O is in the caller.
+Pure functions and frozen dataclasses; the only I/O is in the caller and :func:`plot_rerun`'s PNG.
+It lives with the node (it runs the node's step) and reads the log through :mod:`px4_smc.logs`.
 """
 
 from __future__ import annotations
@@ -33,13 +34,23 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import os
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from .reader import Flight
-from .segments import zoh
+from .. import metrics
+from ..config import ConfigError, build
+from ..control.base import Setpoint
+from ..estimate import StateEstimate
+from ..logs.node_log import CTL_KEYS, IO_EST_KEYS, IO_SP_KEYS, topic_name
+from ..logs.reader import Flight
+from ..logs.segments import zoh
+from ..plots import _plt, save_figure
+from .laws import build_position_law, control_step
+from .profile import VehicleProfile
+from .supervisor import FLAG_ON_GROUND, SafetyLimits
 
 __all__ = [
     "RerunError",
@@ -52,6 +63,8 @@ __all__ = [
     "setup_for_gains",
     "rerun",
     "rerun_report",
+    "format_rerun",
+    "plot_rerun",
 ]
 
 #: Node log channels compared (name, unit).
@@ -59,13 +72,10 @@ NODE_CHANNELS = (("roll_d", "rad"), ("pitch_d", "rad"), ("yaw_d", "rad"), ("thru
                  ("tau_thrust", "-"), ("thrust_raw", "-"), ("q_d[0]", "-"), ("q_d[1]", "-"), ("q_d[2]", "-"),
                  ("q_d[3]", "-"))
 #: The law's logged signals compared at float32 (offboard_controller): surfaces and force observers.
-OBSERVER_KEYS = ("s_x", "s_y", "s_z", "d_x", "d_y", "d_z")
+OBSERVER_KEYS = CTL_KEYS
 #: PX4 log channels compared (vehicle_attitude_setpoint).
 PX4_CHANNELS = (("roll_d", "rad"), ("pitch_d", "rad"), ("yaw_d", "rad"), ("thrust", "-"))
 
-_EST = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "rollspeed", "pitchspeed", "yawspeed")
-_SP = ("sp_x", "sp_y", "sp_z", "sp_vx", "sp_vy", "sp_vz", "sp_ax", "sp_ay", "sp_az", "sp_yaw", "sp_yawspeed",
-       "sp_yawaccel")
 
 
 class RerunError(ValueError):
@@ -228,13 +238,13 @@ def rerun_inputs(flight: Flight, t_from: float | None = None, t_to: float | None
     RerunError
         When the log lacks what the law needs (estimate or position setpoint).
     """
-    io = flight.extra.get(("offboard_law_io", 0))
+    io = flight.extra.get((topic_name("io"), 0))
     if io is not None:
         t = _fields(io, ("t",))[:, 0]
         t_base = t - t[0] if len(t) else t
         dt = _fields(io, ("dt",))[:, 0]
-        est = _fields(io, _EST)
-        sp = _fields(io, _SP)
+        est = _fields(io, IO_EST_KEYS)
+        sp = _fields(io, IO_SP_KEYS)
         q = io.fields
         logged = [_fields(io, (n,))[:, 0] for n, _ in NODE_CHANNELS[:6]]
         for i in range(4):
@@ -242,19 +252,17 @@ def rerun_inputs(flight: Flight, t_from: float | None = None, t_to: float | None
             if key not in q:
                 raise RerunError(f"offboard_law_io: field {key} missing")
             logged.append(np.asarray(q[key], dtype=np.float64))
-        ctl = flight.extra.get(("offboard_controller", 0))
+        ctl = flight.extra.get((topic_name("ctl"), 0))
         obs = None
         if ctl is not None and len(ctl.t) == len(t) and all(k in ctl.fields for k in OBSERVER_KEYS):
             obs = np.column_stack([np.asarray(ctl.fields[k], dtype=np.float64) for k in OBSERVER_KEYS])
         ground = None
         if "supervisor_flags" in q:
-            from ..offboard.supervisor import FLAG_ON_GROUND
-
             ground = (np.asarray(q["supervisor_flags"]).astype(np.int64) & FLAG_ON_GROUND) != 0
         inputs = RerunInputs(t, t_base, dt, est, sp, np.column_stack(logged), NODE_CHANNELS,
                              "offboard_law_io (the node's own inputs, double)", True, obs, ground)
     else:
-        if any(k[0] == "offboard_estimate" for k in flight.extra):
+        if any(k[0] == topic_name("est") for k in flight.extra):
             raise RerunError("this node log has no offboard_law_io (written by an older node or in "
                              "px4-position mode): nothing to re-run exactly")
         lp, att, psp, asp = flight.local_position, flight.attitude, flight.position_setpoint, flight.attitude_setpoint
@@ -325,10 +333,6 @@ def setup_from_log(flight: Flight) -> RerunSetup | None:
     ConfigError
         A logged field does not validate.
     """
-    from ..config import ConfigError, build
-    from ..offboard.profile import VehicleProfile
-    from ..offboard.supervisor import SafetyLimits
-
     raw = flight.info.get("replay_setup")
     if raw is None:
         return None
@@ -364,9 +368,6 @@ def setup_for_gains(controller: str, loaded_gains, cfg, profile, *, limits=None,
     gravity : float, optional
         m/s^2; default ``cfg.home.gravity``.
     """
-    from ..offboard.laws import build_position_law
-    from ..offboard.supervisor import SafetyLimits
-
     g = cfg.home.gravity if gravity is None else float(gravity)
     if gravity is not None:
         cfg = replace(cfg, home=replace(cfg.home, gravity=g))
@@ -400,10 +401,6 @@ def rerun(inputs: RerunInputs, setup: RerunSetup) -> RerunResult:
         ``rerun`` has the channels of ``inputs.channels``; the node's refusals
         (non-finite input, the first step's dt = 0) are reproduced too.
     """
-    from ..control.base import Setpoint
-    from ..estimate import StateEstimate
-    from ..offboard.laws import control_step
-
     law, vehicle = setup.law, setup.profile.vehicle
     state = law.initial_state()
     n = len(inputs.t)
@@ -465,7 +462,6 @@ def rerun_report(result: RerunResult) -> dict:
     """A re-run as JSON-ready data (the ``rerun`` block of ``px4-smc replay --rerun --json``)."""
     inp = result.inputs
     n = len(inp.t)
-    from .. import metrics
 
     chans = {d.name: {"unit": d.unit, "rms": metrics.json_value(d.rms), "max_abs": metrics.json_value(d.max_abs),
                       "t_max_s": metrics.json_value(d.t_max),
@@ -507,3 +503,39 @@ def format_rerun(report: dict) -> str:
     lines.append("  bit for bit identical to the log" if report["bit_exact"]
                  else "  differs from the log (see max_abs)")
     return "\n".join(lines)
+
+
+def plot_rerun(result: RerunResult, path: str | os.PathLike[str]) -> None:
+    """Logged vs re-run command per channel (roll, pitch, yaw in deg; thrust) and their difference.
+
+    Parameters
+    ----------
+    result : RerunResult
+    path : path-like
+        PNG to write.
+    """
+    plt = _plt()
+    inp = result.inputs
+    chans = [c for c in inp.channels if c[0] in ("roll_d", "pitch_d", "yaw_d", "thrust")]
+    fig, axs = plt.subplots(len(chans), 2, figsize=(11, 2.4 * len(chans)), sharex=True, squeeze=False)
+    names = [c[0] for c in inp.channels]
+    t = inp.t_base
+    for row, (name, unit) in enumerate(chans):
+        j = names.index(name)
+        a, b = result.rerun[:, j], inp.logged[:, j]
+        scale, u = (np.degrees(1.0), "deg") if unit == "rad" else (1.0, unit)
+        axs[row, 0].plot(t, scale * b, "k--", lw=1, label="logged")
+        axs[row, 0].plot(t, scale * a, lw=1, label="re-run")
+        axs[row, 0].set_ylabel(f"{name} ({u})")
+        d = a - b
+        if unit == "rad":
+            d = (d + np.pi) % (2 * np.pi) - np.pi
+        axs[row, 1].plot(t, scale * d, lw=1)
+        axs[row, 1].set_ylabel(f"re-run - logged ({u})")
+    axs[0, 0].legend(loc="best", fontsize=8)
+    for ax in axs[-1]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle(f"re-run of {result.setup.controller} ({result.setup.gains_source}): "
+                 + ("bit for bit identical" if result.bit_exact else "differs"))
+    fig.tight_layout()
+    save_figure(fig, path)
