@@ -38,7 +38,8 @@ import numpy as np
 from px4_smc.config import load_config
 from px4_smc.gains import gain_path, load_gains
 from px4_smc.offboard import NodeConfig, OffboardNode, SafetyLimits, build_position_law, load_profile
-from px4_smc.offboard.flight import FlightRequest, run_flight
+from px4_smc.commands.fly import fly_fake_vehicle
+from px4_smc.offboard.flight import FlightRequest
 from px4_smc.scenarios import load_scenario
 
 from px4_smc.commands.common import OneLineParser, number  # noqa: E402
@@ -115,7 +116,7 @@ async def _fly_inprocess_lockstep(duration: float, rate: float, estimator: str |
     req = FlightRequest(scenario=sc, controller="smc", gains=load_gains(gain_path("smc", "paper")),
                         profile=load_profile("paper"),
                         node=NodeConfig(telemetry_rate_hz=rate, land=False, stop_streams=stop_streams),
-                        limits=SafetyLimits(), fake_vehicle=True, lockstep=True)
+                        limits=SafetyLimits())
     import px4_smc.offboard.node as node_mod
 
     marks = []  # (wall ns, CPU s) at each flying step
@@ -128,7 +129,7 @@ async def _fly_inprocess_lockstep(duration: float, rate: float, estimator: str |
 
     node_mod.OffboardNode._on_position = on_position
     try:
-        result, scored = await run_flight(req, cfg)
+        result, scored = await fly_fake_vehicle(req, cfg)
     finally:
         node_mod.OffboardNode._on_position = orig
     a = result.record.arrays()
@@ -191,7 +192,7 @@ def main() -> int:
     print(f"  node step (callback -> send) mean {ls['node_step_us_mean']:.1f} us -> node-limited ceiling "
           f"{1e6 / args.rate / ls['node_step_us_mean']:.0f}x at {args.rate:g} Hz")
     l0 = _load()
-    # run_flight stops the unused streams unless stop_streams is given; ("NONE",) keeps them all
+    # fly_fake_vehicle stops the unused streams unless stop_streams is given; ("NONE",) keeps them all
     ip = asyncio.run(_fly_inprocess_lockstep(args.duration, args.rate, args.estimator,
                                              ("HEARTBEAT",) if args.all_streams else ()))
     print(f"\n## lockstep, fake vehicle as a task in the node's process (px4-smc fly; {l0} -> {_load()})")

@@ -1,9 +1,11 @@
 """``px4-smc fly``: fly a scenario over MAVLink with the offboard node and print its metrics.
 
 Without ``--connect`` the bundled fake vehicle is started in the same process (an
-asyncio task on a free loopback port, lockstep by default) and flown; with
-``--connect URL`` a running PX4 SITL (or any PX4) is flown. The output is the
-table (or, with ``--json``, the schema) of ``px4-smc simulate``.
+asyncio task on a free loopback port, lockstep by default) and flown
+(:func:`fly_fake_vehicle`: this command, not the library, puts node and test double
+together); with ``--connect URL`` a running PX4 SITL (or any PX4) is flown
+(:func:`px4_smc.offboard.flight.run_flight`). The output is the table (or, with
+``--json``, the schema) of ``px4-smc simulate``.
 """
 
 from __future__ import annotations
@@ -14,13 +16,14 @@ import json
 import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from .common import UserError, add_config_args, config_from_args, number
 from ..gains import CONTROLLERS
 from ..scenarios import list_scenarios, load_scenario
 from ..scoring import format_table
 
-__all__ = ["register"]
+__all__ = ["register", "start_fake_vehicle", "fly_fake_vehicle"]
 
 #: The node's laws, and px4-position (PX4's own position loop: position setpoints).
 CONTROLLER_CHOICES = (*CONTROLLERS, "px4-position")
@@ -182,8 +185,88 @@ def delay_compensation_for(args: argparse.Namespace) -> str:
     return "off" if lockstep_fake else "auto"
 
 
+async def start_fake_vehicle(cfg, scenario, *, seed: int, lockstep: bool, inner: str | None,
+                             lockstep_period: float = 0.01, signing: Any = None,
+                             smc_gains: Any = None, airframe: Any = None) -> tuple[Any, str]:
+    """Start ``sitl.FakeVehicle`` on a free loopback UDP port (it listens, the node sends first).
+
+    ``lockstep_period`` (s) is the vehicle's frame: one frame per telemetry period
+    (100 Hz) keeps one control step per frame. ``signing`` (a SigningConfig) signs
+    the vehicle's link with the node's key. ``smc_gains`` (SmcGains): the attitude
+    law's gains with ``inner="smc"`` (None: Table 7's). ``airframe``: a PX4 airframe to fly
+    instead of the paper's plant (name, file or Px4Airframe).
+
+    Returns
+    -------
+    (vehicle, url)
+        The running vehicle (``await vehicle.stop()`` when done) and the URL the node connects to.
+
+    Raises
+    ------
+    RuntimeError
+        When the fake vehicle is not installed (``sitl`` package missing).
+    """
+    try:
+        from sitl import FakeVehicle  # type: ignore[attr-defined]
+    except ImportError as exc:
+        raise RuntimeError("the bundled fake vehicle (sitl.FakeVehicle) is not available: "
+                           f"{exc}; pass --connect URL to fly a running PX4 SITL") from None
+    vehicle = FakeVehicle(cfg, urls=["udpin://127.0.0.1:0"], speed="lockstep" if lockstep else 1.0,
+                          inner=inner or "px4", scenario=scenario, seed=seed, lockstep_period=lockstep_period,
+                          signing=signing, smc_gains=smc_gains, airframe=airframe)
+    await vehicle.start()
+    port = vehicle.local_addresses[0][1]
+    return vehicle, f"udpout://127.0.0.1:{port}"
+
+
+async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None = None,
+                           airframe: Any = None):
+    """Fly ``req`` (a :class:`~px4_smc.offboard.flight.FlightRequest`) against the bundled fake vehicle.
+
+    The vehicle runs in this event loop on a free loopback port with the scenario's wind and
+    disturbances and ``req.seed``; the node flies it through
+    :func:`px4_smc.offboard.flight.run_flight` (``req.node.url`` is replaced by the vehicle's).
+
+    Parameters
+    ----------
+    lockstep : bool
+        The vehicle's clock: lockstep (as fast as the node answers) or real time.
+    inner : str, optional
+        Its inner loop (``px4`` by default, ``smc``: the SMC's attitude law, with the gain
+        file's own gains when ``req.controller`` is ``smc``, as ``simulate --inner smc``).
+    airframe : str, Px4Airframe, optional
+        A PX4 airframe to fly instead of the paper's plant.
+
+    Returns
+    -------
+    (FlightResult, dict)
+        As :func:`~px4_smc.offboard.flight.run_flight`.
+    """
+    from ..offboard import flight
+    from ..offboard.node import UNUSED_STREAMS
+    from ..offboard.profile import smc_gains_for
+
+    inner_gains = None
+    if inner == "smc" and req.controller == "smc":
+        inner_gains = smc_gains_for(req.gains.gains, cfg.vehicle)
+    node = req.node
+    vehicle, url = await start_fake_vehicle(cfg, req.scenario, seed=req.seed, lockstep=lockstep, inner=inner,
+                                            lockstep_period=1.0 / node.telemetry_rate_hz, signing=node.signing,
+                                            smc_gains=inner_gains, airframe=airframe)
+    node = replace(node, url=url, lockstep_answer=lockstep)
+    if lockstep and not node.stop_streams:
+        # nothing reads them: they would only cost the vehicle and the node time per frame
+        node = replace(node, stop_streams=UNUSED_STREAMS)
+    try:
+        result, scored = await flight.run_flight(replace(req, node=node), cfg)
+    finally:
+        await vehicle.stop()
+    return result, scored
+
+
 def _cmd(args: argparse.Namespace) -> int:
-    from ..offboard.flight import FlightRequest, run_flight
+    from ..offboard import flight
+    from ..offboard.flight import FlightRequest
     from ..offboard.node import NodeConfig
     from ..offboard.profile import load_profile
     from ..offboard.supervisor import SafetyLimits
@@ -237,8 +320,7 @@ def _cmd(args: argparse.Namespace) -> int:
                       delay_compensation=delay_compensation_for(args), yaw_law=args.yaw, origin=args.origin,
                       yaw_feedforward=args.yaw_feedforward, velocity_blend_s=args.velocity_blend)
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
-                        limits=limits, seed=seed, fake_vehicle=fake, lockstep=args.lockstep, inner=args.inner,
-                        allow_unstable=args.allow_unstable_gains, airframe=airframe)
+                        limits=limits, seed=seed, allow_unstable=args.allow_unstable_gains)
     if args.sched_fifo:
         _sched_fifo(args.sched_fifo, fake and args.lockstep)
     import gc
@@ -246,7 +328,11 @@ def _cmd(args: argparse.Namespace) -> int:
     gc.freeze()  # start-up objects out of the collector's way: fewer ms-long pauses in the control callback
     gc.set_threshold(20000, 20, 20)
     try:
-        result, scored = asyncio.run(run_flight(req, cfg))
+        if fake:
+            result, scored = asyncio.run(fly_fake_vehicle(req, cfg, lockstep=args.lockstep, inner=args.inner,
+                                                          airframe=airframe))
+        else:
+            result, scored = asyncio.run(flight.run_flight(req, cfg))
     except RuntimeError as exc:
         raise UserError(str(exc)) from None
     except (TimeoutError, OSError) as exc:

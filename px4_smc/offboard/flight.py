@@ -1,9 +1,10 @@
 """One whole flight over MAVLink -> the metrics schema of ``px4-smc simulate --json``.
 
-:func:`run_flight` builds the controller for a vehicle profile, optionally starts the
-bundled fake vehicle (``sitl.FakeVehicle``) as a task in the same event loop on a free
-loopback port, flies the scenario with an :class:`~px4_smc.offboard.node.OffboardNode`
-and scores what the node saw with :func:`px4_smc.scoring.score_flight`.
+:func:`run_flight` builds the controller for a vehicle profile, flies the scenario with an
+:class:`~px4_smc.offboard.node.OffboardNode` to the vehicle at ``NodeConfig.url`` and scores
+what the node saw with :func:`px4_smc.scoring.score_flight`. Which vehicle that is (PX4 SITL,
+a real PX4, the bundled fake vehicle) is the caller's: ``px4-smc fly`` starts the fake one
+(:func:`px4_smc.commands.fly.fly_fake_vehicle`); the library knows no test double.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import asyncio
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -21,11 +22,11 @@ from ..scenarios import Scenario
 from ..scoring import score_flight
 from ..gains import controllers
 from .laws import build_position_law, build_yaw_reference
-from .node import UNUSED_STREAMS, FlightResult, NodeConfig, OffboardNode
-from .profile import VehicleProfile, smc_gains_for
+from .node import FlightResult, NodeConfig, OffboardNode
+from .profile import VehicleProfile
 from .supervisor import SafetyLimits
 
-__all__ = ["FlightRequest", "run_flight", "score_result", "start_fake_vehicle"]
+__all__ = ["FlightRequest", "run_flight", "run_flight_sync", "score_result"]
 
 
 @dataclass(frozen=True)
@@ -42,18 +43,11 @@ class FlightRequest:
         Not used by ``px4-position``.
     profile : VehicleProfile
     node : NodeConfig
-        ``url`` is ignored when the fake vehicle is started here.
+        ``url`` is the vehicle's.
     limits : SafetyLimits
     seed : int
-    fake_vehicle : bool
-        Start the bundled fake vehicle in this event loop.
-    lockstep : bool
-        Fake vehicle clock: lockstep (as fast as the node answers) or real time.
-    inner : str or None
-        Fake vehicle inner loop (e.g. ``px4``); None = its default.
+        The scenario's noise seed (a fake vehicle's; reported in the metrics).
     allow_unstable : bool
-    airframe : str, Px4Airframe or None
-        The PX4 airframe the fake vehicle flies (``sitl.VehicleCore(airframe=...)``); None = the paper's plant.
     """
 
     scenario: Scenario
@@ -63,45 +57,7 @@ class FlightRequest:
     node: NodeConfig
     limits: SafetyLimits
     seed: int = 0
-    fake_vehicle: bool = True
-    lockstep: bool = True
-    inner: str | None = None
     allow_unstable: bool = False
-    airframe: Any = None
-
-
-async def start_fake_vehicle(cfg: Config, scenario: Scenario, *, seed: int, lockstep: bool, inner: str | None,
-                             lockstep_period: float = 0.01, signing: Any = None,
-                             smc_gains: Any = None, airframe: Any = None) -> tuple[Any, str]:
-    """Start ``sitl.FakeVehicle`` on a free loopback UDP port (it listens, the node sends first).
-
-    ``lockstep_period`` (s) is the vehicle's frame: one frame per telemetry period
-    (100 Hz) keeps one control step per frame. ``signing`` (a SigningConfig) signs
-    the vehicle's link with the node's key. ``smc_gains`` (SmcGains): the attitude
-    law's gains with ``inner="smc"`` (None: Table 7's). ``airframe``: a PX4 airframe to fly
-    instead of the paper's plant (name, file or Px4Airframe).
-
-    Returns
-    -------
-    (vehicle, url)
-        The running vehicle (``await vehicle.stop()`` when done) and the URL the node connects to.
-
-    Raises
-    ------
-    RuntimeError
-        When the fake vehicle is not installed (``sitl`` package missing).
-    """
-    try:
-        from sitl import FakeVehicle  # type: ignore[attr-defined]
-    except ImportError as exc:
-        raise RuntimeError("the bundled fake vehicle (sitl.FakeVehicle) is not available: "
-                           f"{exc}; pass --connect URL to fly a running PX4 SITL") from None
-    vehicle = FakeVehicle(cfg, urls=["udpin://127.0.0.1:0"], speed="lockstep" if lockstep else 1.0,
-                          inner=inner or "px4", scenario=scenario, seed=seed, lockstep_period=lockstep_period,
-                          signing=signing, smc_gains=smc_gains, airframe=airframe)
-    await vehicle.start()
-    port = vehicle.local_addresses[0][1]
-    return vehicle, f"udpout://127.0.0.1:{port}"
 
 
 async def run_flight(req: FlightRequest, cfg: Config) -> tuple[FlightResult, dict[str, Any]]:
@@ -122,31 +78,12 @@ async def run_flight(req: FlightRequest, cfg: Config) -> tuple[FlightResult, dic
     else:
         raise ValueError(f"controller: expected one of {', '.join((*controllers(), 'px4-position'))}, "
                          f"got {req.controller!r}")
-    vehicle = None
-    node_cfg = req.node
-    if req.fake_vehicle:
-        # --inner smc with the SMC flies the gain file's own attitude law, as `simulate --inner smc` does
-        inner_gains = None
-        if req.inner == "smc" and req.controller == "smc":
-            inner_gains = smc_gains_for(req.gains.gains, cfg.vehicle)
-        vehicle, url = await start_fake_vehicle(cfg, req.scenario, seed=req.seed, lockstep=req.lockstep,
-                                                inner=req.inner, lockstep_period=1.0 / node_cfg.telemetry_rate_hz,
-                                                signing=node_cfg.signing, smc_gains=inner_gains,
-                                                airframe=req.airframe)
-        node_cfg = replace(node_cfg, url=url, lockstep_answer=req.lockstep)
-        if req.lockstep and not node_cfg.stop_streams:
-            # nothing reads them: they would only cost the vehicle and the node time per frame
-            node_cfg = replace(node_cfg, stop_streams=UNUSED_STREAMS)
     yaw_ref = build_yaw_reference(req.controller, req.gains, cfg, req.profile) if law is not None else None
-    node = OffboardNode(node_cfg, req.scenario, req.profile, req.limits, law, gravity=cfg.home.gravity,
+    node = OffboardNode(req.node, req.scenario, req.profile, req.limits, law, gravity=cfg.home.gravity,
                         mode=mode, controller_name=req.controller, yaw_reference=yaw_ref)
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
-    try:
-        result = await node.run()
-    finally:
-        if vehicle is not None:
-            await vehicle.stop()
+    result = await node.run()
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
     scored = score_result(req, result)
@@ -155,10 +92,6 @@ async def run_flight(req: FlightRequest, cfg: Config) -> tuple[FlightResult, dic
     ex["cpu_time_s"] = cpu
     flown = float(result.record.t[-1]) if result.record.t else 0.0
     ex["speed_vs_real_time"] = flown / wall if wall > 0 else None
-    if vehicle is not None:
-        truth = getattr(vehicle, "flight_truth", None)
-        if callable(truth):
-            ex["vehicle"] = "fake"
     return result, scored
 
 

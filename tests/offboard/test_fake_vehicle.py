@@ -13,7 +13,8 @@ import sitl.vehicle  # noqa: F401  (our own package: an import error is a failur
 from px4_smc.config import load_config  # noqa: E402
 from px4_smc.gains import gain_path, load_gains, make_controller  # noqa: E402
 from px4_smc.offboard import NodeConfig, SafetyLimits, load_profile  # noqa: E402
-from px4_smc.offboard.flight import FlightRequest, run_flight  # noqa: E402
+from px4_smc.commands.fly import fly_fake_vehicle  # noqa: E402
+from px4_smc.offboard.flight import FlightRequest  # noqa: E402
 from px4_smc.scenarios import load_scenario  # noqa: E402
 from px4_smc.scoring import score_flight  # noqa: E402
 from px4_smc.simulate import simulate  # noqa: E402
@@ -21,12 +22,12 @@ from px4_smc.simulate import simulate  # noqa: E402
 DURATION = 25.0  # the x/y steps at 15 s settle in about 4-5 s
 
 
-def _req(cfg, lockstep=True, duration=DURATION, inner="smc", controller="smc"):
+def _req(cfg, duration=DURATION, controller="smc"):
     sc = dataclasses.replace(load_scenario("step"), duration=duration)
     gains = load_gains(gain_path("smc", "paper")) if controller != "px4-position" else None
     return FlightRequest(scenario=sc, controller=controller, gains=gains, profile=load_profile("paper"),
                          node=NodeConfig(land_timeout_s=30.0, connect_timeout_s=5.0), limits=SafetyLimits(),
-                         seed=0, fake_vehicle=True, lockstep=lockstep, inner=inner)
+                         seed=0)
 
 
 #: Long enough for the yaw step at 40 s to settle (about 4.6 s with PX4's inner loop).
@@ -45,7 +46,7 @@ def test_lockstep_fly_matches_in_process_ekf_within_10pct():
 
     cfg = load_config(sets=["simulation.estimator=ekf"])
     result, scored = asyncio.run(asyncio.wait_for(
-        run_flight(_req(cfg, duration=COMPARE_DURATION, inner="px4"), cfg), 90))
+        fly_fake_vehicle(_req(cfg, duration=COMPARE_DURATION), cfg, inner="px4"), 90))
     assert result.completed, result.reason
     assert result.final_mode == "AUTO.LAND" and not result.armed
     sc = dataclasses.replace(load_scenario("step"), duration=COMPARE_DURATION)
@@ -73,7 +74,8 @@ def test_lockstep_fly_matches_in_process_ekf_within_10pct():
 
 def test_realtime_fake_vehicle_short_flight():
     cfg = load_config()
-    result, scored = asyncio.run(asyncio.wait_for(run_flight(_req(cfg, lockstep=False, duration=3.0), cfg), 30))
+    result, scored = asyncio.run(asyncio.wait_for(
+        fly_fake_vehicle(_req(cfg, duration=3.0), cfg, lockstep=False, inner="smc"), 30))
     assert result.completed, result.reason
     assert 2.0 < scored["extras"]["wall_time_s"] < 20.0
     assert len(result.record.t) > 150  # ~100 Hz telemetry in real time
@@ -92,24 +94,24 @@ def test_fly_cli_json_schema(tmp_path):
 def test_inner_smc_flies_the_gain_files_own_attitude_law(monkeypatch):
     """fly --controller smc --inner smc: the vehicle's attitude SMC takes the same file's gains (as
     simulate --inner smc does); with another controller it stays Table 7's."""
-    import px4_smc.offboard.flight as flight
+    import px4_smc.commands.fly as fly
 
     seen = []
-    original = flight.start_fake_vehicle
+    original = fly.start_fake_vehicle
 
     async def spy(*args, **kw):
         seen.append(kw.get("smc_gains"))
         return await original(*args, **kw)
 
-    monkeypatch.setattr(flight, "start_fake_vehicle", spy)
+    monkeypatch.setattr(fly, "start_fake_vehicle", spy)
     cfg = load_config()
     tuned = load_gains(gain_path("smc", "tuned"))
     req = dataclasses.replace(_req(cfg, duration=1.0), gains=tuned)
-    result, _ = asyncio.run(run_flight(req, cfg))
+    result, _ = asyncio.run(fly_fake_vehicle(req, cfg, inner="smc"))
     assert result.completed and seen[-1] is not None
     assert (seen[-1].a3, seen[-1].k5, seen[-1].a4, seen[-1].k7) == (tuned.gains.a3, tuned.gains.k5,
                                                                      tuned.gains.a4, tuned.gains.k7)
     pid = dataclasses.replace(_req(cfg, duration=1.0, controller="pid-rate"),
                               gains=load_gains(gain_path("pid-rate", "tuned")))
-    asyncio.run(run_flight(pid, cfg))
+    asyncio.run(fly_fake_vehicle(pid, cfg, inner="smc"))
     assert seen[-1] is None  # the vehicle falls back to Table 7's attitude SMC

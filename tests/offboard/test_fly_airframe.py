@@ -17,7 +17,8 @@ from px4_smc.commands.common import resolve_gains  # noqa: E402
 from px4_smc.config import load_config  # noqa: E402
 from px4_smc.model.px4_airframe import load_airframe  # noqa: E402
 from px4_smc.offboard import NodeConfig, SafetyLimits  # noqa: E402
-from px4_smc.offboard.flight import FlightRequest, run_flight  # noqa: E402
+from px4_smc.commands.fly import fly_fake_vehicle  # noqa: E402
+from px4_smc.offboard.flight import FlightRequest  # noqa: E402
 from px4_smc.offboard.node import UNUSED_STREAMS  # noqa: E402
 from px4_smc.offboard.profile import profile_for_airframe  # noqa: E402
 from px4_smc.scenarios import RefTerm, load_scenario  # noqa: E402
@@ -39,8 +40,8 @@ def test_short_step_on_each_airframe_completes(name, profile):
     sc = short_step()
     req = FlightRequest(scenario=sc, controller="smc", gains=resolve_gains("smc", "tuned"), profile=prof,
                         node=NodeConfig(url="", land=False, stop_streams=UNUSED_STREAMS, connect_timeout_s=10.0),
-                        limits=SafetyLimits(), seed=0, fake_vehicle=True, lockstep=True, airframe=name)
-    result, scored = asyncio.run(asyncio.wait_for(run_flight(req, cfg), 120))
+                        limits=SafetyLimits(), seed=0)
+    result, scored = asyncio.run(asyncio.wait_for(fly_fake_vehicle(req, cfg, airframe=name), 120))
     assert result.completed, result.reason
     # the node read the airframe's PX4 parameter, not the plant's m g / (4 T_max)
     assert result.params["MPC_THR_HOVER"] == pytest.approx(af.px4["MPC_THR_HOVER"])

@@ -16,7 +16,8 @@ from px4_smc.commands.simulate import airframe_controller  # noqa: E402
 from px4_smc.config import load_config  # noqa: E402
 from px4_smc.model.px4_airframe import load_airframe  # noqa: E402
 from px4_smc.offboard import NodeConfig, SafetyLimits  # noqa: E402
-from px4_smc.offboard.flight import FlightRequest, run_flight  # noqa: E402
+from px4_smc.commands.fly import fly_fake_vehicle  # noqa: E402
+from px4_smc.offboard.flight import FlightRequest  # noqa: E402
 from px4_smc.offboard.node import UNUSED_STREAMS  # noqa: E402
 from px4_smc.offboard.profile import profile_for_airframe  # noqa: E402
 from px4_smc.scenarios import load_scenario  # noqa: E402
@@ -37,8 +38,8 @@ def test_simulate_airframe_matches_fly_airframe_lockstep(name):
     gains = resolve_gains("smc", "tuned")
     req = FlightRequest(scenario=sc, controller="smc", gains=gains, profile=profile_for_airframe(af),
                         node=NodeConfig(url="", land=False, stop_streams=UNUSED_STREAMS), limits=SafetyLimits(),
-                        seed=0, fake_vehicle=True, lockstep=True, airframe=af)
-    result, fly = asyncio.run(asyncio.wait_for(run_flight(req, cfg), 180))
+                        seed=0)
+    result, fly = asyncio.run(asyncio.wait_for(fly_fake_vehicle(req, cfg, airframe=af), 180))
     assert result.completed, result.reason
     ctl, scale = airframe_controller("smc", gains, cfg, af, outer_rate=100.0)
     res = simulate(sc, ctl, cfg, seed=0, airframe=af, thrust_scale=scale)
