@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .config import CONFIG_DIR, ConfigError, build, read_yaml
+from .control.smc import check_stability
 from .params import Config
 
 __all__ = ["GAIN_DIR", "LoadedGains", "CONTROLLERS", "controllers", "load_gains", "gain_path", "gain_class", "make_controller",
@@ -134,8 +135,6 @@ def make_controller(loaded: LoadedGains, cfg: Config, allow_unstable: bool = Fal
     """
     _, factory = _lookup(loaded.controller)
     if loaded.controller in ("smc", "asmc"):  # the ASMC keeps the SMC's surfaces and conditions
-        from .control.smc import check_stability
-
         try:
             check_stability(loaded.gains, cfg.vehicle, allow_unstable)
         except ValueError as exc:

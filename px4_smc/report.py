@@ -14,6 +14,7 @@ folder) and ``docs/results.md`` beside the folder (the same report, links
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -26,13 +27,15 @@ from typing import Any
 
 import numpy as np
 
+from . import metrics
 from .config import load_config
 from .gains import CONTROLLERS, gain_path, load_gains, make_controller
-from .io_util import atomic_write_text
+from .io_util import atomic_write_bytes, atomic_write_text
 from .model.dynamics import initial_state, rk4_step
 from .model.mixer import TAU_MAX, motors_from_virtual
 from .model.profiles import Profile, Ramp
 from .params import Config
+from .plots import _plt
 from .scenarios import Scenario, load_scenario
 from .scoring import score_flight
 from .simulate import simulate
@@ -276,8 +279,6 @@ def claim_measures(sc: Scenario, res: Any, cfg: Config) -> dict[str, Any]:
 
     Units: m, deg, s, m/s.
     """
-    from . import metrics
-
     t = res.t
     out: dict[str, Any] = {}
     jv = metrics.json_value
@@ -355,8 +356,6 @@ def plot_scenario(flights: list[dict[str, Any]], path: Path, title: str) -> None
     roll and pitch, and a scenario-specific panel in the spirit of Figures 13-22 (step: tau_Y
     against its +-0.1 range; ramps: error histograms; flower: top view; disturbances and
     crosswind: the SMC's DOB estimates against the true disturbance)."""
-    from .plots import _plt
-
     plt = _plt()
     fig, axs = plt.subplots(3, 2, figsize=(9, 7))
     sc = flights[0]["scenario"]
@@ -435,11 +434,6 @@ def plot_scenario(flights: list[dict[str, Any]], path: Path, title: str) -> None
 def _save_small_png(fig: Any, path: Path, dpi: int = 90, colors: int = 96) -> None:
     """Save a figure as a palette PNG (a few colours of line art need no 24-bit pixels): a committed
     report stays small. Falls back to a plain PNG without Pillow."""
-    import io
-
-    from .io_util import atomic_write_bytes
-    from .plots import _plt
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     _plt().close(fig)

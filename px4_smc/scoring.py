@@ -20,6 +20,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import metrics
+from .model.mixer import TAU_MAX, TAU_MIN
 from .scenarios import Scenario
 
 __all__ = ["AXES", "score_flight", "format_table", "step_axes", "step_metrics"]
@@ -53,17 +54,8 @@ def step_metrics(sc: Scenario, t: np.ndarray, position: np.ndarray, yaw: np.ndar
                  setpoint: np.ndarray) -> dict[str, dict[str, Any]]:
     """:func:`px4_smc.metrics.axis_metrics` of each axis of :func:`step_axes` (positions in m, yaw in deg).
 
-    Parameters
-    ----------
-    sc : Scenario
-    t : numpy.ndarray, shape (N,)
-        Time (s) from the scenario's start.
-    position : numpy.ndarray, shape (N, 3)
-        Flown position, NED (m).
-    yaw : numpy.ndarray, shape (N,)
-        Flown yaw (rad); unwrapped here and scored in degrees (Table 10's unit).
-    setpoint : numpy.ndarray, shape (N, 4)
-        des_x, des_y, des_z (m), des_psi (rad).
+    ``sc``, ``t`` (s), ``position`` (N, 3; NED m), ``yaw`` (N; rad, unwrapped here) and
+    ``setpoint`` (N, 4; m and rad) as :func:`score_flight`.
 
     Returns
     -------
@@ -178,8 +170,6 @@ def score_flight(
             extras["steady_state_error_z_m"] = metrics.json_value(
                 float(np.max(np.abs(flown["z"][tail] - refs["z"][tail]))))
     if tilt_cmd is not None and tau is not None:
-        from .model.mixer import TAU_MAX, TAU_MIN
-
         ch = metrics.chattering(t, tilt_cmd, tau, TAU_MIN, TAU_MAX, tilt_limit_deg)
         extras.update({k: metrics.json_value(v) for k, v in ch.items()})
     return {"scenario": sc.name, "controller": controller, "seed": seed, "axes": axes, "extras": extras}

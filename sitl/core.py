@@ -43,20 +43,24 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from px4_smc.config import load_config
+from px4_smc.config import build, load_config, read_yaml
 from px4_smc.control.base import AttitudeTarget
 from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeState
 from px4_smc.control.px4_position import Px4PositionLaw, Px4PositionParams, Px4Trajectory
+from px4_smc.control.smc import SmcAttitudeLaw, SmcGains
 from px4_smc.frames import euler_to_quat, quat_to_euler
+from px4_smc.gains import gain_path
 from px4_smc.model.dynamics import initial_state, pack_vehicle, rk4_step
 from px4_smc.model.ground import apply_ground
 from px4_smc.model.mixer import hover_tau_thrust, motors_from_virtual, pwm_from_virtual
-from px4_smc.model.sensors import TIME_TOL, SensorSuite
+from px4_smc.model.px4_airframe import Px4Airframe, load_airframe
+from px4_smc.model.sensors import TIME_TOL, SensorSuite, ned_to_geodetic
 from px4_smc.model.wind import WindModel, gust_step
 
 from . import modes
 from .estimation import make_estimator
 from .params import INT32, REAL32, ParamSpec, ParamTable, decode_value, encode_value
+from .px4_defaults import BOUNDS, load_px4_params
 
 __all__ = ["VehicleCore", "QuatTarget", "STREAM_RATES_ONBOARD", "STREAM_RATES_GCS", "MAV_RESULT"]
 
@@ -161,8 +165,6 @@ def _param_specs(cfg, hover: float, att=None, airframe=None) -> list[ParamSpec]:
     specs = [replace(s, min=lo, max=hi) for s in specs for lo, hi in (_param_bounds(s),)]
     # every other parameter a PX4 SIH SITL reports (names, types, defaults as data): a law field the
     # fake has reports the law's value (what it flies with), the rest PX4's default, stored and returned
-    from .px4_defaults import BOUNDS, load_px4_params
-
     have = {s.name for s in specs}
     law = {f: getattr(obj, f) for obj in (pos, att) for f in obj.__dataclass_fields__}
     for n, is_int, value in load_px4_params():
@@ -253,8 +255,6 @@ class VehicleCore:
             raise ValueError(f"physics: expected compiled or reference, got {physics!r}")
         cfg = cfg if cfg is not None else load_config()
         if airframe is not None:
-            from px4_smc.model.px4_airframe import Px4Airframe, load_airframe
-
             if inner != "px4":
                 raise ValueError(f"airframe: flies PX4's inner loop only (--inner px4), got inner {inner!r}")
             airframe = airframe if isinstance(airframe, Px4Airframe) else load_airframe(airframe)
@@ -321,8 +321,6 @@ class VehicleCore:
         self.inner_name = inner
         self._px4_att = Px4AttitudeLaw(self._att_base)
         if inner == "smc":
-            from px4_smc.control.smc import SmcAttitudeLaw
-
             self._inner = SmcAttitudeLaw(smc_gains if smc_gains is not None else _paper_smc_gains(), cfg.vehicle)
             if self._fast:
                 self._inner = self._phys.compiled_inner(self._inner)
@@ -1133,8 +1131,6 @@ class VehicleCore:
 
     def geodetic(self, ned) -> tuple[float, float, float]:
         """NED position (m, relative to the sim origin) -> lat, lon (deg), alt AMSL (m)."""
-        from px4_smc.model.sensors import ned_to_geodetic
-
         h = self.home
         return ned_to_geodetic(ned[0], ned[1], ned[2], h.lat, h.lon, h.alt)
 
@@ -1233,10 +1229,6 @@ def _msg_name(msg_id: int) -> str | None:
 
 
 def _paper_smc_gains():
-    from px4_smc.config import build, read_yaml
-    from px4_smc.control.smc import SmcGains
-    from px4_smc.gains import gain_path
-
     path = gain_path("smc", "paper")
     return build(SmcGains, read_yaml(path)["gains"], str(path), "gains")
 

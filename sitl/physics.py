@@ -35,6 +35,8 @@ from px4_smc.control import base as _base
 from px4_smc.control import observer as _observer
 from px4_smc.control import px4_attitude as _att
 from px4_smc.control import smc as _smc
+from px4_smc.control.px4_attitude import Px4AttitudeLaw
+from px4_smc.control.smc import SmcAttitudeLaw
 from px4_smc.frames import euler_to_quat
 from px4_smc.model import dynamics as _dyn
 from px4_smc.model import ground as _ground
@@ -236,9 +238,6 @@ class CompiledSmcAttitude:
 
 def compiled_inner(law):
     """The compiled adapter of an inner law (PX4's or the SMC's)."""
-    from px4_smc.control.px4_attitude import Px4AttitudeLaw
-    from px4_smc.control.smc import SmcAttitudeLaw
-
     if isinstance(law, Px4AttitudeLaw):
         return CompiledPx4Attitude(law)
     if isinstance(law, SmcAttitudeLaw):

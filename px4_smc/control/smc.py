@@ -20,7 +20,7 @@ from ..frames import wrap_pi
 from ..model.dynamics import VP_G, VP_JX, VP_JY, VP_JZ, VP_K1, VP_K2, VP_L, VP_M, VP_QMAX, VP_TMAX, pack_vehicle
 from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI, TAU_Y_LO
 from ..params import VehicleParams, quantity
-from .base import AttitudeTarget, Setpoint, attitude_from_u, sat
+from .base import AttitudeTarget, CascadeController, Setpoint, attitude_from_u, sat
 from .observer import dob_step
 
 __all__ = [
@@ -504,7 +504,5 @@ def _smc_kernel(gk, vp, cs, eo, sp, est, dt):
 
 def smc_controller(gains: SmcGains, vehicle: VehicleParams, gravity: float):
     """The paper's full SMC: position law + attitude law (Figure 5)."""
-    from .base import CascadeController
-
     return CascadeController(SmcPositionLaw(gains, vehicle, gravity), SmcAttitudeLaw(gains, vehicle), name="smc")
 

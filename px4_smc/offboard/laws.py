@@ -14,9 +14,11 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from ..control.base import Setpoint, require_finite
+from ..control.smc import SmcAttitudeLaw
+from ..control.yaw_reference import YawReference
 from ..estimate import StateEstimate
 from ..frames import tilt_at_yaw
-from ..gains import controllers
+from ..gains import controllers, make_controller
 from ..params import Config, VehicleParams
 from .profile import VehicleProfile, force_to_thrust, smc_gains_for, tau_to_force
 from .supervisor import FLAG_ON_GROUND, SafeAttitude, SafetyLimits, supervise_attitude
@@ -74,8 +76,6 @@ def build_position_law(controller: str, loaded_gains, cfg: Config, profile: Vehi
     For the SMC and the ASMC the gains fixed by the section 2.2 equalities (k2, k4, k6, k8)
     are re-derived for the profile's vehicle (a no-op for Table 5).
     """
-    from ..gains import make_controller
-
     if controller not in controllers():
         raise ValueError(f"controller: expected one of {', '.join(controllers())}, got {controller!r}")
     vcfg = replace(cfg, vehicle=profile.vehicle)
@@ -93,9 +93,6 @@ def build_yaw_reference(controller: str, loaded_gains, cfg: Config, profile: Veh
     """
     if controller != "smc":
         return None
-    from ..control.smc import SmcAttitudeLaw
-    from ..control.yaw_reference import YawReference
-
     gains = smc_gains_for(loaded_gains.gains, profile.vehicle)
     return YawReference(SmcAttitudeLaw(gains, profile.vehicle), profile.vehicle, cfg.home.gravity)
 

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from ..config import to_plain
 from ..control.base import Setpoint
 from ..control.yaw_reference import shaped_setpoint
 from ..estimate import StateEstimate
@@ -56,6 +57,7 @@ from ..frames import quat_to_euler, quat_to_rotation
 from ..io_util import clean_text
 from ..link import command_long, heartbeat_loop, open_connection, set_message_interval, wait_heartbeat
 from ..logs.node_log import CTL_KEYS as _CTL_KEYS
+from ..logs.node_log import open_node_log
 from ..scenarios import Scenario, reference
 from . import px4
 from .delay import DELAY_COMPENSATION_MODES, DelayCompensator
@@ -999,8 +1001,6 @@ class OffboardNode:
         path = self.config.log_path
         if not path:
             return
-        from ..logs.node_log import open_node_log
-
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         t0 = int((self._t_last or 0.0) * 1e6)
         keys = ["est", "sp", "att", "ctl", "lat", "status"]
@@ -1055,8 +1055,6 @@ def _replay_setup(node: OffboardNode) -> str:
     """JSON of what rebuilds the node's law and step exactly (info ``replay_setup`` of its ULog)."""
     import dataclasses
     import json
-
-    from ..config import to_plain
 
     law = node.law
     return json.dumps({

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Literal
 
 from ..config import CONFIG_DIR, ConfigError, build, read_yaml
+from ..control.smc import dependent_gains, stability_violations
 from ..params import VehicleParams, quantity
 
 __all__ = ["VehicleProfile", "PROFILE_DIR", "list_profiles", "load_profile", "force_to_thrust",
@@ -119,8 +120,6 @@ def smc_gains_for(gains, vehicle: VehicleParams):
     surface slopes a1..a4 keep the Lyapunov conditions only with the dependent
     gains recomputed. For Table 5 this returns the file's gains unchanged.
     """
-    from ..control.smc import dependent_gains, stability_violations
-
     if not stability_violations(gains, vehicle):
         return gains
     return replace(gains, **dependent_gains(gains.a1, gains.a2, gains.a3, gains.a4, vehicle))

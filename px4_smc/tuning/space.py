@@ -16,6 +16,9 @@ from typing import Any
 import numpy as np
 
 from ..config import CONFIG_DIR, ConfigError, read_yaml
+from ..control.smc import dependent_gains
+from ..gains import gain_class
+from ..model.px4_airframe import load_airframe
 from ..params import VehicleParams
 
 __all__ = ["SearchSpace", "load_space", "space_path", "TUNING_DIR", "DEPENDENT"]
@@ -27,8 +30,6 @@ DEPENDENT = {"smc": ("k2", "k4", "k6", "k8"), "asmc": ("k2", "k4", "k6", "k8")}
 
 
 def _gain_class(controller: str) -> type:
-    from ..gains import gain_class
-
     return gain_class(controller)
 
 
@@ -76,8 +77,6 @@ class SearchSpace:
         vals = dict(self.fixed)
         vals.update({n: float(v) for n, v in zip(self.names, x)})
         if self.controller in DEPENDENT:
-            from ..control.smc import dependent_gains
-
             vals.update(dependent_gains(vals["a1"], vals["a2"], vals["a3"], vals["a4"], vehicle))
         return vals
 
@@ -193,8 +192,6 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
             raise ConfigError(f, "airframe", "a PX4 airframe name (configs/px4_airframes) or file", airframe)
         if controller != "smc":
             raise ConfigError(f, "airframe", "controller smc (PX4's inner loop flies the outer SMC)", controller)
-        from ..model.px4_airframe import load_airframe
-
         load_airframe(airframe)  # a bad airframe is a one-line ConfigError now, not in the first flight
     if isinstance(outer_rate, bool) or not isinstance(outer_rate, (int, float)) or not (
             np.isfinite(outer_rate) and outer_rate > 0):
