@@ -11,7 +11,7 @@ from px4_smc.gains import gain_path, load_gains
 from px4_smc.scenarios import load_scenario
 from px4_smc.simulate import simulate
 from px4_smc.tuning import rollout as R
-from px4_smc.tuning.score import score_flight
+from px4_smc.tuning.score import pso_flight_score
 
 
 @pytest.fixture(scope="module")
@@ -53,11 +53,11 @@ def test_fast_pid_rollout_matches_reference_loop(cfg, controller, scenario, dura
 
 @pytest.mark.parametrize("controller", ["smc", "pid-rate"])
 def test_outer_delay_in_the_rollout_is_delayed_outer_in_the_reference(cfg, controller):
-    """The rollout's outer_delay_steps and px4_smc.offboard.laws.DelayedOuter are one model: within 1e-9
+    """The rollout's outer_delay_steps and px4_smc.control.wrappers.DelayedOuter are one model: within 1e-9
     (tuning flight, 40 ms round trip = 10 control steps), and it is not a no-op."""
     from px4_smc.control.base import CascadeController
     from px4_smc.gains import make_controller
-    from px4_smc.offboard.laws import DelayedOuter
+    from px4_smc.control.wrappers import DelayedOuter
 
     loaded = load_gains(gain_path(controller, "tuned"), controller)
     sc = load_scenario("tuning")
@@ -120,7 +120,7 @@ def test_failing_particles_get_the_worst_finite_score(cfg, paper_gains):
     assert max(totals) < 0.5 * paper
     # a flight stopped as diverged scores 0 whatever its samples
     r = R.fly(R.prepare_flight(sc, cfg, 2.0), "smc", paper_gains)
-    assert score_flight(r.t, r.state, r.setpoint, sc, True).total == 0.0
+    assert pso_flight_score(r.t, r.state, r.setpoint, sc, True).total == 0.0
 
 
 def test_unknown_controller_is_a_clear_error(cfg):

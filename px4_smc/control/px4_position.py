@@ -24,8 +24,8 @@ import math
 from dataclasses import dataclass
 
 from ..estimate import StateEstimate
-from ..frames import quat_to_euler
-from .base import AttitudeTarget, Setpoint, normalized_to_tau_thrust
+from ..frames import dcm_to_quat, quat_to_euler
+from .base import AttitudeTarget, Setpoint, limit_tilt, normalized_to_tau_thrust
 
 __all__ = ["Px4PositionParams", "Px4PositionState", "Px4PositionLaw", "Px4Trajectory"]
 
@@ -165,11 +165,9 @@ class Px4PositionLaw:
         bz = (-acc_sp[0], -acc_sp[1], g)
         n = math.sqrt(bz[0] ** 2 + bz[1] ** 2 + bz[2] ** 2)
         bz = [c / n for c in bz]
-        tilt_max = math.radians(P.MPC_TILTMAX_AIR)
-        tilt = math.acos(_clip(bz[2], -1.0, 1.0))
-        if tilt > tilt_max:
-            h = math.hypot(bz[0], bz[1])
-            bz = [bz[0] / h * math.sin(tilt_max), bz[1] / h * math.sin(tilt_max), math.cos(tilt_max)]
+        bz0, bz1, limited = limit_tilt(bz[0], bz[1], P.MPC_TILTMAX_AIR)  # bz[2] = g / n > 0: never below
+        if limited:
+            bz = [bz0, bz1, math.cos(math.radians(P.MPC_TILTMAX_AIR))]
         thrust_ned_z = acc_sp[2] * (hover / g) - hover
         collective = thrust_ned_z / bz[2]  # negative (up)
         collective = _clip(collective, -P.MPC_THR_MAX, -P.MPC_THR_MIN)
@@ -213,17 +211,4 @@ def _thrust_to_attitude(thr, yaw: float):
     else:
         bx = tuple(c / nx for c in bx)
     by = (bz[1] * bx[2] - bz[2] * bx[1], bz[2] * bx[0] - bz[0] * bx[2], bz[0] * bx[1] - bz[1] * bx[0])
-    # rotation matrix columns bx, by, bz -> quaternion
-    R = ((bx[0], by[0], bz[0]), (bx[1], by[1], bz[1]), (bx[2], by[2], bz[2]))
-    tr = R[0][0] + R[1][1] + R[2][2]
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        return (0.25 * s, (R[2][1] - R[1][2]) / s, (R[0][2] - R[2][0]) / s, (R[1][0] - R[0][1]) / s)
-    if R[0][0] > R[1][1] and R[0][0] > R[2][2]:
-        s = math.sqrt(1.0 + R[0][0] - R[1][1] - R[2][2]) * 2
-        return ((R[2][1] - R[1][2]) / s, 0.25 * s, (R[0][1] + R[1][0]) / s, (R[0][2] + R[2][0]) / s)
-    if R[1][1] > R[2][2]:
-        s = math.sqrt(1.0 + R[1][1] - R[0][0] - R[2][2]) * 2
-        return ((R[0][2] - R[2][0]) / s, (R[0][1] + R[1][0]) / s, 0.25 * s, (R[1][2] + R[2][1]) / s)
-    s = math.sqrt(1.0 + R[2][2] - R[0][0] - R[1][1]) * 2
-    return ((R[1][0] - R[0][1]) / s, (R[0][2] + R[2][0]) / s, (R[1][2] + R[2][1]) / s, 0.25 * s)
+    return dcm_to_quat(((bx[0], by[0], bz[0]), (bx[1], by[1], bz[1]), (bx[2], by[2], bz[2])))

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 from .rollout import FastResult, NoiseSpec, PreparedFlight, batch_available, batch_threads, fly, fly_batch
-from .score import breakdown_to_dict, score_flight, worst_score
+from .score import breakdown_to_dict, pso_flight_score, worst_score
 
 __all__ = ["FlightJob", "evaluate_chunk", "sum_breakdowns", "make_executor", "SerialExecutor", "LocalExecutor",
            "BatchExecutor", "DaskExecutor"]
@@ -63,7 +63,7 @@ def _score_one(job: FlightJob, prep: PreparedFlight, duration: float, gk: tuple)
 
 def _score_result(job: FlightJob, prep: PreparedFlight, duration: float, r: FastResult) -> dict[str, Any]:
     try:
-        b = score_flight(r.t, r.state, r.setpoint, prep.scenario, r.diverged, duration, job.weighting)
+        b = pso_flight_score(r.t, r.state, r.setpoint, prep.scenario, r.diverged, duration, job.weighting)
     except (ArithmeticError, ValueError):
         b = worst_score()
     return breakdown_to_dict(b)
