@@ -34,6 +34,7 @@ from .params import (
 )
 
 __all__ = [
+    "shipped_or_path",
     "ConfigError",
     "CONFIG_DIR",
     "SECTION_FILES",
@@ -96,6 +97,21 @@ class ConfigError(ValueError):
             r = _REPR.repr(got)  # bounded: an alias bomb must not be expanded to print it
             text += f", got {r if len(r) <= 60 else r[:57] + '...'}"
         super().__init__(text.replace("\n", " "))
+
+
+def shipped_or_path(name_or_path: str | os.PathLike[str], folder: Path, kind: str) -> Path:
+    """A shipped file by name (``folder/NAME.yaml``) or a path as given (one with a suffix).
+
+    A name that is not shipped is a :class:`ConfigError` listing the shipped ones, ``kind`` its key.
+    """
+    p = Path(name_or_path)
+    if p.suffix:
+        return p
+    p = folder / f"{name_or_path}.yaml"
+    if not p.exists():
+        names = ", ".join(sorted(q.stem for q in folder.glob("*.yaml")))
+        raise ConfigError(str(name_or_path), kind, f"a {kind} name (one of: {names}) or a YAML path")
+    return p
 
 
 def read_yaml(path: str | os.PathLike[str]) -> Any:

@@ -10,7 +10,7 @@ import re
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write_bytes", "atomic_write_text"]
+__all__ = ["atomic_write_bytes", "atomic_write_text", "progress_line"]
 
 
 def _umask() -> int:
@@ -72,3 +72,16 @@ def clean_text(text: str | bytes) -> str:
     if not isinstance(text, str):
         text = bytes(text).decode(errors="replace")
     return _ANSI.sub("", text.replace("\x00", "")).strip()
+
+
+def progress_line(stream, done: int, total: int, what: str, elapsed: float, eta: float, width: int = 30) -> None:
+    """Redraw a one-line progress bar in place: ``[###...] done/total WHAT  elapsed  eta`` (s).
+
+    ``eta`` NaN prints ``-``; a newline ends the line once ``done >= total``.
+    """
+    fill = int(width * done / total) if total else width
+    eta_s = f"{eta:5.0f}s" if eta == eta else "    -"
+    stream.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {done}/{total} {what} {elapsed:6.1f}s eta {eta_s}")
+    if done >= total:
+        stream.write("\n")
+    stream.flush()

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from .config import CONFIG_DIR, ConfigError, build, read_yaml
+from .config import CONFIG_DIR, ConfigError, build, read_yaml, shipped_or_path
 from .control.base import Setpoint
 from .model.disturbances import Disturbances
 from .model.profiles import Profile
@@ -158,10 +158,5 @@ def list_scenarios(directory: str | os.PathLike[str] | None = None) -> list[str]
 
 def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
     """Load a scenario by name (``step``) or path; errors are ConfigError (one line)."""
-    p = Path(name_or_path)
-    if not p.suffix:
-        p = SCENARIO_DIR / f"{name_or_path}.yaml"
-        if not p.exists():
-            raise ConfigError(str(name_or_path), "scenario",
-                              "a scenario name (one of: " + ", ".join(list_scenarios()) + ") or a YAML path")
+    p = shipped_or_path(name_or_path, SCENARIO_DIR, "scenario")
     return build(Scenario, read_yaml(p), str(p))

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from ..config import ConfigError
-from ..io_util import atomic_write_text
+from ..io_util import atomic_write_text, progress_line
 from .flight import fly_sample
 from .spec import CampaignSpec
 
@@ -249,15 +249,8 @@ def progress_bar(stream=sys.stderr, width: int = 30) -> Callable[[int, int, floa
     def draw(done: int, total: int, elapsed: float) -> None:
         if not start:
             start.append(done)
-        new = done - start[0]
-        rate = new / elapsed if elapsed > 0 else 0.0
+        rate = (done - start[0]) / elapsed if elapsed > 0 else 0.0
         eta = (total - done) / rate if rate > 0 else float("nan")
-        fill = int(width * done / total) if total else width
-        eta_s = f"{eta:5.0f}s" if eta == eta else "    -"
-        stream.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {done}/{total} flights {rate:6.1f}/s "
-                     f"{elapsed:6.1f}s eta {eta_s}")
-        if done >= total:
-            stream.write("\n")
-        stream.flush()
+        progress_line(stream, done, total, f"flights {rate:6.1f}/s", elapsed, eta, width)
 
     return draw

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from ..config import CONFIG_DIR, ConfigError, read_yaml
+from ..config import CONFIG_DIR, ConfigError, read_yaml, shipped_or_path
 from ..gains import controllers as known_controllers
 
 __all__ = ["CAMPAIGN_DIR", "PARAMETERS", "ESTIMATORS", "Parameter", "Distribution", "ControllerEntry",
@@ -180,12 +180,7 @@ def list_specs() -> list[str]:
 
 def load_spec(name_or_path: str | os.PathLike[str], samples: int | None = None) -> CampaignSpec:
     """Load a shipped spec by name (``robustness``) or a YAML path; ``samples`` overrides its count."""
-    p = Path(name_or_path)
-    if not p.suffix:
-        p = CAMPAIGN_DIR / f"{name_or_path}.yaml"
-        if not p.exists():
-            raise ConfigError(str(name_or_path), "campaign",
-                              "a campaign name (one of: " + ", ".join(list_specs()) + ") or a YAML path")
+    p = shipped_or_path(name_or_path, CAMPAIGN_DIR, "campaign")
     return spec_from_mapping(read_yaml(p), str(p), samples)
 
 

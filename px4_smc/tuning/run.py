@@ -21,6 +21,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..config import ConfigError
+from ..io_util import progress_line
 from ..params import Config
 from ..scenarios import load_scenario
 from .executor import FlightJob, make_executor
@@ -222,12 +223,7 @@ def progress_bar(stream=sys.stderr, width: int = 30) -> Callable[[int, int, floa
 
     def draw(k: int, n: int, best: float, elapsed: float) -> None:
         done = k + 1
-        fill = int(width * done / n)
-        eta = elapsed / done * (n - done) if done else 0.0
-        stream.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {done}/{n} best {best:8.3f} "
-                     f"{elapsed:6.1f}s eta {eta:5.0f}s")
-        if done >= n:
-            stream.write("\n")
-        stream.flush()
+        progress_line(stream, done, n, f"best {best:8.3f}", elapsed, elapsed / done * (n - done) if done else 0.0,
+                      width)
 
     return draw
