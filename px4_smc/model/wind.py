@@ -18,7 +18,7 @@ import numpy as np
 from ..params import WindParams
 from .profiles import Profile
 
-__all__ = ["WindModel", "gust_table"]
+__all__ = ["WindModel", "gust_step", "gust_table"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,29 @@ class WindModel:
         return w if gust is None else w + gust
 
 
+def gust_step(gust: np.ndarray, dt: float, model: WindModel, rng: np.random.Generator) -> np.ndarray:
+    """Advance the Gauss-Markov gust by ``dt`` (s), exactly discretised (for a run of open length,
+    such as the fake vehicle's; a flight of known length tabulates it with :func:`gust_table`,
+    which gives the same gusts bit for bit from the same ``rng``).
+
+    Parameters
+    ----------
+    gust : numpy.ndarray, shape (3,)
+        Current gust, NED (m/s).
+    dt : float
+        Step (s).
+    model : WindModel
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        Next gust; stationary std is the Table 3 deviation.
+    """
+    a = math.exp(-dt / model.params.gust_time_constant)
+    return a * gust + math.sqrt(1.0 - a * a) * model.deviation * rng.standard_normal(3)
+
+
 def _gust_recursion(a: float, kick: np.ndarray, out: np.ndarray) -> None:
     """``out[k] = a out[k-1] + kick[k-1]`` in place (row 0 left as it is); numba-compilable."""
     for k in range(1, out.shape[0]):
@@ -65,8 +88,9 @@ def gust_table(model: WindModel, n: int, dt: float, rng: np.random.Generator,
     Row ``k`` is the gust during step ``k``: row 0 is zero, and each next row is
     ``a g + sqrt(1 - a^2) dev n`` with ``a = exp(-dt / gust_time_constant)`` and ``n``
     standard normal, three draws of ``rng`` per step in order (the stationary std is
-    the Table 3 deviation). It depends only on time and ``rng``, never on the vehicle,
-    so :func:`px4_smc.simulate.simulate` and the compiled rollout tabulate the same gust.
+    the Table 3 deviation): :func:`gust_step` repeated, bit for bit (tested). It depends only on
+    time and ``rng``, never on the vehicle, so :func:`px4_smc.simulate.simulate` and the compiled
+    rollout tabulate the same gust.
 
     Parameters
     ----------

@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 
 from px4_smc.gains import gain_path, load_gains, make_controller
-from px4_smc.model.wind import WindModel, gust_table
+from px4_smc.model.wind import WindModel, gust_step, gust_table
 from px4_smc.params import WindParams
 from px4_smc.scenarios import load_scenario
 from px4_smc.simulate import simulate
@@ -19,14 +19,13 @@ def _gust_model(dev=(0.7, 0.3, 0.1), tc=1.0):
 
 
 def test_gust_table_is_the_step_by_step_gauss_markov_recursion():
-    """Row k+1 = a row k + sqrt(1 - a^2) dev n_k with three draws per step, bit for bit."""
+    """gust_step repeated from the same generator (row k+1 = a row k + sqrt(1 - a^2) dev n_k), bit for bit."""
     m, dt, n = _gust_model(), 1e-3, 5000
     rng = np.random.default_rng(3)
-    a = math.exp(-dt / 1.0)
     g, ref = np.zeros(3), []
-    for _ in range(n):
+    for _ in range(n):  # what the fake vehicle does, one step at a time
         ref.append(g)
-        g = a * g + math.sqrt(1.0 - a * a) * m.deviation * rng.standard_normal(3)
+        g = gust_step(g, dt, m, rng)
     got = gust_table(m, n, dt, np.random.default_rng(3))
     assert np.array_equal(got, np.array(ref))
     assert np.array_equal(gust_table(m, n, dt, np.random.default_rng(3), R._GUST_RECURSION), got)  # compiled
