@@ -119,7 +119,7 @@ def simulate(
     airframe : Px4Airframe, optional
         Fly this PX4 airframe (see the module docstring); ``controller`` must be a cascade whose
         inner law is PX4's (:class:`~px4_smc.control.px4_attitude.Px4AttitudeLaw`, e.g. with
-        ``airframe.attitude_params()``): its ``u_*`` outputs are allocated.
+        ``control.px4_attitude.airframe_attitude_params(airframe)``): its ``u_*`` outputs are allocated.
     thrust_scale : float
         With ``airframe``: PX4's normalised thrust = ``thrust_scale * (tau_T - 1)``, clipped to
         [0, 1], ``tau_T`` the outer law's (the offboard node's thrust model,

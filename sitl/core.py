@@ -45,7 +45,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from px4_smc.config import build, load_config, read_yaml
 from px4_smc.control.base import AttitudeTarget
-from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeState
+from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeState, airframe_attitude_params
 from px4_smc.control.px4_position import Px4PositionLaw, Px4PositionParams, Px4Trajectory
 from px4_smc.control.smc import SmcAttitudeLaw, SmcGains
 from px4_smc.frames import euler_to_quat, quat_to_euler
@@ -260,7 +260,7 @@ class VehicleCore:
             airframe = airframe if isinstance(airframe, Px4Airframe) else load_airframe(airframe)
             cfg = replace(cfg, vehicle=airframe.vehicle)
         self.airframe = airframe
-        self._att_base = airframe.attitude_params() if airframe is not None else Px4AttitudeLaw().params
+        self._att_base = airframe_attitude_params(airframe) if airframe is not None else Px4AttitudeLaw().params
         self.physics = physics
         self._fast = physics == "compiled"
         if self._fast:

@@ -111,7 +111,7 @@ def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: f
     with the airframe's MPC_THR_HOVER (what the node reads from the fake vehicle).
     """
     from ..control.base import CascadeController
-    from ..control.px4_attitude import Px4AttitudeLaw
+    from ..control.px4_attitude import Px4AttitudeLaw, airframe_attitude_params
     from ..control.wrappers import Px4Setpoint
     from ..offboard.laws import build_position_law, build_yaw_reference
     from ..offboard.profile import profile_for_airframe, thrust_scale
@@ -124,7 +124,7 @@ def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: f
         outer = Px4Setpoint(outer, build_yaw_reference(controller, loaded, cfg, profile), yaw_feedforward)
     outer = _at_rate_and_delay(outer, outer_rate, outer_delay, cfg)
     hover = airframe.px4.get(profile.hover_param) if profile.hover_param else None
-    ctl = CascadeController(outer, Px4AttitudeLaw(airframe.attitude_params()), name=controller)
+    ctl = CascadeController(outer, Px4AttitudeLaw(airframe_attitude_params(airframe)), name=controller)
     return ctl, thrust_scale(profile, cfg.home.gravity, hover)
 
 

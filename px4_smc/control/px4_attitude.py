@@ -39,7 +39,7 @@ SITL logs, docs/px4-sitl.md).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 from ..estimate import StateEstimate
 from ..frames import euler_to_quat, quat_between, quat_canonical, quat_conj, quat_mul
@@ -47,7 +47,7 @@ from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_Y_HI, TAU_
 from .base import AttitudeTarget
 
 __all__ = ["Px4AttitudeParams", "Px4AttitudeState", "Px4AttitudeLaw", "pack_px4_attitude_params",
-           "PX4_ATT_PARAM_NAMES"]
+           "airframe_attitude_params", "PX4_ATT_PARAM_NAMES"]
 
 
 @dataclass(frozen=True)
@@ -129,6 +129,14 @@ PX4_ATT_PARAM_NAMES = tuple(f.name for f in fields(Px4AttitudeParams))
 
 #: PX4 RateControl attenuates the integration for rate errors near 400 deg/s.
 _I_ATTEN_RATE = math.radians(400.0)
+
+
+def airframe_attitude_params(airframe) -> Px4AttitudeParams:
+    """PX4's attitude and rate-controller parameters of a PX4 airframe (its logged ``px4`` parameters,
+    :class:`~px4_smc.model.px4_airframe.Px4Airframe`), ``paper_limits`` off."""
+    names = {f.name for f in fields(Px4AttitudeParams)}
+    vals = {k: float(v) for k, v in airframe.px4.items() if k in names}
+    return replace(Px4AttitudeParams(), **vals, paper_limits=0.0)
 
 
 def pack_px4_attitude_params(p: Px4AttitudeParams) -> tuple[float, ...]:

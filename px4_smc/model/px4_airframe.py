@@ -21,7 +21,7 @@ each on their own. On both SITL logs it reproduces the logged ``actuator_motors`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -163,14 +163,6 @@ class Px4Airframe:
             a = allocation_matrix(self.px4)
             object.__setattr__(self, "_allocation", a)
         return a
-
-    def attitude_params(self):
-        """PX4's attitude and rate-controller parameters of this airframe (``paper_limits`` off)."""
-        from ..control.px4_attitude import Px4AttitudeParams
-
-        names = {f.name for f in fields(Px4AttitudeParams)}
-        vals = {k: float(v) for k, v in self.px4.items() if k in names}
-        return replace(Px4AttitudeParams(), **vals, paper_limits=0.0)
 
     def motors(self, u_roll: float, u_pitch: float, u_yaw: float, thrust: float) -> np.ndarray:
         """PX4's allocation of normalised torques and collective thrust -> motor commands in [0, 1].

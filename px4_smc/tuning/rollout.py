@@ -301,7 +301,7 @@ def px4_inner(airframe: Any, cfg: Config, outer_rate: float = 100.0) -> Px4Inner
     sim = cfg.simulation
     dt_ctrl = max(1, int(round(sim.physics_rate / sim.control_rate))) / sim.physics_rate
     hover = af.px4.get(profile.hover_param) if profile.hover_param else None
-    return Px4Inner(af.name, _att.pack_px4_attitude_params(af.attitude_params()),
+    return Px4Inner(af.name, _att.pack_px4_attitude_params(_att.airframe_attitude_params(af)),
                     np.ascontiguousarray(af.allocation, dtype=float),
                     np.ascontiguousarray(af.allocation_pinv, dtype=float), float(af.px4.get("THR_MDL_FAC", 0.0)),
                     af.motor_alpha(dt_ctrl), af.linear_drag, af.linear_rot_drag,
