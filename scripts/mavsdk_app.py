@@ -26,16 +26,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from px4_smc.link.helpers import first_matching  # noqa: E402
+
 #: The square's corners (north, east, relative altitude), m from home.
 WAYPOINTS = ((15.0, 0.0, 5.0), (15.0, 15.0, 8.0), (0.0, 15.0, 5.0))
 
 
 async def _first(gen, cond=lambda x: True, timeout=10.0):
-    async def run():
-        async for x in gen:
-            if cond(x):
-                return x
-    return await asyncio.wait_for(run(), timeout)
+    return await first_matching(gen, cond, timeout)
 
 
 async def run_app(url: str, out_dir: Path, *, time_scale: float = 1.0, takeoff_alt: float = 5.0) -> dict:

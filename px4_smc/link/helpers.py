@@ -10,7 +10,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from .connection import MavlinkConnection
 
-__all__ = ["command_long", "set_message_interval", "wait_heartbeat", "heartbeat_loop"]
+__all__ = ["command_long", "set_message_interval", "wait_heartbeat", "heartbeat_loop", "first_matching"]
 
 
 def _ack_matches(ack: Any, conn: MavlinkConnection, command: int, target: tuple[int, int]) -> bool:
@@ -220,3 +220,15 @@ async def heartbeat_loop(
         if next_tick < now:  # fell behind (suspended loop): skip the missed ticks
             next_tick = now + period
         await asyncio.sleep(next_tick - now)
+
+
+async def first_matching(items, cond=lambda x: True, timeout: float = 5.0):
+    """The first item of an async iterator (a MAVSDK subscription, say) for which ``cond`` holds.
+
+    Raises :class:`asyncio.TimeoutError` when none comes within ``timeout`` s.
+    """
+    async def run():
+        async for x in items:
+            if cond(x):
+                return x
+    return await asyncio.wait_for(run(), timeout)

@@ -2,13 +2,9 @@
 
 from __future__ import annotations
 
-import asyncio
+from px4_smc.link.helpers import first_matching
 
 
 async def first(gen, cond=lambda x: True, timeout=5.0):
     """The first item of a MAVSDK subscription that satisfies ``cond``, within ``timeout`` s."""
-    async def run():
-        async for x in gen:
-            if cond(x):
-                return x
-    return await asyncio.wait_for(run(), timeout)
+    return await first_matching(gen, cond, timeout)
