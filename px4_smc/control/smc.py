@@ -290,7 +290,10 @@ def _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, th
     tau_t += d_z * m / (4.0 * Tmax * cc)  # observer feedback, as eq. (40) for z
     tau_t = min(TAU_T_HI, max(TAU_T_LO, tau_t))
     thrust = Tmax * (4.0 * tau_t - 4.0)  # eq. (5)
-    thrust_ctrl = max(thrust, 0.05 * 4.0 * Tmax)  # the x/y laws divide by Thrust
+    # the x/y laws and observers see the thrust of the law's model, without the z observer's share:
+    # a mass or rotor mismatch is then the z observer's alone, not a lagged error in x and y too
+    thrust_model = thrust - d_z * m / cc
+    thrust_ctrl = max(thrust_model, 0.05 * 4.0 * Tmax)  # the x/y laws divide by Thrust
 
     # --- x and y, eq. (6)-(12), with observer feedback eq. (40)
     e_x, ed_x = x - px, vx - pvx
@@ -312,8 +315,8 @@ def _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, th
     # --- advance the observers with the model of eq. (37) and the controls applied
     sf, cf = math.sin(phi), math.cos(phi)
     st, ct = math.sin(theta), math.cos(theta)
-    f_x = -((sf * sps + cf * st * cps) * thrust + K1 * vx * abs(vx)) / m
-    f_y = -((-sf * cps + cf * st * sps) * thrust + K1 * vy * abs(vy)) / m
+    f_x = -((sf * sps + cf * st * cps) * thrust_ctrl + K1 * vx * abs(vx)) / m
+    f_y = -((-sf * cps + cf * st * sps) * thrust_ctrl + K1 * vy * abs(vy)) / m
     f_z = -((cf * ct) * thrust + K1 * vz * abs(vz)) / m + gravity
     _, zx = dob_step(zx, vx, f_x, k_ob, dt)
     _, zy = dob_step(zy, vy, f_y, k_ob, dt)

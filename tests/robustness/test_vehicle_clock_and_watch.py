@@ -117,9 +117,11 @@ def test_ground_phase_keeps_the_law_at_rest():
 
     air, air_tilt = run(False)
     gnd, gnd_tilt = run(True)
-    # what tipped SIH over: the observer reads the ground as a 5+ m/s^2 lift, the thrust falls to under a
-    # third of hover, and the same horizontal demand at that thrust is a tilt of more than 10 deg, growing
-    assert air.outputs["d_z"] < -5.0 and air.attitude.thrust < 0.3 * 0.5 and air_tilt > np.radians(10)
+    # what tipped SIH over: the observer reads the ground as a 5+ m/s^2 lift and the thrust falls to under
+    # a third of hover; before the x/y laws took the model's thrust (without the z observer's share), the
+    # same horizontal demand at that thrust was a tilt of more than 10 deg, growing; now it stays the tilt
+    # of the model's thrust (4 deg for this 0.15 m offset)
+    assert air.outputs["d_z"] < -5.0 and air.attitude.thrust < 0.3 * 0.5 and air_tilt < np.radians(5)
     assert gnd_tilt == 0.0 and gnd.attitude.flags & FLAG_ON_GROUND
     assert abs(gnd.outputs["d_z"]) < 1e-9 and gnd.attitude.thrust > 0.8 * 0.5
 
