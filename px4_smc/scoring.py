@@ -20,13 +20,63 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import metrics
+from .config import ConfigError
 from .model.mixer import TAU_MAX, TAU_MIN
 from .scenarios import Scenario
 
-__all__ = ["AXES", "score_flight", "format_table", "step_axes", "step_metrics"]
+__all__ = ["AXES", "TARGET_METRICS", "Targets", "score_flight", "format_table", "step_axes", "step_metrics",
+           "parse_targets", "target_ratios"]
 
 AXES = ("x", "y", "z", "yaw")
 _KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "iae", "itae", "ise", "itse")
+#: The metrics a target may bound (upper limits, in the flight JSON's units: % and s).
+TARGET_METRICS = ("overshoot_pct", "settling_time_s")
+#: Targets as ``((axis, ((metric, limit), ...)), ...)``: hashable, for frozen specs.
+Targets = tuple[tuple[str, tuple[tuple[str, float], ...]], ...]
+
+
+def parse_targets(data: Any, f: str, key: str = "targets") -> Targets:
+    """Targets from a YAML mapping ``{axis: {overshoot_pct: %, settling_time_s: s}}``.
+
+    Raises :class:`px4_smc.config.ConfigError` (file ``f``, the key, what was expected) on bad input.
+    """
+    if data is None:
+        return ()
+    if not isinstance(data, Mapping):
+        raise ConfigError(f, key, "a mapping of axis: {overshoot_pct, settling_time_s}", data)
+    out = []
+    for ax, m in data.items():
+        if ax not in AXES:
+            raise ConfigError(f, f"{key}.{ax}", "an axis (x, y, z, yaw)")
+        if not isinstance(m, Mapping) or not m or set(m) - set(TARGET_METRICS):
+            raise ConfigError(f, f"{key}.{ax}", "{overshoot_pct: %, settling_time_s: s}", m)
+        limits = []
+        for k, v in m.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+                raise ConfigError(f, f"{key}.{ax}.{k}", "a finite number > 0", v)
+            limits.append((str(k), float(v)))
+        out.append((str(ax), tuple(limits)))
+    return tuple(out)
+
+
+def target_ratios(axes: Mapping[str, Mapping[str, Any]], targets: Targets) -> list[tuple[str, str, float]]:
+    """Each target's measured value over its limit, ``(axis, metric, ratio)``; <= 1 is met.
+
+    A target on an axis without step metrics is left out; a metric that was never reached (``None``:
+    never settled, not computable) is ``inf``, as is the overshoot of an axis that never rose to 90 %
+    of its step (its 0 % would otherwise be met by not moving).
+    """
+    out = []
+    for ax, limits in targets:
+        m = axes.get(ax)
+        if m is None or "settling_time_s" not in m:
+            continue
+        for k, limit in limits:
+            v = m.get(k)
+            if k == "overshoot_pct" and m.get("rise_time_s") is None:
+                v = None
+            out.append((ax, k, math.inf if v is None or not math.isfinite(float(v)) else abs(float(v)) / limit))
+    return out
 
 
 def step_axes(sc: Scenario) -> dict[str, float]:

@@ -390,3 +390,64 @@ def test_pso_and_json_scores_share_one_step_rule(cfg):
     r = R.fly(R.prepare_flight(ramp, cfg, 12.0), "smc", g)
     b = pso_flight_score(r.t, r.state, r.setpoint, ramp, r.diverged, 12.0)
     assert all(math.isnan(v) for v in b.criteria["xy"].values()) and b.part_totals["xy"] == 0.0
+
+
+def test_targets_score_counts_targets_met_and_their_distance_by_hand():
+    """200 per target met less the distance (ratio / 3), 0 for a never-reached metric; the overshoot of an
+    axis that never rose to 90 % is not met (not moving must not meet it)."""
+    from px4_smc.scoring import target_ratios
+    from px4_smc.tuning.score import targets_score
+
+    targets = (("x", (("overshoot_pct", 4.5), ("settling_time_s", 3.0))), ("z", (("settling_time_s", 4.0),)),
+               ("yaw", (("settling_time_s", 2.5),)))
+    axes = {"x": {"overshoot_pct": 2.25, "settling_time_s": 1.5, "rise_time_s": 0.8},
+            "y": {"overshoot_pct": 9.0, "settling_time_s": 6.0, "rise_time_s": 0.8},  # no target on y
+            "z": {"overshoot_pct": 0.0, "settling_time_s": None, "rise_time_s": 2.0}}  # yaw: no step metrics
+    assert target_ratios(axes, targets) == [("x", "overshoot_pct", 0.5), ("x", "settling_time_s", 0.5),
+                                            ("z", "settling_time_s", float("inf"))]
+    b = targets_score(axes, targets)
+    met_half = 100.0 * (1.0 - 0.5 / 3.0) + 100.0
+    assert b.scores["xy"]["osus"] == pytest.approx(met_half) and b.scores["xy"]["ts"] == pytest.approx(met_half)
+    assert b.scores["z"]["ts"] == 0.0 and b.part_totals["yaw"] == 0.0
+    assert b.total == pytest.approx(2 * met_half) and b.criteria["xy"]["ts"] == 0.5
+    # just over the limit: the step is lost, the slope stays
+    b2 = targets_score({"x": {"overshoot_pct": 4.6, "settling_time_s": 3.3, "rise_time_s": 0.8}}, targets[:1])
+    assert b2.total == pytest.approx(100.0 * (1 - 4.6 / 4.5 / 3) + 100.0 * (1 - 1.1 / 3))
+    never_rose = {"x": {"overshoot_pct": 0.0, "settling_time_s": 2.0, "rise_time_s": None}}
+    assert target_ratios(never_rose, targets[:1])[0] == ("x", "overshoot_pct", float("inf"))
+
+
+def test_targets_space_tunes_on_the_targets_score(cfg, tmp_path, capsys):
+    """``score: targets``: the particle's score is targets_score of its flight, recomputed here from a
+    flight of the written gains; without targets the space is a one-line error naming the key."""
+    from px4_smc.config import ConfigError
+    from px4_smc.scenarios import load_scenario
+    from px4_smc.scoring import step_metrics
+    from px4_smc.tuning.rollout import fly, pack_gains, prepare_flight
+    from px4_smc.tuning.score import targets_score
+
+    body = SHORT.replace("scenario: tuning\nduration: 2.0\n", "scenario: step\nduration: 20.0\n") + (
+        "score: targets\nsettling_band: 0.05\n"
+        "targets: {x: {overshoot_pct: 4.5, settling_time_s: 3.0}, z: {overshoot_pct: 3.0, settling_time_s: 4.0}}\n")
+    sp = tmp_path / "targets.yaml"
+    sp.write_text(body)
+    s = load_space(sp)
+    assert s.weighting == "targets" and s.settling_band == 0.05 and s.targets[1] == (
+        "z", (("overshoot_pct", 3.0), ("settling_time_s", 4.0)))
+    out = tmp_path / "g.yaml"
+    assert main(["tune", "--controller", "smc", "--space", str(sp), "--iterations", "2", "--particles", "3",
+                 "--executor", "serial", "--quiet", "--out", str(out), "--checkpoint", str(tmp_path / "ck")]) == 0
+    text = out.read_text()
+    assert "targets score (x Mp <= 4.5 %, Ts <= 3 s; z Mp <= 3 %, Ts <= 4 s, 5 % band)" in " ".join(text.split())
+    _, state = load_checkpoint(tmp_path / "ck")
+    sc = load_scenario("step")
+    r = fly(prepare_flight(sc, cfg, 20.0), "smc", pack_gains("smc", load_gains(out, "smc").gains))
+    again = targets_score(step_metrics(sc, r.t, r.state[:, 0:3], r.state[:, 8], r.setpoint, 0.05), s.targets)
+    assert state.gbest_score == pytest.approx(again.total, abs=1e-9) and 0 < again.total <= 4 * 200
+    sp.write_text(body.replace("score: targets\n", "score: normalized\n"))
+    with pytest.raises(ConfigError, match="score"):
+        load_space(sp)
+    sp.write_text(body.split("targets: {")[0])
+    rc = main(["tune", "--controller", "smc", "--space", str(sp), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "targets" in err and str(sp) in err

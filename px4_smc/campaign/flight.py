@@ -24,7 +24,7 @@ from ..config import ConfigError, load_config
 from ..gains import gain_path, load_gains, make_controller, px4_gain_path
 from ..params import Config
 from ..scenarios import load_scenario
-from ..scoring import score_flight, step_axes
+from ..scoring import score_flight, step_axes, target_ratios
 from .spec import PARAMETERS, CampaignSpec, ControllerEntry
 
 __all__ = ["Sample", "draw_sample", "fly_sample", "sample_config", "tuning_flights", "ID_COLUMNS"]
@@ -118,18 +118,10 @@ def _flat(scored: dict[str, Any]) -> dict[str, Any]:
 
 def meets_targets(spec: CampaignSpec, scored: dict[str, Any], diverged: bool) -> bool | None:
     """All of the spec's targets met on this flight (None: the scenario has none of the target axes)."""
-    axes = scored["axes"]
-    checks = [(ax, m) for ax, m in spec.targets if ax in axes and "settling_time_s" in axes[ax]]
-    if not checks:
+    ratios = target_ratios(scored["axes"], spec.targets)
+    if not ratios:
         return None
-    if diverged:
-        return False
-    for ax, limits in checks:
-        for key, limit in limits:
-            v = axes[ax].get(key)
-            if v is None or not v <= limit:  # None: never settled / not computable
-                return False
-    return True
+    return not diverged and all(r <= 1.0 for _, _, r in ratios)
 
 
 def fly_sample(spec: CampaignSpec, index: int, scenario: str, labels: tuple[str, ...] | None = None,

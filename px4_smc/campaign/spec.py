@@ -30,6 +30,7 @@ from typing import Any, Mapping
 
 from ..config import CONFIG_DIR, ConfigError, read_yaml, shipped_or_path
 from ..gains import controllers as known_controllers
+from ..scoring import parse_targets
 
 __all__ = ["CAMPAIGN_DIR", "PARAMETERS", "ESTIMATORS", "Parameter", "Distribution", "ControllerEntry",
            "CampaignSpec", "load_spec", "spec_from_mapping", "list_specs"]
@@ -312,17 +313,8 @@ def spec_from_mapping(data: Any, f: str = "<spec>", samples: int | None = None) 
             raise ConfigError(f, f"parameters.{k}", "estimator truth, noisy or ekf-like", est)
         dists.append((k, _distribution(v, f, f"parameters.{k}", par)))
     dists.sort(key=lambda kv: [p.name for p in PARAMETERS].index(kv[0]))
-    tg = data.get("targets") or {}
-    if not isinstance(tg, Mapping):
-        raise ConfigError(f, "targets", "a mapping of axis: {overshoot_pct, settling_time_s}", tg)
-    targets = []
-    for ax, m in tg.items():
-        if ax not in ("x", "y", "z", "yaw"):
-            raise ConfigError(f, f"targets.{ax}", "an axis (x, y, z, yaw)")
-        if not isinstance(m, Mapping) or not m or set(m) - {"overshoot_pct", "settling_time_s"}:
-            raise ConfigError(f, f"targets.{ax}", "{overshoot_pct: %, settling_time_s: s}", m)
-        targets.append((ax, tuple((k, _number(v, f, f"targets.{ax}.{k}")) for k, v in m.items())))
+    targets = parse_targets(data.get("targets"), f)
     return CampaignSpec(name=name, samples=n, seed=seed, scenarios=tuple(scs), controllers=tuple(entries),
-                        estimator=est, parameters=tuple(dists), targets=tuple(targets), airframe=airframe,
+                        estimator=est, parameters=tuple(dists), targets=targets, airframe=airframe,
                         outer_rate=outer_rate, duration=duration, settling_band=band,
                         description=str(data.get("description", "")), source=f)

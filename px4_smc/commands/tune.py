@@ -108,15 +108,25 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         on += (f", PX4 airframe {space.airframe} with PX4's inner loop (outer SMC at {space.outer_rate:g} Hz, "
                f"as simulate --airframe)")
     source = (f"PSO (px4-smc tune): {args.iterations} iterations x {args.particles} particles, seed "
-              f"{args.seed}, on {on}, {space.weighting} eq. (45) score "
-              f"{'(sum of the flights) ' if len(space.flights) + len(more) > 1 else ''}{res.state.gbest_score:.4f}")
-    write_gain_file(out, args.controller, res.values, source, res.breakdown)
+              f"{args.seed}, on {on}, "
+              + (f"targets score ({_targets_text(space)}) " if space.weighting == "targets"
+                 else f"{space.weighting} eq. (45) score ")
+              + f"{'(sum of the flights) ' if len(space.flights) + len(more) > 1 else ''}{res.state.gbest_score:.4f}")
+    write_gain_file(out, args.controller, res.values, source, res.breakdown,
+                    "targets score" if space.weighting == "targets" else "eq. (45) score")
     write_history(history_path(out), res.state.history, source)
     plot = Path(args.plot) if args.plot else out.with_suffix(".png")
     plot_convergence(res.state.history, plot, title=f"PSO convergence, {args.controller}")
     print(f"wrote {out} (score {res.state.gbest_score:.4f}, {res.flights} flights in {res.wall_s:.1f} s on "
           f"{res.executor}), {plot}, checkpoint {ckpt}")
     return 0
+
+
+def _targets_text(space) -> str:
+    names = {"overshoot_pct": "Mp", "settling_time_s": "Ts"}
+    unit = {"overshoot_pct": " %", "settling_time_s": " s"}
+    band = f", {100 * space.settling_band:g} % band"
+    return "; ".join(f"{ax} " + ", ".join(f"{names[k]} <= {v:g}{unit[k]}" for k, v in m) for ax, m in space.targets) + band
 
 
 _ORDER = {
@@ -127,7 +137,8 @@ _ORDER["asmc"] = (*_ORDER["smc"], "gamma_xy", "k_xy_max", "gamma_z", "k_z_max", 
                   "gamma_yaw", "k_floor", "leak")
 
 
-def write_gain_file(path: Path, controller: str, values: dict, source: str, breakdown: dict | None = None) -> None:
+def write_gain_file(path: Path, controller: str, values: dict, source: str, breakdown: dict | None = None,
+                    score_name: str = "eq. (45) score") -> None:
     """A gain file as :func:`px4_smc.gains.load_gains` reads it (written atomically)."""
     import os
 
@@ -145,7 +156,7 @@ def write_gain_file(path: Path, controller: str, values: dict, source: str, brea
     lines = [f"# {controller} gains tuned by PSO (section 2.4){derived}.\n"]
     if breakdown:
         parts = ", ".join(f"{p} {v:.4f}" for p, v in breakdown.get("part_totals", {}).items())
-        lines.append(f"# eq. (45) score {breakdown.get('total', float('nan')):.4f} ({parts})\n")
+        lines.append(f"# {score_name} {breakdown.get('total', float('nan')):.4f} ({parts})\n")
         for name, b in (breakdown.get("flights") or {}).items():
             parts = ", ".join(f"{p} {v:.4f}" for p, v in b.get("part_totals", {}).items())
             lines.append(f"#   {name}: {b.get('total', float('nan')):.4f} ({parts})\n")

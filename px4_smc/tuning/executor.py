@@ -21,7 +21,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Sequence
 
 from .rollout import FastResult, NoiseSpec, PreparedFlight, batch_available, batch_threads, fly, fly_batch
@@ -47,6 +47,10 @@ class FlightJob:
     seed: int = 0
     weighting: str = "literal"
     more: tuple[tuple[PreparedFlight, float], ...] = ()
+    #: For ``weighting="targets"``: the limits (:func:`px4_smc.scoring.parse_targets`), and the
+    #: settling band of every weighting's Ts.
+    targets: tuple = ()
+    settling_band: float = 0.02
 
     @property
     def flights(self) -> tuple[tuple[PreparedFlight, float], ...]:
@@ -63,7 +67,8 @@ def _score_one(job: FlightJob, prep: PreparedFlight, duration: float, gk: tuple)
 
 def _score_result(job: FlightJob, prep: PreparedFlight, duration: float, r: FastResult) -> dict[str, Any]:
     try:
-        b = pso_flight_score(r.t, r.state, r.setpoint, prep.scenario, r.diverged, duration, job.weighting)
+        b = pso_flight_score(r.t, r.state, r.setpoint, prep.scenario, r.diverged, duration, job.weighting,
+                             job.targets, job.settling_band)
     except (ArithmeticError, ValueError):
         b = worst_score()
     return breakdown_to_dict(b)
@@ -168,14 +173,12 @@ def cpu_count() -> int:
 def warm_up(job: FlightJob, gains: tuple, batch: bool = False) -> None:
     """Compile the loop for this job's argument types with one control step of ``gains``
     (``batch``: the loop of :func:`fly_batch`)."""
-    from dataclasses import replace
-
     for prep, _ in job.flights:
         short = replace(prep, n_phys=min(prep.n_phys, prep.ratio))
         if batch:
             fly_batch(short, job.controller, [tuple(gains)], job.noise, job.seed)
         else:
-            evaluate_chunk(FlightJob(job.controller, short, 0.0, job.noise, job.seed, job.weighting), [gains])
+            evaluate_chunk(replace(job, prep=short, duration=0.0, more=()), [gains])
 
 
 #: Lanes per compiled call: a 60 s flight records about 2 MB per lane.

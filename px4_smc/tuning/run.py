@@ -65,7 +65,9 @@ def _space_id(space: SearchSpace) -> dict[str, Any]:
             **({"flights": [list(f) for f in space.flights]} if len(space.flights) > 1 else {}),
             **({"start": space.start.tolist()} if space.start is not None else {}),
             **({"delays": list(space.delays)} if any(space.delays) else {}),
-            **({"airframe": space.airframe, "outer_rate": space.outer_rate} if space.airframe else {})}
+            **({"airframe": space.airframe, "outer_rate": space.outer_rate} if space.airframe else {}),
+            **({"targets": [[ax, [list(kv) for kv in m]] for ax, m in space.targets]} if space.targets else {}),
+            **({"settling_band": space.settling_band} if space.settling_band != 0.02 else {})}
 
 
 def _meta(space: SearchSpace, cfg: Config, particles: int, seed: int, params: PsoParams,
@@ -150,7 +152,8 @@ def tune(
         preps.append((prepare_flight(scenario, cfg, dur, outer_delay=delay, airframe=space.airframe,
                                      outer_rate=space.outer_rate), dur))
     (prep, duration), more = preps[0], tuple(preps[1:]) + tuple(more_flights)
-    job = FlightJob(space.controller, prep, duration, noise, seed, space.weighting, more)
+    job = FlightJob(space.controller, prep, duration, noise, seed, space.weighting, more, space.targets,
+                    space.settling_band)
     meta = _meta(space, cfg, particles, seed, params, noise, duration, prep.px4)
     if more_flights:
         meta["more_flights"] = more_meta if more_meta is not None else len(more_flights)

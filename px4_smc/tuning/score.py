@@ -24,16 +24,42 @@ import numpy as np
 
 from ..metrics import CRITERIA, PARTS, ScoreBreakdown, ScoreSigmas, normal_score, pso_score, score_criteria
 from ..scenarios import Scenario
-from ..scoring import step_metrics
+from ..scoring import Targets, step_metrics, target_ratios
 
-__all__ = ["WEIGHTINGS", "weighted_score", "pso_flight_score", "worst_score", "breakdown_to_dict"]
+__all__ = ["WEIGHTINGS", "TARGET_RATIO_CAP", "weighted_score", "targets_score", "pso_flight_score", "worst_score",
+           "breakdown_to_dict"]
 
 
 #: ``literal``: eq. (45) as printed, summed (:func:`px4_smc.metrics.pso_score`); each criterion's
 #: maximum is 100 / (sigma sqrt(2 pi)), so OsUs_z (sigma 0.5, max 79.8) outweighs the whole x+y part
 #: (max 6.5). ``normalized``: the same normal curves with the 1 / (sigma sqrt(2 pi)) factor dropped,
-#: every criterion 0..100, total 0..900 (see docs/paper-deviations.md, "PSO tuning").
-WEIGHTINGS = ("literal", "normalized")
+#: every criterion 0..100, total 0..900 (see docs/paper-deviations.md, "PSO tuning"). ``targets``:
+#: not eq. (45) but the targets met (:func:`targets_score`), for tuning against a specification.
+WEIGHTINGS = ("literal", "normalized", "targets")
+#: A target's ratio (measured / limit) counts up to this: a never-settled axis scores as 3x its limit.
+TARGET_RATIO_CAP = 3.0
+_PART = {"x": "xy", "y": "xy", "z": "z", "yaw": "yaw"}
+_CRIT = {"settling_time_s": "ts", "overshoot_pct": "osus"}
+
+
+def targets_score(axes: dict, targets: Targets, cap: float = TARGET_RATIO_CAP) -> ScoreBreakdown:
+    """The score of a flight against ``targets``: 200 per target met, less the distance to it.
+
+    Each target (axis, metric, limit) with ratio ``r`` = measured / limit
+    (:func:`px4_smc.scoring.target_ratios`: never reached = inf) scores
+    ``100 (1 - min(r, cap) / cap) + 100 [r <= 1]``: the step counts the targets met (what a
+    campaign reports), the slope keeps the swarm moving toward a target not yet met and rewards
+    margin on one that is. Scores go into the eq. (45) breakdown's shape (x and y into ``xy``,
+    Ts into ``ts``, overshoot into ``osus``; ``itae`` scores 0), ``criteria`` holding the ratios.
+    """
+    scores = {p: {c: 0.0 for c in CRITERIA} for p in PARTS}
+    crit = {p: {c: math.nan for c in CRITERIA} for p in PARTS}
+    for ax, key, r in target_ratios(axes, targets):
+        part, c = _PART[ax], _CRIT[key]
+        scores[part][c] += 100.0 * (1.0 - min(r, cap) / cap) + (100.0 if r <= 1.0 else 0.0)
+        crit[part][c] = r if math.isnan(crit[part][c]) else max(crit[part][c], r)
+    totals = {p: float(sum(scores[p].values())) for p in PARTS}
+    return ScoreBreakdown(scores=scores, part_totals=totals, total=float(sum(totals.values())), criteria=crit)
 
 
 def weighted_score(criteria: dict, weighting: str = "literal") -> ScoreBreakdown:
@@ -62,8 +88,9 @@ def worst_score() -> ScoreBreakdown:
 
 
 def pso_flight_score(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, scenario: Scenario,
-                     diverged: bool, duration: float | None = None, weighting: str = "literal") -> ScoreBreakdown:
-    """Eq. (45) of one flight; the worst score when it diverged or stopped early.
+                     diverged: bool, duration: float | None = None, weighting: str = "literal",
+                     targets: Targets = (), settling_band: float = 0.02) -> ScoreBreakdown:
+    """Eq. (45) of one flight (or its targets score); the worst score when it diverged or stopped early.
 
     Parameters
     ----------
@@ -76,14 +103,20 @@ def pso_flight_score(t: np.ndarray, state: np.ndarray, setpoint: np.ndarray, sce
     duration : float, optional
         Expected length (s); a shorter record counts as failed.
     weighting : str
-        ``literal`` or ``normalized`` (:data:`WEIGHTINGS`).
+        ``literal``, ``normalized`` or ``targets`` (:data:`WEIGHTINGS`).
+    targets : tuple
+        For ``targets``: :func:`px4_smc.scoring.parse_targets`'s limits.
+    settling_band : float
+        The settling time's band, a share of the step (eq. 45's Ts and the targets' alike).
     """
     if diverged or t.size < 2 or not np.all(np.isfinite(state)):
         return worst_score()
     if duration is not None and t[-1] < duration - 0.5:
         return worst_score()
     try:
-        m = step_metrics(scenario, t, state[:, 0:3], state[:, 8], setpoint)
+        m = step_metrics(scenario, t, state[:, 0:3], state[:, 8], setpoint, settling_band)
+        if weighting == "targets":
+            return targets_score(m, targets)
         for axis in m.values():
             if axis.get("rise_time_s") is None:  # never reached 90 %: no over- or undershoot to speak of
                 axis["overshoot_pct"] = axis["undershoot_pct"] = None

@@ -20,6 +20,8 @@ from ..control.smc import dependent_gains
 from ..gains import gain_class
 from ..model.px4_airframe import load_airframe
 from ..params import VehicleParams
+from ..scoring import parse_targets
+from .score import WEIGHTINGS
 
 __all__ = ["SearchSpace", "load_space", "space_path", "TUNING_DIR", "DEPENDENT"]
 
@@ -58,6 +60,10 @@ class SearchSpace:
     #: ``outer_rate`` Hz, as ``simulate --airframe`` (None: the paper's plant and the controller's own loop).
     airframe: str | None = None
     outer_rate: float = 100.0
+    #: ``score: targets``: the limits a flight is scored against (:func:`px4_smc.tuning.score.targets_score`).
+    targets: tuple = ()
+    #: The settling time's band (share of the step) for Ts, in eq. (45) and the targets alike.
+    settling_band: float = 0.02
 
     def __post_init__(self) -> None:
         if not self.flights:
@@ -97,7 +103,7 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
     if not isinstance(data, dict):
         raise ConfigError(f, "", "a mapping with keys controller, bounds", data)
     known = ("controller", "scenario", "duration", "flights", "score", "fixed", "bounds", "start", "airframe",
-             "outer_rate")
+             "outer_rate", "targets", "settling_band")
     for k in data:
         if k not in known:
             raise ConfigError(f, str(k), "a known key (one of: " + ", ".join(known) + ")", "unknown key")
@@ -173,8 +179,18 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
         duration = _duration("duration", data.get("duration"))
         flights.append((scenario, duration))
     weighting = data.get("score", "literal")
-    if weighting not in ("literal", "normalized"):
-        raise ConfigError(f, "score", "literal or normalized (how eq. 45 weights the criteria)", weighting)
+    if weighting not in WEIGHTINGS:
+        raise ConfigError(f, "score", "literal or normalized (how eq. 45 weights the criteria), or targets",
+                          weighting)
+    targets = parse_targets(data.get("targets"), f)
+    if weighting == "targets" and not targets:
+        raise ConfigError(f, "targets", "the limits to score against with score: targets "
+                          "({x: {overshoot_pct: %, settling_time_s: s}, ...})", data.get("targets"))
+    if targets and weighting != "targets":
+        raise ConfigError(f, "score", "targets (the file gives targets)", weighting)
+    band = data.get("settling_band", 0.02)
+    if isinstance(band, bool) or not isinstance(band, (int, float)) or not 0 < band < 1:
+        raise ConfigError(f, "settling_band", "a share of the step in (0, 1), e.g. 0.02", band)
     start = None
     if data.get("start") is not None:
         st = data["start"]
@@ -197,7 +213,8 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
             np.isfinite(outer_rate) and outer_rate > 0):
         raise ConfigError(f, "outer_rate", "a rate > 0 (Hz)", outer_rate)
     space = SearchSpace(controller, tuple(names), np.array(lo), np.array(hi), fixed, scenario,
-                        duration, f, weighting, tuple(flights), start, tuple(delays), airframe, float(outer_rate))
+                        duration, f, weighting, tuple(flights), start, tuple(delays), airframe, float(outer_rate),
+                        targets, float(band))
     # the bounds must respect each gain's own limits (e.g. c_x > 0 of section 2.2)
     for name, a, c in zip(names, lo, hi):
         meta = gain_fields[name].metadata
