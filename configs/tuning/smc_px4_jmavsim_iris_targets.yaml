@@ -5,7 +5,7 @@
 # jMAVSim's 200 ms GPS), and scores 200 per target met less its distance to it (tuning/score.py,
 # targets_score). Ts in a 2 % band, as jMAVSim is judged.
 #   px4-smc tune --controller smc --space configs/tuning/smc_px4_jmavsim_iris_targets.yaml --noise ekf-like \
-#       --iterations 50 --out configs/gains/smc_px4_jmavsim_iris.yaml
+#       --iterations 100 --out configs/gains/smc_px4_jmavsim_iris.yaml
 controller: smc
 airframe: jmavsim_iris            # configs/px4_airframes/jmavsim_iris.yaml
 outer_rate: 100.0       # Hz: the node's telemetry rate (px4-smc fly --rate, default 100)
@@ -20,9 +20,12 @@ flights:
     delay: 0.03
 score: targets
 settling_band: 0.02
-targets:                # issue 13, jMAVSim (yaw is PX4's loop on the yaw reference, tuned apart)
-  x: {overshoot_pct: 4.5, settling_time_s: 3.0}
-  y: {overshoot_pct: 4.5, settling_time_s: 3.0}
+# issue 13's jMAVSim targets, x and y Ts designed for 2.5 s instead of 3.0: with 3.0 the swarm stops at
+# 2.8-2.9 s on this loop (fake vehicle x 2.83 / y 3.06 s) and PX4 SITL adds EKF2's lag on top (yaw is
+# PX4's loop on the yaw reference, tuned apart)
+targets:
+  x: {overshoot_pct: 4.5, settling_time_s: 2.5}
+  y: {overshoot_pct: 4.5, settling_time_s: 2.5}
   z: {overshoot_pct: 3.0, settling_time_s: 4.0}
 fixed:                  # section 2.4.2
   epsilon: 0.5
