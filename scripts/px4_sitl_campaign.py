@@ -18,7 +18,9 @@ Example::
 
 The table: per axis the median Mp [%] and Ts [s] over the flights, the share of setpoints the
 supervisor clipped, and how many flights ended early or flipped (PX4's "Attitude failure" or a
-disarm before the scenario's end). ``--json`` prints the per-flight figures too.
+disarm before the scenario's end). ``--json`` prints the per-flight figures too. With ``--px4-log-dir``
+(where your SITL writes its logs) each flight's PX4 log is kept, and PX4's ground truth is scored the
+same way beside the estimate: the node sees EKF2's estimate, and EKF2 can hide what the vehicle did.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import argparse
 import json
 import math
 import shlex
+import shutil
 import statistics
 import subprocess
 import sys
@@ -81,6 +84,81 @@ def rescore(log: Path, band: float) -> dict:
     return out
 
 
+def _crossings(t, y, levels):
+    """Times where ``y`` first crosses each level (linear interpolation), or None."""
+    import numpy as np
+
+    out = []
+    for lv in levels:
+        d = y - lv
+        k = np.nonzero((d[:-1] < 0) != (d[1:] < 0))[0]
+        if len(k) == 0:
+            out.append(None)
+            continue
+        i = int(k[0])
+        out.append(float(t[i] + (t[i + 1] - t[i]) * (lv - y[i]) / (y[i + 1] - y[i])))
+    return out
+
+
+def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
+    """Mp and Ts per axis of PX4's own ground truth (``vehicle_local_position_groundtruth`` of the PX4 log).
+
+    The node's log holds PX4's ``vehicle_local_position`` as received, on the scenario's clock; PX4's log
+    holds the same topic and the ground truth on PX4's clock. The two clocks are mapped by the times the
+    estimate crosses the same levels in both logs (z during the climb, x and y during their steps; least
+    squares ``t_px4 = a + b t_scenario``, since lockstep SITL runs off real time), and the ground truth is
+    scored against the node's reference as :func:`rescore` scores the estimate.
+    """
+    import numpy as np
+    from pyulog import ULog
+
+    from px4_smc.metrics import axis_metrics
+    from px4_smc.scenarios import load_scenario
+
+    node = {d.name: d.data for d in ULog(str(log), ["vehicle_local_position", "offboard_reference"]).data_list}
+    px4 = {d.name: d.data for d in ULog(str(px4_log), ["vehicle_local_position",
+                                                       "vehicle_local_position_groundtruth"]).data_list}
+    if "vehicle_local_position_groundtruth" not in px4 or "vehicle_local_position" not in px4:
+        raise ValueError(f"{px4_log}: no vehicle_local_position(_groundtruth) in PX4's log")
+    ref = node["offboard_reference"]
+    t_sc = np.asarray(ref["t_scenario"], dtype=float)
+    nv = node["vehicle_local_position"]
+    t_nv = np.interp(nv["timestamp"], ref["timestamp"], t_sc)  # the same control steps: one clock
+    pv = px4["vehicle_local_position"]
+    t_pv = pv["timestamp"] / 1e6
+    anchors = []
+    for ax, levels in (("z", (-4.0, -8.0, -12.0, -16.0)), ("x", (1.0, 2.0, 3.0)), ("y", (1.0, 2.0, 3.0))):
+        a = _crossings(t_nv, np.asarray(nv[ax], float), levels)
+        b = _crossings(t_pv, np.asarray(pv[ax], float), levels)
+        anchors += [(u, v) for u, v in zip(a, b) if u is not None and v is not None]
+    if len(anchors) < 3:
+        raise ValueError(f"{px4_log}: fewer than 3 level crossings to map the clocks")
+    u, v = np.array(anchors).T
+    b_, a_ = np.polyfit(u, v, 1)
+    resid = float(np.max(np.abs(a_ + b_ * u - v)))
+    if resid > 0.05:
+        raise ValueError(f"{px4_log}: the clocks do not map (residual {resid * 1e3:.0f} ms): not this flight's log?")
+    gt = px4["vehicle_local_position_groundtruth"]
+    t_gt = (gt["timestamp"] / 1e6 - a_) / b_
+    sc = load_scenario("step")
+    out = {"clock_map": {"rate": float(b_), "residual_ms": resid * 1e3, "anchors": len(anchors)}}
+    for ax in AXES:
+        key = "heading" if ax == "yaw" else ax
+        y = np.interp(t_sc, t_gt, np.unwrap(gt[key]) if ax == "yaw" else gt[key])
+        r = np.asarray(ref[ax], dtype=float)
+        if ax == "yaw":
+            y, r = np.degrees(y), np.degrees(np.unwrap(r))
+        steps = [term.t0 for term in getattr(sc, ax) if term.type == "step"]
+        if not steps:
+            continue
+        t0 = steps[0]
+        t1 = min([s for s in (term.t0 for axis in AXES for term in getattr(sc, axis)) if s > t0] + [t_sc[-1]])
+        sel = (t_sc <= t1 + 1e-9) & (t_sc >= t_gt[0]) & (t_sc <= t_gt[-1])
+        m = axis_metrics(t_sc[sel], y[sel], r[sel], t0, settling_band=band)
+        out[ax] = {"overshoot_pct": m.get("overshoot_pct"), "settling_time_s": m.get("settling_time_s")}
+    return out
+
+
 def _median(vals):
     v = [x for x in vals if x is not None and math.isfinite(x)]
     return statistics.median(v) if len(v) == len(vals) and v else None
@@ -106,6 +184,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True, help="directory for the flights' logs and JSON")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--rescore", action="store_true", help="only score the node logs already in --out")
+    ap.add_argument("--px4-log-dir", help="where your PX4 SITL writes its .ulg logs: each flight's newest one is "
+                    "copied to the flight's folder as px4.ulg and its ground truth scored beside the estimate")
     try:
         args = ap.parse_args(argv)
     except SystemExit as exc:
@@ -126,11 +206,16 @@ def main(argv=None) -> int:
             cmd = [sys.executable, "-m", "px4_smc.cli", "fly", "--connect", args.connect, "--json", "--out", str(d),
                    *fly_args]
             print("flight", k, ":", " ".join(shlex.quote(c) for c in cmd), file=sys.stderr, flush=True)
+            started = time.time()
             p = subprocess.run(cmd, capture_output=True, text=True)
             (d / "fly.stdout.json").write_text(p.stdout)
             (d / "fly.stderr.txt").write_text(p.stderr)
             if args.stop:
                 subprocess.run(args.stop, shell=True, check=False)
+            if args.px4_log_dir:
+                new = [f for f in Path(args.px4_log_dir).rglob("*.ulg") if f.stat().st_mtime >= started]
+                if new:
+                    shutil.copyfile(max(new, key=lambda f: f.stat().st_mtime), d / "px4.ulg")
         logs = sorted(d.glob("*node*.ulg"))
         rec = {"flight": k, "dir": str(d)}
         try:
@@ -145,16 +230,26 @@ def main(argv=None) -> int:
                 rec.update(rescore(logs[-1], args.band))
             except ValueError as exc:
                 rec["error"] = str(exc)
+            if (d / "px4.ulg").exists():
+                try:
+                    rec["truth"] = truth_rescore(logs[-1], d / "px4.ulg", args.band)
+                except (ValueError, KeyError) as exc:
+                    rec["truth_error"] = str(exc)
         flights.append(rec)
     table = {}
     for ax in AXES:
         mp = _median([f.get(ax, {}).get("overshoot_pct") for f in flights])
         ts = _median([f.get(ax, {}).get("settling_time_s") for f in flights])
         table[ax] = {"overshoot_pct": mp, "settling_time_s": ts, "target": TARGETS[ax]}
+    truth = {}
+    if any("truth" in f for f in flights):
+        for ax in AXES:
+            truth[ax] = {m: _median([f.get("truth", {}).get(ax, {}).get(m) for f in flights])
+                         for m in ("overshoot_pct", "settling_time_s")}
     clipped = _median([f.get("clipped_share") for f in flights])
     summary = {"flights": len(flights), "completed": sum(f["completed"] for f in flights),
                "flipped": sum(f["flipped"] for f in flights), "band": args.band, "median": table,
-               "clipped_share_median": clipped}
+               "clipped_share_median": clipped, **({"truth_median": truth} if truth else {})}
     if args.json:
         print(json.dumps({"summary": summary, "flights": flights}, indent=1, default=str))
         return 0
@@ -170,10 +265,16 @@ def main(argv=None) -> int:
         print(f"| {ax} | {_fmt(r['overshoot_pct'])} | {_fmt(r['settling_time_s'])} | {mp_t} / {ts_t} | "
               f"{'yes' if met else 'no'} |")
     print(f"setpoints clipped (median share): {_fmt(None if clipped is None else 100 * clipped, ' %')}")
+    if truth:
+        print("PX4's ground truth (vehicle_local_position_groundtruth; it carries EKF2's position error, so a "
+              "biased estimate shows as an offset): medians " + "; ".join(
+                  f"{ax} {_fmt(truth[ax]['overshoot_pct'])} % / {_fmt(truth[ax]['settling_time_s'])} s" for ax in AXES))
     for f in flights:
         print(f"  flight {f['flight']}: {f['reason']}" + "".join(
             f"; {ax} {_fmt(f.get(ax, {}).get('overshoot_pct'))} % / {_fmt(f.get(ax, {}).get('settling_time_s'))} s"
-            for ax in AXES))
+            for ax in AXES) + ("" if "truth" not in f else "; truth " + ", ".join(
+                f"{ax} {_fmt(f['truth'].get(ax, {}).get('overshoot_pct'))} % / "
+                f"{_fmt(f['truth'].get(ax, {}).get('settling_time_s'))} s" for ax in AXES)))
     return 0
 
 
