@@ -20,7 +20,7 @@ current one, which is what the comparison test shows to be wrong.
 from __future__ import annotations
 
 import math
-from collections import deque
+import sys
 
 import numpy as np
 
@@ -35,15 +35,111 @@ from ..model.sensors import (
     geodetic_to_ned,
 )
 from ..params import Config, HomeParams, MagneticField, SensorParams
-from .ekf import ErrorStateEkf
-from .output import OutputPredictor
+from ..jit import available, compiled, kernel, source_key
+from .ekf import X_BA, X_BG, X_P, X_Q, X_T, X_V, ErrorStateEkf, _quat, _vec3, ekf_fuse_baro, ekf_fuse_gps, \
+    ekf_fuse_mag, ekf_predict
+from .output import O_COUNT, O_HEAD, S_F, S_T, S_W, OutputPredictor, out_anchor, out_newest, out_pop, out_push
 from .params import EstimatorParams
 
-__all__ = ["Estimator", "initial_attitude"]
+__all__ = ["Estimator", "initial_attitude", "estimator_imu"]
 
 _TOL = 1e-7
 #: Samples older than this behind the EKF (s) are dropped instead of fused.
 MAX_LATE = 0.5
+
+# L, the estimator's loop state: per queue (mag, baro, gps) its head row and count; the samples
+# fused (gps, baro, mag) and dropped; the filtered rates (rad/s) and their time (s, NaN before
+# the first); the horizon (s) and the rate cut-off (Hz); the newest output (t, q, v, p)
+L_MQ, L_BQ, L_GQ = 0, 2, 4
+L_FUSED_GPS, L_FUSED_BARO, L_FUSED_MAG, L_DROPPED = 6, 7, 8, 9
+L_RATES, L_T_RATES, L_HORIZON, L_CUTOFF, L_OUT = 10, 13, 14, 15, 16
+L_SIZE = 27
+# queue rows: mag (t, field body, Gauss), baro (t, height m), gps (t fused, position NED m, velocity m/s)
+_QUEUE_WIDTH = (4, 2, 7)
+
+
+@kernel
+def _fuse_up_to(x, P, k, MQ, BQ, GQ, L, t):
+    """Fuse the queued samples measured up to ``t`` (s): GPS, then baro, then mag."""
+    tmax = t + _TOL
+    for qi in range(3):  # 0 gps, 1 baro, 2 mag
+        Q = GQ if qi == 0 else (BQ if qi == 1 else MQ)
+        at = L_GQ if qi == 0 else (L_BQ if qi == 1 else L_MQ)
+        cap = Q.shape[0]
+        while L[at + 1] > 0.0:
+            r = Q[int(L[at])]
+            if r[0] > tmax:
+                break
+            L[at] = (int(L[at]) + 1) % cap
+            L[at + 1] -= 1.0
+            age = x[X_T] - r[0]
+            if age > MAX_LATE:
+                L[L_DROPPED] += 1.0
+                continue
+            if qi == 0:
+                ekf_fuse_gps(x, P, k, _vec3(r, 1), _vec3(r, 4), max(age, 0.0))
+                L[L_FUSED_GPS] += 1.0
+            elif qi == 1:
+                ekf_fuse_baro(x, P, k, r[1])
+                L[L_FUSED_BARO] += 1.0
+            else:
+                ekf_fuse_mag(x, P, k, _vec3(r, 1))
+                L[L_FUSED_MAG] += 1.0
+
+
+@kernel
+def estimator_imu(x, P, k, B, O, MQ, BQ, GQ, L, t, w, f):
+    """One raw IMU sample ``w`` (rad/s), ``f`` (m/s^2) of time ``t`` (s) through the estimator.
+
+    Pre-integrates it (:func:`~px4_smc.estimation.output.out_push`), steps the EKF over the
+    buffered samples that reached the horizon, fusing the queued samples of their times,
+    low-passes the bias-corrected rates and writes the newest output to ``L[L_OUT:]``.
+
+    Returns
+    -------
+    bool
+        False, and nothing done, when the output ring ``B`` is full (grow it and call again).
+    """
+    if not out_push(B, O, t, w, f, _vec3(x, X_BG), _vec3(x, X_BA)):
+        return False
+    t_h = t - L[L_HORIZON] + _TOL
+    while O[O_COUNT] > 0.0 and B[int(O[O_HEAD]), S_T] <= t_h:
+        s = B[out_pop(B, O)]
+        ts = s[S_T]
+        ekf_predict(x, P, k, ts, _vec3(s, S_W), _vec3(s, S_F))
+        _fuse_up_to(x, P, k, MQ, BQ, GQ, L, ts)
+        out_anchor(O, _quat(x, X_Q), _vec3(x, X_V), _vec3(x, X_P))
+    # the rates the controller sees: bias-corrected, first-order low-pass at rate_cutoff
+    fc, t0 = L[L_CUTOFF], L[L_T_RATES]
+    for j in range(3):
+        wj = w[j] - x[X_BG + j]
+        if fc <= 0.0 or t0 != t0:
+            L[L_RATES + j] = wj
+        else:
+            a = 1.0 - math.exp(-2.0 * math.pi * fc * max(t - t0, 0.0))
+            L[L_RATES + j] += a * (wj - L[L_RATES + j])
+    L[L_T_RATES] = t
+    out_newest(B, O, L, L_OUT)
+    return True
+
+
+def _imu_entry(key: str):
+    def estimator_imu_cached(x, P, k, B, O, MQ, BQ, GQ, L, t, w, f):
+        key  # noqa: B018 - the kernels' sources in the cache index: edit one, compile anew
+        return estimator_imu(x, P, k, B, O, MQ, BQ, GQ, L, t, w, f)
+
+    return estimator_imu_cached
+
+
+def _kernel_sources() -> str:
+    from .. import frames, jit
+    from . import ekf, output
+
+    return source_key(frames, jit, ekf, output, sys.modules[__name__])
+
+
+#: :func:`estimator_imu` compiled (about 8 s), kept on disk; without numba, the kernel itself
+_IMU = compiled(_imu_entry(_kernel_sources()), cache=True) if available() else estimator_imu
 
 
 def initial_attitude(accel, field_body, field_ned) -> tuple[float, float, float]:
@@ -116,15 +212,15 @@ class Estimator:
         self._field_ned = tuple(float(c) for c in field.vector_ned())
         self._ekf = ErrorStateEkf(pr, home.gravity, self._field_ned)
         self._out = OutputPredictor(home.gravity)
+        if self.horizon > 0.0:  # the ring holds the samples of one horizon (it grows if not)
+            self._out.B = np.zeros((int(math.ceil(self.horizon * sensors.imu_rate)) + 8, self._out.B.shape[1]))
         self._initial_state = None if initial_state is None else np.array(initial_state, dtype=float)
         self._initialised = False
         self._last_mag: MagSample | None = None
-        self._mag: deque[MagSample] = deque()
-        self._baro: deque[BaroSample] = deque()
-        self._gps: deque[tuple[float, GpsSample]] = deque()
-        self._rates = (0.0, 0.0, 0.0)
-        self._t_rates: float | None = None
-        self.fused = {"gps": 0, "baro": 0, "mag": 0}
+        self._queues = [np.zeros((16, w)) for w in _QUEUE_WIDTH]  # mag, baro, gps rings
+        L = self._loop = np.zeros(L_SIZE)
+        L[L_T_RATES] = math.nan
+        L[L_HORIZON], L[L_CUTOFF] = self.horizon, pr.rate_cutoff
         self.dropped = 0
 
     @classmethod
@@ -160,16 +256,44 @@ class Estimator:
         elif isinstance(sample, MagSample):
             self._last_mag = sample
             if self._initialised:
-                self._mag.append(sample)
+                self._enqueue(0, (sample.t, *sample.field))
         elif isinstance(sample, BaroSample):
             if self._initialised:
-                self._baro.append(sample)
+                self._enqueue(1, (sample.t, sample.altitude))
         elif isinstance(sample, GpsSample):
             if self._initialised:
                 t_fuse = sample.t if self.params.delay_compensation else sample.t_arrival
-                self._gps.append((t_fuse, sample))
+                h = self.home
+                pos = geodetic_to_ned(sample.lat, sample.lon, sample.alt, h.lat, h.lon, h.alt)
+                self._enqueue(2, (t_fuse, *pos, *sample.vel_ned))
         else:
             raise TypeError(f"not a sensor sample: {type(sample).__name__}")
+
+    def _enqueue(self, which: int, row) -> None:
+        """Append ``row`` to the ring of queue ``which`` (0 mag, 1 baro, 2 gps), growing it when full."""
+        Q, L, at = self._queues[which], self._loop, 2 * which
+        cap, h, n = Q.shape[0], int(L[at]), int(L[at + 1])
+        if n == cap:
+            Q = self._queues[which] = np.concatenate([Q[h:], Q[:h], np.zeros_like(Q)])
+            cap, h = 2 * cap, 0
+            L[at] = 0.0
+        Q[(h + n) % cap] = row
+        L[at + 1] = n + 1
+
+    @property
+    def fused(self) -> dict[str, int]:
+        """Samples fused so far: ``{"gps": n, "baro": n, "mag": n}``."""
+        L = self._loop
+        return {"gps": int(L[L_FUSED_GPS]), "baro": int(L[L_FUSED_BARO]), "mag": int(L[L_FUSED_MAG])}
+
+    @property
+    def dropped(self) -> int:
+        """Samples dropped as more than :data:`MAX_LATE` behind the EKF."""
+        return int(self._loop[L_DROPPED])
+
+    @dropped.setter
+    def dropped(self, n: int) -> None:
+        self._loop[L_DROPPED] = n
 
     def update_many(self, samples) -> None:
         """:meth:`update` for each sample of a sequence, in order."""
@@ -191,63 +315,22 @@ class Estimator:
         self._ekf.reset(imu.t, q, v, p, imu.gyro, imu.accel)
         self._out.reset(imu.t, q, v, p, imu)
         self._initialised = True
-        self._rates = self._ekf.body_rates(imu.gyro)
-        self._t_rates = imu.t
+        L = self._loop
+        L[L_RATES:L_RATES + 3] = self._ekf.body_rates(imu.gyro)
+        L[L_T_RATES] = imu.t
+        out_newest(self._out.B, self._out.O, L, L_OUT)  # once: not compiled
         return True
 
     def _on_imu(self, imu: ImuSample) -> None:
         if not self._initialised:
             self._initialise(imu)
             return
-        ekf, out = self._ekf, self._out
-        out.push(imu, ekf.bg, ekf.ba)
-        t_h = imu.t - self.horizon + _TOL
-        while out.count and out.head_time() <= t_h:
-            t, s = out.pop()
-            ekf.predict(t, s.gyro, s.accel)
-            self._fuse_up_to(t)
-            out.anchor(ekf.q, ekf.v, ekf.p)
-        self._filter_rates(imu)
-
-    def _fuse_up_to(self, t: float) -> None:
-        ekf, tmax = self._ekf, t + _TOL
-        gps, baro, mag = self._gps, self._baro, self._mag
-        while gps and gps[0][0] <= tmax:
-            t_m, s = gps.popleft()
-            age = ekf.t - t_m
-            if age > MAX_LATE:
-                self.dropped += 1
-                continue
-            h = self.home
-            pos = geodetic_to_ned(s.lat, s.lon, s.alt, h.lat, h.lon, h.alt)
-            ekf.fuse_gps(pos, s.vel_ned, max(age, 0.0))
-            self.fused["gps"] += 1
-        while baro and baro[0].t <= tmax:
-            s = baro.popleft()
-            if ekf.t - s.t > MAX_LATE:
-                self.dropped += 1
-                continue
-            ekf.fuse_baro(s.altitude)
-            self.fused["baro"] += 1
-        while mag and mag[0].t <= tmax:
-            s = mag.popleft()
-            if ekf.t - s.t > MAX_LATE:
-                self.dropped += 1
-                continue
-            ekf.fuse_mag(s.field)
-            self.fused["mag"] += 1
-
-    def _filter_rates(self, imu: ImuSample) -> None:
-        w = self._ekf.body_rates(imu.gyro)
-        fc = self.params.rate_cutoff
-        if fc <= 0.0 or self._t_rates is None:
-            self._rates = w
-        else:
-            dt = max(imu.t - self._t_rates, 0.0)
-            a = 1.0 - math.exp(-2.0 * math.pi * fc * dt)
-            r = self._rates
-            self._rates = (r[0] + a * (w[0] - r[0]), r[1] + a * (w[1] - r[1]), r[2] + a * (w[2] - r[2]))
-        self._t_rates = imu.t
+        e, o, (mq, bq, gq) = self._ekf, self._out, self._queues
+        w, f = imu.gyro, imu.accel
+        args = (float(imu.t), (float(w[0]), float(w[1]), float(w[2])), (float(f[0]), float(f[1]), float(f[2])))
+        if not _IMU(e.x, e.P, e.k, o.B, o.O, mq, bq, gq, self._loop, *args):
+            o.grow()
+            _IMU(e.x, e.P, e.k, o.B, o.O, mq, bq, gq, self._loop, *args)
 
     # ---- output ------------------------------------------------------------------------
 
@@ -273,18 +356,20 @@ class Estimator:
         """
         if not self._initialised:
             raise RuntimeError("estimator not initialised: no IMU (and magnetometer) sample yet")
-        t_out, q, v, p = self._out.newest()
+        L = self._loop
+        r = L[L_OUT:L_OUT + 11].tolist()  # written by the last IMU sample
+        t_out, q, v, p = r[0], r[1:5], r[5:8], r[8:11]
         if t is not None and t > t_out:
             dt = t - t_out
             p = (p[0] + v[0] * dt, p[1] + v[1] * dt, p[2] + v[2] * dt)
             t_out = float(t)
         return StateEstimate(t=t_out, position=np.array(p), velocity=np.array(v),
-                             euler=np.array(quat_to_euler(q)), rates=np.array(self._rates))
+                             euler=np.array(quat_to_euler(q)), rates=L[L_RATES:L_RATES + 3].copy())
 
     @property
     def quaternion(self) -> tuple[float, float, float, float]:
         """Current attitude (w, x, y, z), body -> NED."""
-        return self._out.newest()[1]
+        return tuple(self._loop[L_OUT + 1:L_OUT + 5].tolist())
 
     @property
     def horizon_state(self):
