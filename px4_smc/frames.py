@@ -128,7 +128,7 @@ def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
     tuple of float
         (phi, theta, psi) in rad; theta in [-pi/2, pi/2], psi in (-pi, pi].
     """
-    w, x, y, z = (float(v) for v in q)
+    w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])  # indexed: numba compiles it too
     n = math.sqrt(w * w + x * x + y * y + z * z)
     w, x, y, z = w / n, x / n, y / n, z / n
     phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))

@@ -16,7 +16,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..estimate import StateEstimate, estimate_from_state
-from ..model.dynamics import state_derivative
+from ..jit import available, compiled, kernel
+from ..model.dynamics import _env, _eq1_kernel, pack_vehicle, state_derivative
+from ..model.mixer import _forces_kernel
 from ..model.sensors import TIME_TOL, BaroSample, GpsSample, ImuSample, MagSample, SensorSuite
 from ..params import Config
 from .estimator import Estimator
@@ -25,6 +27,17 @@ from .params import EstimatorParams
 __all__ = ["EstimationChain", "make_estimation_chain"]
 
 _ZERO3 = (0.0, 0.0, 0.0)
+_EQ1: list = []  # eq. (1) compiled, for the accelerometer (made on first use: about 1 s)
+
+
+def _accel_kernel():
+    """Eq. (1) (:func:`~px4_smc.model.dynamics._eq1_kernel`) compiled; the same numbers as
+    :func:`~px4_smc.model.dynamics.state_derivative`, at a seventh of its cost."""
+    if not _EQ1:
+        kernel(_forces_kernel)
+        kernel(_eq1_kernel)
+        _EQ1.append(compiled(lambda s, m, vp, env: _eq1_kernel(s, m, vp, env)))
+    return _EQ1[0]
 _KIND = {ImuSample: "imu", MagSample: "mag", BaroSample: "baro", GpsSample: "gps"}
 
 
@@ -72,6 +85,8 @@ class EstimationChain:
         self.estimator = Estimator(cfg.sensors, cfg.magnetic_field, cfg.home, params, initial_state)
         self._initial = None if initial_state is None else np.array(initial_state, dtype=float)
         self._vehicle, self._g = cfg.plant, cfg.home.gravity  # the IMU measures the vehicle that flies
+        self._vp = pack_vehicle(cfg.plant, cfg.home.gravity)
+        self._eq1 = _accel_kernel() if available() else None
         self._ground_z = ground_z
         self.latest: dict[str, object] = {}
 
@@ -98,11 +113,15 @@ class EstimationChain:
             return
         wind, fd, td = env if env is not None else (_ZERO3, _ZERO3, _ZERO3)
 
-        def state_dot() -> np.ndarray:
-            d = state_derivative(state, motors, self._vehicle, self._g, wind, fd, td)
+        def state_dot():
+            if self._eq1 is not None:
+                d = list(self._eq1(np.ascontiguousarray(state, dtype=np.float64),
+                                   np.ascontiguousarray(motors, dtype=np.float64), self._vp, _env(wind, fd, td)))
+            else:
+                d = state_derivative(state, motors, self._vehicle, self._g, wind, fd, td)
             gz = self._ground_z
             if gz is not None and state[2] >= gz - 1e-6 and d[5] > 0.0 and state[5] >= 0.0:
-                d[3:6] = 0.0  # resting on the ground: its reaction cancels the net force
+                d[3], d[4], d[5] = 0.0, 0.0, 0.0  # resting on the ground: its reaction cancels the net force
             return d
 
         est, latest = self.estimator, self.latest

@@ -33,6 +33,7 @@ from ..frames import (
     quat_mul,
     quat_normalise,
     quat_to_dcm,
+    quat_to_euler,
 )
 from ..jit import compiled, kernel
 from .params import EstimatorParams
@@ -68,7 +69,7 @@ X_SIZE = 24
 K_G, K_M, K_GATE, K_BIAS, K_RGP, K_RGV, K_RBARO, K_RMAG, K_QSQ, K_QLIN, K_INIT = 0, 1, 4, 5, 6, 7, 8, 9, 10, 25, 40
 K_SIZE = 55
 
-for _fn in (dcm_apply, quat_from_rotvec, quat_mul, quat_normalise, quat_to_dcm, quat_conj):
+for _fn in (dcm_apply, quat_from_rotvec, quat_mul, quat_normalise, quat_to_dcm, quat_conj, quat_to_euler):
     kernel(_fn)  # the frames' tuple helpers the kernels below reach (they stay the same functions)
 
 

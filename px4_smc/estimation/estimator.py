@@ -36,7 +36,7 @@ from ..model.sensors import (
 )
 from ..params import Config, HomeParams, MagneticField, SensorParams
 from ..jit import available, compiled, kernel, source_key
-from .ekf import X_BA, X_BG, X_P, X_Q, X_T, X_V, ErrorStateEkf, _quat, _vec3, ekf_fuse_baro, ekf_fuse_gps, \
+from .ekf import X_BA, X_BG, X_P, X_Q, X_T, X_V, ErrorStateEkf, _put, _quat, _vec3, ekf_fuse_baro, ekf_fuse_gps, \
     ekf_fuse_mag, ekf_predict
 from .output import O_COUNT, O_HEAD, S_F, S_T, S_W, OutputPredictor, out_anchor, out_newest, out_pop, out_push
 from .params import EstimatorParams
@@ -49,11 +49,12 @@ MAX_LATE = 0.5
 
 # L, the estimator's loop state: per queue (mag, baro, gps) its head row and count; the samples
 # fused (gps, baro, mag) and dropped; the filtered rates (rad/s) and their time (s, NaN before
-# the first); the horizon (s) and the rate cut-off (Hz); the newest output (t, q, v, p)
+# the first); the horizon (s) and the rate cut-off (Hz); the newest output (t, q, v, p) and its
+# ZYX Euler angles (rad)
 L_MQ, L_BQ, L_GQ = 0, 2, 4
 L_FUSED_GPS, L_FUSED_BARO, L_FUSED_MAG, L_DROPPED = 6, 7, 8, 9
-L_RATES, L_T_RATES, L_HORIZON, L_CUTOFF, L_OUT = 10, 13, 14, 15, 16
-L_SIZE = 27
+L_RATES, L_T_RATES, L_HORIZON, L_CUTOFF, L_OUT, L_EULER = 10, 13, 14, 15, 16, 27
+L_SIZE = 30
 # queue rows: mag (t, field body, Gauss), baro (t, height m), gps (t fused, position NED m, velocity m/s)
 _QUEUE_WIDTH = (4, 2, 7)
 
@@ -119,8 +120,15 @@ def estimator_imu(x, P, k, B, O, MQ, BQ, GQ, L, t, w, f):
             a = 1.0 - math.exp(-2.0 * math.pi * fc * max(t - t0, 0.0))
             L[L_RATES + j] += a * (wj - L[L_RATES + j])
     L[L_T_RATES] = t
-    out_newest(B, O, L, L_OUT)
+    _output(B, O, L)
     return True
+
+
+@kernel
+def _output(B, O, L):
+    """The newest output and its Euler angles into ``L``."""
+    out_newest(B, O, L, L_OUT)
+    _put(L, L_EULER, quat_to_euler(_quat(L, L_OUT + 1)))
 
 
 def _imu_entry(key: str):
@@ -318,7 +326,7 @@ class Estimator:
         L = self._loop
         L[L_RATES:L_RATES + 3] = self._ekf.body_rates(imu.gyro)
         L[L_T_RATES] = imu.t
-        out_newest(self._out.B, self._out.O, L, L_OUT)  # once: not compiled
+        _output(self._out.B, self._out.O, L)  # once: not compiled
         return True
 
     def _on_imu(self, imu: ImuSample) -> None:
@@ -356,15 +364,16 @@ class Estimator:
         """
         if not self._initialised:
             raise RuntimeError("estimator not initialised: no IMU (and magnetometer) sample yet")
-        L = self._loop
-        r = L[L_OUT:L_OUT + 11].tolist()  # written by the last IMU sample
-        t_out, q, v, p = r[0], r[1:5], r[5:8], r[8:11]
+        L = self._loop  # written by the last IMU sample
+        t_out = float(L[L_OUT])
+        v = L[L_OUT + 5:L_OUT + 8].copy()
         if t is not None and t > t_out:
-            dt = t - t_out
-            p = (p[0] + v[0] * dt, p[1] + v[1] * dt, p[2] + v[2] * dt)
+            p = L[L_OUT + 8:L_OUT + 11] + v * (t - t_out)
             t_out = float(t)
-        return StateEstimate(t=t_out, position=np.array(p), velocity=np.array(v),
-                             euler=np.array(quat_to_euler(q)), rates=L[L_RATES:L_RATES + 3].copy())
+        else:
+            p = L[L_OUT + 8:L_OUT + 11].copy()
+        return StateEstimate(t=t_out, position=p, velocity=v, euler=L[L_EULER:L_EULER + 3].copy(),
+                             rates=L[L_RATES:L_RATES + 3].copy())
 
     @property
     def quaternion(self) -> tuple[float, float, float, float]:
