@@ -31,18 +31,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _machine() -> str:
-    model = "?"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{os.cpu_count()} x {model}, load {' '.join(f'{x:.2f}' for x in os.getloadavg())}"
+sys.path.insert(0, str(ROOT / "scripts"))
+from bench_campaign import _machine  # noqa: E402  (machine model and load, as the campaign bench prints them)
 
 
 def measure(duration: float, repeat: int) -> dict:
