@@ -139,15 +139,29 @@ def _imu_entry(key: str):
     return estimator_imu_cached
 
 
-def _kernel_sources() -> str:
+def _kernel_sources() -> str | None:
+    """The key of the cached entry: the sources of every module its kernels live in (None when
+    the sources cannot be read, e.g. an install without .py files: then nothing is cached)."""
     from .. import frames, jit
     from . import ekf, output
 
-    return source_key(frames, jit, ekf, output, sys.modules[__name__])
+    try:
+        return source_key(frames, jit, ekf, output, sys.modules[__name__])
+    except (OSError, TypeError):
+        return None
 
 
-#: :func:`estimator_imu` compiled (about 8 s), kept on disk; without numba, the kernel itself
-_IMU = compiled(_imu_entry(_kernel_sources()), cache=True) if available() else estimator_imu
+def _compiled_imu():
+    if not available():
+        return estimator_imu
+    key = _kernel_sources()
+    if key is None:
+        return compiled(estimator_imu)
+    return compiled(_imu_entry(key), cache=True)
+
+
+#: :func:`estimator_imu` compiled (about 8 s the first time), kept on disk; without numba, the kernel itself
+_IMU = _compiled_imu()
 
 
 def initial_attitude(accel, field_body, field_ned) -> tuple[float, float, float]:

@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import functools
 import math
-import os
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -50,6 +49,8 @@ from ..control import pid as _pid
 from ..control import px4_attitude as _att
 from ..control import smc as _smc
 from ..frames import euler_to_quat, wrap_pi
+from ..jit import numba as _numba  # numba is optional (PX4_SMC_NO_NUMBA=1 forces plain Python): px4_smc.jit decides
+from ..jit import register_jitable as _register_jitable
 from ..model import dynamics as _dyn
 from ..model import ground as _ground
 from ..model import mixer as _mixer
@@ -76,13 +77,6 @@ __all__ = [
     "CONTROLLER_KERNELS",
 ]
 
-try:  # numba is optional: PX4_SMC_NO_NUMBA=1 forces the plain-Python path
-    if os.environ.get("PX4_SMC_NO_NUMBA"):
-        raise ImportError
-    import numba as _numba
-    from numba.extending import register_jitable as _register_jitable
-except ImportError:  # pragma: no cover - exercised when numba is absent
-    _numba = None
 
 
 def numba_available() -> bool:
