@@ -15,6 +15,12 @@ Structure (after PX4's EKF2, which this does not copy; see docs/paper-deviations
 With ``delay_compensation=False`` the horizon is zero and each GPS fix is
 fused on arrival as if measured then: the 300 ms old position is taken for the
 current one, which is what the comparison test shows to be wrong.
+
+Per IMU sample, steps 1-3 are one compiled call, :func:`estimator_imu` (numba when it
+is installed, :mod:`px4_smc.jit`; cached on disk), over the float arrays of the EKF
+(:mod:`~px4_smc.estimation.ekf`), the output predictor (:mod:`~px4_smc.estimation.output`)
+and the estimator's own (``L``, and one ring of rows per sensor for the samples waiting
+for the horizon). :class:`Estimator` keeps the API, the start-up and the rings' growth.
 """
 
 from __future__ import annotations
