@@ -43,11 +43,12 @@ from ..model.sensors import (
 from ..params import Config, HomeParams, MagneticField, SensorParams
 from ..jit import available, compiled, kernel, source_key
 from .ekf import X_BA, X_BG, X_P, X_Q, X_T, X_V, ErrorStateEkf, _put, _quat, _vec3, ekf_fuse_baro, ekf_fuse_gps, \
-    ekf_fuse_mag, ekf_predict
-from .output import O_COUNT, O_HEAD, S_F, S_T, S_W, OutputPredictor, out_anchor, out_newest, out_pop, out_push
+    ekf_fuse_mag, ekf_predict, ekf_reset
+from .output import O_COUNT, O_HEAD, S_F, S_T, S_W, OutputPredictor, out_anchor, out_newest, out_pop, out_push, \
+    out_reset
 from .params import EstimatorParams
 
-__all__ = ["Estimator", "initial_attitude", "estimator_imu"]
+__all__ = ["Estimator", "initial_attitude", "estimator_imu", "estimator_start", "ring_push"]
 
 _TOL = 1e-7
 #: Samples older than this behind the EKF (s) are dropped instead of fused.
@@ -63,6 +64,20 @@ L_RATES, L_T_RATES, L_HORIZON, L_CUTOFF, L_OUT, L_EULER = 10, 13, 14, 15, 16, 27
 L_SIZE = 30
 # queue rows: mag (t, field body, Gauss), baro (t, height m), gps (t fused, position NED m, velocity m/s)
 _QUEUE_WIDTH = (4, 2, 7)
+
+
+@kernel
+def ring_push(Q, L, at, row):
+    """Append ``row`` (a tuple of Q's width) to the ring ``Q`` whose head and count are ``L[at]``,
+    ``L[at + 1]``; False, and nothing done, when it is full."""
+    cap, n = Q.shape[0], int(L[at + 1])
+    if n >= cap:
+        return False
+    r = Q[(int(L[at]) + n) % cap]
+    for j in range(len(row)):
+        r[j] = row[j]
+    L[at + 1] = n + 1
+    return True
 
 
 @kernel
@@ -128,6 +143,18 @@ def estimator_imu(x, P, k, B, O, MQ, BQ, GQ, L, t, w, f):
     L[L_T_RATES] = t
     _output(B, O, L)
     return True
+
+
+@kernel
+def estimator_start(x, P, k, B, O, L, t, q, v, p, w, f):
+    """Start the EKF and the output predictor from ``q`` (w, x, y, z), ``v`` (m/s), ``p`` (m) at
+    the raw IMU sample ``w`` (rad/s), ``f`` (m/s^2) of time ``t`` (s)."""
+    ekf_reset(x, P, k, t, q, v, p, w, f)
+    out_reset(B, O, t, q, v, p, w, f)
+    for j in range(3):
+        L[L_RATES + j] = w[j] - x[X_BG + j]
+    L[L_T_RATES] = t
+    _output(B, O, L)
 
 
 @kernel
@@ -300,13 +327,11 @@ class Estimator:
     def _enqueue(self, which: int, row) -> None:
         """Append ``row`` to the ring of queue ``which`` (0 mag, 1 baro, 2 gps), growing it when full."""
         Q, L, at = self._queues[which], self._loop, 2 * which
-        cap, h, n = Q.shape[0], int(L[at]), int(L[at + 1])
-        if n == cap:
+        if not ring_push(Q, L, at, row):  # full: twice the rows, in order from the head
+            h = int(L[at])
             Q = self._queues[which] = np.concatenate([Q[h:], Q[:h], np.zeros_like(Q)])
-            cap, h = 2 * cap, 0
             L[at] = 0.0
-        Q[(h + n) % cap] = row
-        L[at + 1] = n + 1
+            ring_push(Q, L, at, row)
 
     @property
     def fused(self) -> dict[str, int]:
@@ -340,13 +365,11 @@ class Estimator:
             v, p = (0.0, 0.0, 0.0), (h.init_north, h.init_east, h.init_down)
         else:
             return False
-        self._ekf.reset(imu.t, q, v, p, imu.gyro, imu.accel)
-        self._out.reset(imu.t, q, v, p, imu)
+        e, o = self._ekf, self._out
+        f3 = lambda c: (float(c[0]), float(c[1]), float(c[2]))  # noqa: E731
+        estimator_start(e.x, e.P, e.k, o.B, o.O, self._loop, float(imu.t), tuple(float(c) for c in q), f3(v),
+                        f3(p), f3(imu.gyro), f3(imu.accel))  # once: not compiled
         self._initialised = True
-        L = self._loop
-        L[L_RATES:L_RATES + 3] = self._ekf.body_rates(imu.gyro)
-        L[L_T_RATES] = imu.t
-        _output(self._out.B, self._out.O, L)  # once: not compiled
         return True
 
     def _on_imu(self, imu: ImuSample) -> None:

@@ -45,6 +45,7 @@ from typing import Callable, Union
 
 import numpy as np
 
+from ..jit import kernel
 from ..params import Config, HomeParams, MagneticField, SensorParams
 
 __all__ = [
@@ -232,6 +233,7 @@ Sample = Union[ImuSample, MagSample, BaroSample, GpsSample]
 # --------------------------------------------------------------------------------------
 
 
+@kernel
 def ned_to_body(phi: float, theta: float, psi: float,
                 vx: float, vy: float, vz: float) -> tuple[float, float, float]:
     """Rotate an NED vector into the body FRD frame: ``R(phi, theta, psi)^T v``.
@@ -279,6 +281,7 @@ def specific_force_body(euler, accel_ned, gravity: float) -> tuple[float, float,
                        float(accel_ned[0]), float(accel_ned[1]), float(accel_ned[2]) - gravity)
 
 
+@kernel
 def ned_to_geodetic(north: float, east: float, down: float,
                     lat0: float, lon0: float, alt0: float) -> tuple[float, float, float]:
     """Local NED -> latitude, longitude, altitude, as PX4's ``MapProjection::reproject``.
@@ -313,6 +316,7 @@ def ned_to_geodetic(north: float, east: float, down: float,
     return math.degrees(lat), math.degrees(lon), alt0 - down
 
 
+@kernel
 def geodetic_to_ned(lat: float, lon: float, alt: float,
                     lat0: float, lon0: float, alt0: float) -> tuple[float, float, float]:
     """Latitude, longitude, altitude -> local NED, as PX4's ``MapProjection::project``.
@@ -370,6 +374,48 @@ def temperature_from_altitude(alt_amsl: float) -> float:
 # --------------------------------------------------------------------------------------
 
 
+@kernel
+def imu_reading(phi, theta, psi, a_ned, rates, g, s_acc, s_gyr, na, ng, ba, bg):
+    """What the IMU reads: specific force (m/s^2) and rates (rad/s), body FRD.
+
+    ``a_ned`` the NED acceleration (m/s^2), ``rates`` the true body rates (rad/s), ``g``
+    (m/s^2); white noise ``s_acc * na`` and ``s_gyr * ng`` (std times standard normals, skipped
+    when the std is 0) and the biases ``ba``, ``bg`` added.
+    """
+    fx, fy, fz = ned_to_body(phi, theta, psi, a_ned[0], a_ned[1], a_ned[2] - g)
+    p, q, r = rates[0], rates[1], rates[2]
+    if s_acc > 0.0:
+        fx, fy, fz = fx + s_acc * na[0], fy + s_acc * na[1], fz + s_acc * na[2]
+    if s_gyr > 0.0:
+        p, q, r = p + s_gyr * ng[0], q + s_gyr * ng[1], r + s_gyr * ng[2]
+    return (fx + ba[0], fy + ba[1], fz + ba[2]), (p + bg[0], q + bg[1], r + bg[2])
+
+
+@kernel
+def bias_walk(b, sigma, n):
+    """A random-walk step of a bias: ``b + sigma * n`` (sigma = walk * sqrt(dt))."""
+    return (b[0] + sigma * n[0], b[1] + sigma * n[1], b[2] + sigma * n[2])
+
+
+@kernel
+def mag_reading(phi, theta, psi, m_ned, s_mag, n):
+    """What the magnetometer reads (Gauss, body FRD): the field ``m_ned`` rotated, plus ``s_mag * n``."""
+    mx, my, mz = ned_to_body(phi, theta, psi, m_ned[0], m_ned[1], m_ned[2])
+    if s_mag > 0.0:
+        mx, my, mz = mx + s_mag * n[0], my + s_mag * n[1], mz + s_mag * n[2]
+    return mx, my, mz
+
+
+@kernel
+def schedule_advance(offset, period, k, t):
+    """The index of the first nominal time ``offset + k * period`` after ``t`` (s), from ``k``
+    (missed samples are skipped)."""
+    k1 = k + 1
+    if offset + k1 * period <= t + TIME_TOL:
+        k1 = int(math.floor((t + TIME_TOL - offset) / period)) + 1
+    return k1
+
+
 class _Normals:
     """Standard normal numbers from one Generator, drawn in blocks (cheap per call)."""
 
@@ -401,10 +447,7 @@ class _Schedule:
 
     def advance(self, t: float) -> None:
         """Move past every nominal time at or before ``t`` (missed samples are skipped)."""
-        k = self.k + 1
-        if self.offset + k * self.period <= t + TIME_TOL:
-            k = int(math.floor((t + TIME_TOL - self.offset) / self.period)) + 1
-        self.k = k
+        k = self.k = schedule_advance(self.offset, self.period, self.k, t)
         self.next = self.offset + k * self.period
 
 
@@ -414,6 +457,7 @@ class _Schedule:
 
 StateDot = Union[np.ndarray, Callable[[], np.ndarray]]
 _EMPTY: tuple = ()
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 class SensorSuite:
@@ -458,8 +502,8 @@ class SensorSuite:
         self._s_mag, self._s_baro = on * p.mag_noise, on * p.baro_noise
         self._s_gps_p, self._s_gps_v = on * p.gps_pos_noise, on * p.gps_vel_noise
         self._w_acc, self._w_gyr = on * p.accel_bias_walk, on * p.gyro_bias_walk
-        self._b_acc = [on * p.accel_bias * n for n in self._n_acc.take(3)]
-        self._b_gyr = [on * p.gyro_bias * n for n in self._n_gyr.take(3)]
+        self._b_acc = tuple(on * p.accel_bias * n for n in self._n_acc.take(3))
+        self._b_gyr = tuple(on * p.gyro_bias * n for n in self._n_gyr.take(3))
         self._imu = _Schedule(0.0, 1.0 / p.imu_rate)
         self._baro = _Schedule(0.0, 1.0 / p.baro_rate)
         self._gps = _Schedule(p.gps_start, p.gps_interval)
@@ -554,33 +598,23 @@ class SensorSuite:
         return out
 
     def _sample_imu(self, t, state, sd, phi, theta, psi) -> ImuSample:
-        fx, fy, fz = ned_to_body(phi, theta, psi, float(sd[3]), float(sd[4]), float(sd[5]) - self._g)
-        p, q, r = float(state[9]), float(state[10]), float(state[11])
-        ba, bg = self._b_acc, self._b_gyr
         if self._t_imu_last is not None and (self._w_acc > 0.0 or self._w_gyr > 0.0):
             dt = max(t - self._t_imu_last, 0.0)
             sa, sg = self._w_acc * math.sqrt(dt), self._w_gyr * math.sqrt(dt)
             na, ng = self._n_acc.take(3), self._n_gyr.take(3)
-            for i in range(3):
-                ba[i] += sa * na[i]
-                bg[i] += sg * ng[i]
+            self._b_acc, self._b_gyr = bias_walk(self._b_acc, sa, na), bias_walk(self._b_gyr, sg, ng)
         self._t_imu_last = t
         s, w = self._s_acc, self._s_gyr
-        if s > 0.0:
-            a0, a1, a2 = self._n_acc.take(3)
-            fx, fy, fz = fx + s * a0, fy + s * a1, fz + s * a2
-        if w > 0.0:
-            g0, g1, g2 = self._n_gyr.take(3)
-            p, q, r = p + w * g0, q + w * g1, r + w * g2
-        return ImuSample(t, (fx + ba[0], fy + ba[1], fz + ba[2]), (p + bg[0], q + bg[1], r + bg[2]))
+        na = self._n_acc.take(3) if s > 0.0 else _ZERO3
+        ng = self._n_gyr.take(3) if w > 0.0 else _ZERO3
+        f, r = imu_reading(phi, theta, psi, (float(sd[3]), float(sd[4]), float(sd[5])),
+                           (float(state[9]), float(state[10]), float(state[11])), self._g, s, w, na, ng,
+                           self._b_acc, self._b_gyr)
+        return ImuSample(t, f, r)
 
     def _sample_mag(self, t, phi, theta, psi) -> MagSample:
-        mx, my, mz = ned_to_body(phi, theta, psi, *self._m_ned)
         s = self._s_mag
-        if s > 0.0:
-            n0, n1, n2 = self._n_mag.take(3)
-            mx, my, mz = mx + s * n0, my + s * n1, mz + s * n2
-        return MagSample(t, (mx, my, mz))
+        return MagSample(t, mag_reading(phi, theta, psi, self._m_ned, s, self._n_mag.take(3) if s > 0.0 else _ZERO3))
 
     def _sample_baro(self, t, state) -> BaroSample:
         h = -float(state[2])
