@@ -14,8 +14,8 @@ scenarios: [step]
 duration: 39.5
 controllers: [smc, asmc, pid-position, pid-rate]
 # ekf-like: the true state plus Gauss-Markov noise with the EKF's measured error (NoiseSpec.ekf_like()
-# x noise), compiled (~1500x real time); ekf flies the Table 1 sensor chain and the EKF in simulate's
-# Python loop (~14x real time per core: 1500 flights take about an hour here); docs/campaigns.md
+# x noise), compiled (~1500x real time); ekf flies the Table 1 sensor chain and the EKF, on the compiled
+# rollout too (~600x real time per core: the 2000 flights took 163 s here); docs/campaigns.md
 # compares the two
 estimator: ekf-like
 parameters:

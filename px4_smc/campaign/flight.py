@@ -6,9 +6,12 @@ flight seed (sensor noise, gusts) from ``SeedSequence([seed, index])``. Every co
 same sample with the same seed, so controllers are compared on the same vehicles in the same wind.
 
 A flight is the compiled rollout (:mod:`px4_smc.tuning.rollout`) for ``truth``, ``noisy`` and
-``ekf-like``, and
-:func:`px4_smc.simulate.simulate` with the sensor chain and EKF for ``ekf``; both are scored by
-:func:`px4_smc.scoring.score_flight`, the code that scores ``simulate --json``.
+``ekf-like``; for ``ekf`` the compiled rollout with the sensor chain and the EKF
+(:mod:`px4_smc.tuning.ekf_rollout`, the flight of ``simulate(..., estimator="ekf")`` to the bit)
+when numba is there, the structure is the paper's and the scenario is not scored on its
+observers (``hold``), else :func:`px4_smc.simulate.simulate` itself; all are scored by
+:func:`px4_smc.scoring.score_flight`, the code that scores ``simulate --json`` (the compiled
+flights without the chattering measures, which need the law's commanded tilt).
 """
 
 from __future__ import annotations
@@ -145,13 +148,19 @@ def fly_sample(spec: CampaignSpec, index: int, scenario: str, labels: tuple[str,
     entries = [e for e in spec.controllers if labels is None or e.label in labels]
     rows = []
     prep = None
-    if spec.estimator != "ekf":
-        prep = rollout.prepare_flight(sc, cfg, spec.duration, outer_delay=sample.get("link_delay", 0.0),
+    ekf = spec.estimator == "ekf"
+    # ekf: the compiled rollout with the sensors and the EKF (the same flight as simulate's) where it
+    # applies: numba, the paper's structure, a scenario scored without the observers' outputs
+    fast_ekf = ekf and airframe is None and rollout.numba_available() and sc.metrics != "hold"
+    if not ekf or fast_ekf:
+        prep = rollout.prepare_flight(sc, cfg, spec.duration, outer_delay=0.0 if ekf else sample.get("link_delay", 0.0),
                                       airframe=airframe, outer_rate=spec.outer_rate, seed=sample.seed)
     for e in entries:
         loaded = gains[e.label]
-        if prep is not None:
+        if not ekf:
             scored, diverged = _fly_rollout(rollout, prep, e, loaded, spec, sample, sc)
+        elif fast_ekf and e.controller in rollout.CONTROLLER_KERNELS:
+            scored, diverged = _fly_fast_ekf(prep, e, loaded, cfg, spec, sample, sc)
         else:
             scored, diverged = _fly_ekf(e, loaded, cfg, spec, sample, sc)
         row = {"sample": index, "seed": sample.seed, "scenario": scenario, "controller": e.label,
@@ -175,6 +184,17 @@ def _fly_rollout(rollout, prep, e: ControllerEntry, loaded, spec: CampaignSpec, 
         base = rollout.NoiseSpec() if spec.estimator == "noisy" else rollout.NoiseSpec.ekf_like()
         noise = base.scaled(sample.get("noise", 1.0))
     r = rollout.fly(prep, e.controller, gk, noise, sample.seed)
+    scored = score_flight(sc, r.t, r.state[:, 0:3], r.state[:, 8], r.setpoint, controller=e.label,
+                          seed=sample.seed, diverged=r.diverged, settling_band=spec.settling_band)
+    return scored, r.diverged
+
+
+def _fly_fast_ekf(prep, e: ControllerEntry, loaded, cfg: Config, spec: CampaignSpec, sample: Sample, sc):
+    """:func:`_fly_ekf`'s flight on the compiled rollout (scored as the other compiled flights:
+    the law's commanded tilt is not recorded, so no chattering measures)."""
+    from ..tuning.ekf_rollout import fly_ekf
+
+    r = fly_ekf(prep, e.controller, loaded.gains, cfg, sample.seed)
     scored = score_flight(sc, r.t, r.state[:, 0:3], r.state[:, 8], r.setpoint, controller=e.label,
                           seed=sample.seed, diverged=r.diverged, settling_band=spec.settling_band)
     return scored, r.diverged
