@@ -204,3 +204,28 @@ def test_an_axis_whose_step_comes_after_the_record_has_no_metrics(small_rows):
     """SMALL ends at 24 s, before the yaw step at 40 s: no yaw columns (not a 'never settled')."""
     assert all(not k.startswith("yaw_") for r in small_rows for k in r)
     assert all("x_settling_time_s" in r for r in small_rows)
+
+
+def test_ekf_flights_on_the_compiled_rollout_equal_simulate(monkeypatch):
+    """estimator: ekf flies the compiled rollout with the sensors and the EKF; the same sample through
+    simulate (what a machine without numba flies) gives the same metrics (rounding apart)."""
+    from px4_smc.campaign import flight
+    from px4_smc.tuning import rollout
+
+    if not rollout.numba_available():
+        pytest.skip("numba not installed")
+    spec = spec_from_mapping({**SMALL, "estimator": "ekf", "duration": 18.0, "controllers": ["smc"],
+                              "parameters": {**SMALL["parameters"], "gps_delay": {"uniform": [0.1, 0.3]}}},
+                             "ekf.yaml")
+    fast = flight.fly_sample(spec, 1, "step")
+    monkeypatch.setattr(rollout, "numba_available", lambda: False)
+    slow = flight.fly_sample(spec, 1, "step")
+    (a,), (b,) = fast, slow
+    assert set(a) <= set(b) and set(b) - set(a) == {"tau_total_variation_per_s", "tilt_cmd_total_variation_deg_s",
+                                                    "time_at_limit_share"}
+    assert a["targets_met"] == b["targets_met"] and a["diverged"] == b["diverged"]
+    for k, v in a.items():
+        if isinstance(v, float) and math.isfinite(v):
+            assert v == pytest.approx(b[k], rel=1e-6, abs=1e-9), k
+        else:
+            assert v == b[k], k
