@@ -15,7 +15,9 @@ flight (numba compile or cache load):
   state derivative;
 * ``simulate``: ``simulate(step, SMC tuned, estimator="ekf")`` of ``--duration`` s: wall time,
   CPU time and speed vs real time (best of ``--repeat``), and the same flight with
-  ``estimator="truth"`` (what the chain adds).
+  ``estimator="truth"`` (what the chain adds);
+* ``compiled rollout + EKF``: the same flight on :func:`px4_smc.tuning.ekf_rollout.fly_ekf`
+  (where the checkout has it; nan where not).
 
 Prints the machine and load; ratios are the figures to trust on a shared machine.
 """
@@ -31,8 +33,12 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "scripts"))
-from bench_campaign import _machine  # noqa: E402  (machine model and load, as the campaign bench prints them)
+
+
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 def measure(duration: float, repeat: int) -> dict:
@@ -90,6 +96,16 @@ def measure(duration: float, repeat: int) -> dict:
     out = {"src": str(Path(px4_smc.__file__).resolve().parents[1]),
            "chain_ms_per_s": 1e3 * clock["chain"] / duration,
            "estimator_ms_per_s": 1e3 * clock["estimator"] / duration}
+    try:  # the compiled rollout with the sensors and the EKF (absent before it was written)
+        from px4_smc.tuning import rollout
+        from px4_smc.tuning.ekf_rollout import fly_ekf
+    except ImportError:
+        out["rollout_ekf_wall_s"] = None
+    else:
+        prep = rollout.prepare_flight(sc, cfg, duration, seed=0)
+        gains = load_gains(gain_path("smc", "tuned")).gains
+        fly_ekf(prep, "smc", gains, cfg, 0)  # compile / load the cache
+        out["rollout_ekf_wall_s"] = min(_timed(lambda: fly_ekf(prep, "smc", gains, cfg, 0)) for _ in range(repeat))
     for est in ("ekf", "truth"):
         best = None
         for _ in range(repeat):
@@ -111,6 +127,10 @@ def main() -> int:
     if a.child:
         print(json.dumps(measure(a.duration, a.repeat)))
         return 0
+    # (not in the children: bench_campaign puts this checkout first on sys.path)
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from bench_campaign import _machine  # the machine model and load, as the campaign bench prints them
+
     print(f"machine: {_machine()}")
     rows = []
     for label, src in (("reference", a.ref), ("this checkout", str(ROOT))):
@@ -129,7 +149,7 @@ def main() -> int:
     def line(name, key, fmt, inv=False):
         vals = [m[key] for _, m in rows]
         s = f"{name:34s}" + "".join(f"{v:>16{fmt}}" for v in vals)
-        if len(vals) == 2 and vals[1]:
+        if len(vals) == 2 and all(v and v == v for v in vals):  # both measured (nan: absent)
             s += f"  {(vals[1] / vals[0] if inv else vals[0] / vals[1]):.2f}x"
         print(s)
 
@@ -144,6 +164,11 @@ def main() -> int:
     line(f"simulate ekf {d:g} s, x real time", "rt_ekf", ".1f", inv=True)
     line("simulate ekf, CPU ms per sim. s", "ekf_cpu_ms_per_s", ".2f")
     line(f"simulate truth {d:g} s, x real time", "rt_truth", ".1f", inv=True)
+    if any(m.get("rollout_ekf_wall_s") for _, m in rows):
+        for _, m in rows:
+            w = m.get("rollout_ekf_wall_s")
+            m["rt_rollout"] = d / w if w else float("nan")
+        line(f"compiled rollout + EKF {d:g} s, x real time", "rt_rollout", ".0f")
     line("ekf - truth, CPU ms per sim. s", "added_ms_per_s", ".2f")
     for lab, m in rows:
         print(f"{lab}: {m['src']}")
