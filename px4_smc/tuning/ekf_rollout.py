@@ -256,13 +256,14 @@ _LOOPS: dict[str, Callable[..., Any]] = {}
 
 
 def _key() -> str:
+    """The sources of every module whose kernels the loop reaches (numba's cache tracks only this file)."""
     from .. import frames, jit
-    from ..control import asmc, base, observer, pid, smc
+    from ..control import asmc, base, observer, pid, px4_attitude, smc
     from ..estimation import ekf, estimator, output
     from ..model import dynamics, ground, mixer, sensors
 
     return source_key(frames, jit, ekf, estimator, output, dynamics, ground, mixer, sensors, asmc, base,
-                      observer, pid, smc, sys.modules[__name__])
+                      observer, pid, px4_attitude, smc, _ro, sys.modules[__name__])
 
 
 def ekf_loop(controller: str) -> Callable[..., Any]:
