@@ -272,7 +272,12 @@ def ekf_loop(controller: str) -> Callable[..., Any]:
     if f is None:
         kern = _ro.controller_kernel(controller)  # registers the law's kernels
         ctrl = _ro.CONTROLLER_KERNELS[controller][0]
-        f = _LOOPS[controller] = compiled(_make_ekf_loop(ctrl, _key()), cache=True)
+        try:
+            key = _key()
+        except (OSError, TypeError):  # no sources to key the cache with: compile, keep nothing on disk
+            f = _LOOPS[controller] = compiled(_make_ekf_loop(ctrl, ""))
+        else:
+            f = _LOOPS[controller] = compiled(_make_ekf_loop(ctrl, key), cache=True)
         del kern
     return f
 
