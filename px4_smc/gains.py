@@ -6,8 +6,9 @@ A gain file names its controller and holds its gains::
     source: "paper, Table 7"
     gains: {a1: 3.5524, ...}
 
-``--gains paper`` and ``--gains tuned`` name the shipped files
-``configs/gains/<controller>_<paper|tuned>.yaml``; anything else is a path.
+``--gains paper``, ``--gains tuned`` and ``--gains robust`` name the shipped files
+``configs/gains/<controller>_<paper|tuned|robust>.yaml``; anything else is a path (``robust``: tuned
+against the robustness campaign's targets on sampled plants, docs/campaigns.md).
 """
 
 from __future__ import annotations
@@ -83,8 +84,8 @@ class LoadedGains:
 
 
 def gain_path(controller: str, which: str) -> Path:
-    """``paper`` / ``tuned`` -> the shipped file of ``controller``; else ``which`` as a path."""
-    if which in ("paper", "tuned"):
+    """``paper`` / ``tuned`` / ``robust`` -> the shipped file of ``controller``; else ``which`` as a path."""
+    if which in ("paper", "tuned", "robust"):
         return GAIN_DIR / f"{controller.replace('-', '_')}_{which}.yaml"
     return Path(which)
 

@@ -12,12 +12,14 @@ scenarios: [step]
 # cut before the yaw step at 40 s: in a wind the 90 deg yaw turn pushes x/y off the hold point, and the
 # x/y settling time would be that turn's disturbance, not the x/y step's (24.5 s after the step at 15 s)
 duration: 39.5
-controllers: [smc, asmc, pid-position, pid-rate]
-# ekf-like: the true state plus Gauss-Markov noise with the EKF's measured error (NoiseSpec.ekf_like()
-# x noise), compiled (~1500x real time); ekf flies the Table 1 sensor chain and the EKF, on the compiled
-# rollout too (~600x real time per core: the 2000 flights took 163 s here); docs/campaigns.md
+# the shipped tuned sets, and the SMC's and ASMC's robust sets (configs/gains/*_robust.yaml: tuned against
+# these targets on 10 sampled plants drawn with another seed, configs/tuning/*_robust_targets.yaml)
+controllers: [smc, asmc, pid-position, pid-rate, {controller: smc, gains: robust}, {controller: asmc, gains: robust}]
+# ekf: the Table 1 sensor chain and the EKF, on the compiled rollout (~600x real time per core);
+# ekf-like (the true state plus Gauss-Markov noise with the EKF's measured error, NoiseSpec.ekf_like()
+# x noise, ~1500x) is the proxy the campaigns flew before the EKF was compiled; docs/campaigns.md
 # compares the two
-estimator: ekf-like
+estimator: ekf
 parameters:
   mass: {uniform: [0.75, 1.25]}          # x Table 5
   inertia: {uniform: [0.70, 1.30]}       # x Table 5 (Jx, Jy, Jz together)

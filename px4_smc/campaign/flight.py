@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import ConfigError, load_config
+from ..config import load_config
 from ..gains import gain_path, load_gains, make_controller, px4_gain_path
 from ..params import Config
 from ..scenarios import load_scenario
@@ -210,14 +210,12 @@ def tuning_flights(spec: CampaignSpec, samples: int, seed: int) -> tuple[tuple[A
 
     The samples are drawn with ``seed`` in place of the spec's, so a tuning never sees the plants
     the campaign then judges it on; every scenario of the spec on every sample, (prep, duration)
-    as :class:`px4_smc.tuning.executor.FlightJob` takes them. The sample's ``noise`` scale is not
-    used: the tuning's noise is one NoiseSpec for every flight.
+    as :class:`px4_smc.tuning.executor.FlightJob` takes them. Neither the spec's estimator nor the
+    sample's ``noise`` scale is used: a tuning flies the compiled rollout with one NoiseSpec (``tune
+    --noise``) for every flight; the plants are the same draws whatever the estimator.
     """
     from ..tuning import rollout
 
-    if spec.estimator == "ekf":
-        raise ConfigError(spec.source, "estimator", "truth, noisy or ekf-like for tuning (the compiled rollout)",
-                          spec.estimator)
     tspec = replace(spec, seed=seed, samples=samples)
     cfg0, scenarios, _, airframe = _context(tspec)
     nominal = airframe.vehicle if airframe is not None else cfg0.vehicle

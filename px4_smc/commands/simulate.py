@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", help="scenario name (configs/scenarios) or YAML path")
     p.add_argument("--controller", default="smc", choices=[*CONTROLLERS, "all"])
     p.add_argument("--gains", default="tuned",
-                   help="tuned | paper | FILE (default tuned: the PSO-tuned sets; paper = Tables 7-9; "
+                   help="tuned | paper | robust | FILE (default tuned: the PSO-tuned sets; paper = Tables 7-9; robust: "
+                   "tuned on sampled plants against the robustness targets, SMC and ASMC; "
                    "see README, Gains)")
     p.add_argument("--estimator", choices=["truth", "ekf"], help="override simulation.estimator")
     p.add_argument("--seed", type=number(int, ge=0), help="noise seed (default simulation.seed)")
