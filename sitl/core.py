@@ -58,7 +58,7 @@ from px4_smc.model.sensors import TIME_TOL, SensorSuite, ned_to_geodetic
 from px4_smc.model.wind import WindModel, gust_step
 
 from . import modes
-from .estimation import make_estimator
+from .estimation import TruthEstimator, make_estimator
 from .params import INT32, REAL32, ParamSpec, ParamTable, decode_value, encode_value
 from .px4_defaults import BOUNDS, load_px4_params
 
@@ -103,6 +103,8 @@ _EPOCH_US = 1735689600 * 1_000_000
 #: a TEMPORARILY_REJECTED command is always evaluated again ("try again later").
 DUPLICATE_WINDOW_US = 3_000_000
 _OBL_ACTION = {0: "POSCTL", 1: "ALTCTL", 2: "POSCTL", 3: "RTL", 4: "LAND", 5: "HOLD"}
+#: The telemetry that carries the sensors' samples (HIGHRES_IMU: IMU, magnetometer, barometer).
+SENSOR_STREAMS = ("HIGHRES_IMU", "SCALED_PRESSURE", "GPS_RAW_INT")
 _SENSORS = (1 | 2 | 4 | 8 | 32 | 0x8000 | 0x200000 | 0x10000000)  # gyro acc mag baro gps motors ahrs prearm
 
 
@@ -345,6 +347,7 @@ class VehicleCore:
 
         # sensors and estimator: one sensor suite, the estimator's
         self.estimator = make_estimator(cfg, self.seed, self.state)
+        self._truth = isinstance(self.estimator, TruthEstimator)
         self._work = np.zeros(12)
         self._prev = np.zeros(12)
         self._vp_src = None
@@ -374,6 +377,7 @@ class VehicleCore:
         self.log_server = LogServer(self.mav, self._send, self.log_dir, busy=self._busy_log)
         self.ftp = FtpServer(self.mav, self._send, self.log_dir)
         self._recompute_next_due()
+        self._update_sensor_sampling()
 
     # ------------------------------------------------------------------ time
     @property
@@ -396,10 +400,26 @@ class VehicleCore:
         """Register a link with its default stream rates (Hz)."""
         self.links[name] = _Link(rates, self.k * self.dt_us)
         self._recompute_next_due()
+        self._update_sensor_sampling()
 
     def _recompute_next_due(self) -> None:
         nd = [t for ln in self.links.values() for k, t in ln.next_due.items() if ln.interval[k] > 0]
         self._next_due = min(nd) if nd else 1 << 62
+
+    def _update_sensor_sampling(self) -> None:
+        """With the truth estimator, sample the sensors only while a stream or the log reads them.
+
+        Nothing else uses the samples then (the estimate is the true state), and they were a
+        third of a lockstep frame's time in ``px4-smc fly``, which stops those streams. The
+        suite keeps its own noise generators, so the flight is the same either way; the samples
+        a stream turned on later carries are fresh ones from then on (missed sample times are
+        skipped, the bias walk spans the gap).
+        """
+        estimator = getattr(self, "estimator", None)
+        if not isinstance(estimator, TruthEstimator):
+            return
+        estimator.sample_sensors = self.log_dir is not None or any(
+            ln.interval.get(name, 0) > 0 for ln in self.links.values() for name in SENSOR_STREAMS)
 
     # ---------------------------------------------------------- control API
     def set_disturbance(self, force=None, torque=None, wind=None) -> None:
@@ -528,7 +548,8 @@ class VehicleCore:
             motors = self.motors = np.asarray(self.motors, dtype=float)
             # the chunk ends at the next event that reads or changes the state: control step,
             # sensor sample, log sample (streams read only what those set, see below)
-            k_end = min(end, (k // ratio + 1) * ratio, self._steps_until(estimator.suite.next_time))
+            next_sample = estimator.next_sample_time if self._truth else estimator.suite.next_time
+            k_end = min(end, (k // ratio + 1) * ratio, self._steps_until(next_sample))
             if self._log is not None:
                 k_end = min(k_end, max(k + 1, -(-self._next_log_us // dt_us)))
             m = k_end - k
@@ -938,6 +959,7 @@ class VehicleCore:
                 ln.interval[name] = interval
                 ln.next_due[name] = self.t_us
             self._recompute_next_due()
+            self._update_sensor_sampling()
             return _ACC
         if cmd == M.MAV_CMD_GET_MESSAGE_INTERVAL:
             name = _msg_name(int(p[0]))

@@ -63,6 +63,8 @@ class TruthEstimator:
         self._rng = np.random.default_rng(seed)
         self._sensors = SensorsOnly(cfg, seed=seed, initial_state=initial_state) if cfg is not None else None
         self.latest: dict = self._sensors.latest if self._sensors is not None else {}
+        #: Sample the sensors (the vehicle turns it off while nothing reads the samples).
+        self.sample_sensors = True
 
     @property
     def suite(self):
@@ -74,10 +76,15 @@ class TruthEstimator:
         if self._sensors is not None:
             self._sensors.suite = value
 
+    @property
+    def next_sample_time(self) -> float:
+        """When :meth:`step` next samples a sensor (s; inf while ``sample_sensors`` is off)."""
+        return self.suite.next_time if self.sample_sensors else _NEVER.next_time
+
     def step(self, t: float, state_prev: np.ndarray, state: np.ndarray, motors, env) -> None:
-        """Remember the state after a physics step (t in s); sample the sensors when due."""
+        """Remember the state after a physics step (t in s); sample the sensors when due (and on)."""
         self._state = state
-        if self._sensors is not None:
+        if self._sensors is not None and self.sample_sensors:
             self._sensors.step(t, state_prev, state, motors, env)
 
     def estimate(self, t: float) -> StateEstimate:
