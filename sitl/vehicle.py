@@ -175,8 +175,10 @@ class FakeVehicle:
         self.rejected_control = 0
         self._task: asyncio.Task | None = None
         self._param_backlog: list = []
-        self._answer = asyncio.Event()
         self._await_ms = -1
+        self._awaiting = False  # a lockstep frame went out and waits for its answer
+        self._frame_wall = 0.0
+        self._loop: asyncio.AbstractEventLoop | None = None
         self._free_run = False
         self.lockstep_timeouts = 0
         self.overruns = 0
@@ -236,12 +238,19 @@ class FakeVehicle:
                 self.rejected_control += 1
                 return
         core.handle(msg, name)
+        answered = False
         if self.lockstep and msg.get_type() in _SETPOINTS:
             self._free_run = False
-            if core.last_sp_time_boot_ms >= self._await_ms:
-                self._answer.set()
+            if self._awaiting and core.last_sp_time_boot_ms >= self._await_ms:
+                self._awaiting = False
+                answered = True
         if core.outbox:
             self._flush()
+        if answered and self._task is not None:
+            # the frame's answer is in: the next frame runs at the next event-loop turn, where a clock
+            # task woken by an event would run it (the same order of frames, commands and client
+            # coroutines, so the same flight), without the task's wake-up, event and timeout per frame
+            self._loop.call_soon(self._answered, self.frames)
 
     def _pace_params(self) -> None:
         """At most PARAMS_PER_TURN PARAM_VALUE leave per clock turn, the rest wait (in order) for the next.
@@ -305,8 +314,38 @@ class FakeVehicle:
                 self._flush()
             await asyncio.sleep(self.tick)
 
+    def _lockstep_frame(self) -> None:
+        """One lockstep frame: advance, service, send its telemetry and the SYSTEM_TIME mark.
+
+        Run by the answer to the previous frame (:meth:`_on_message`) or, to start the frames
+        and after free-running, by the clock task.
+        """
+        core = self.core
+        core.advance(self.frame_steps)
+        core.service()
+        self.frames += 1
+        self._await_ms = core.time_boot_ms
+        core.outbox.append((core.mav.system_time_encode(_EPOCH_US + core.t_us, self._await_ms), None))
+        self._frame_wall = self._loop.time()
+        self._flush()
+        if core.last_sp_time_boot_ms >= self._await_ms:
+            # answered already: a setpoint stamped ahead of the frame (a client's own clock, or a
+            # forged 2^32 - 1). The next frame waits for an event-loop turn, or such a stamp would
+            # run frames back to back forever without giving the loop (links, clients, stop()) one.
+            self._loop.call_soon(self._answered, self.frames)
+        else:
+            self._awaiting = True
+
+    def _answered(self, frame: int) -> None:
+        """Frame ``frame`` was answered: the next one (unless stopped, free-running or already run)."""
+        if self._task is not None and not self._free_run and not self._awaiting and self.frames == frame:
+            self._lockstep_frame()
+
     async def _run_lockstep(self) -> None:
-        loop = asyncio.get_running_loop()
+        """The lockstep clock: held until the first setpoint; then frames run by their answers
+        (this task starts them and watches for an answer that does not come); free-running after
+        ``lockstep_timeout`` without one."""
+        loop = self._loop = asyncio.get_running_loop()
         core = self.core
         last_hb = loop.time()
         while True:
@@ -332,24 +371,16 @@ class FakeVehicle:
                     if core.outbox or self._param_backlog:
                         self._flush()
                 continue
-            core.advance(self.frame_steps)
-            core.service()
-            self.frames += 1
-            self._await_ms = core.time_boot_ms
-            core.outbox.append((core.mav.system_time_encode(_EPOCH_US + core.t_us, self._await_ms), None))
-            self._answer.clear()
-            self._flush()
-            if core.last_sp_time_boot_ms >= self._await_ms:
-                # answered already: a setpoint stamped ahead of the frame (a client's own clock, or a
-                # forged 2^32 - 1). Yield anyway, or such a stamp would run frames back to back forever
-                # without giving the event loop (links, clients, stop()) a turn.
-                await asyncio.sleep(0)
-                continue
-            try:
-                async with asyncio.timeout(self.lockstep_timeout):  # no task per frame, as wait_for makes
-                    await self._answer.wait()
-            except (asyncio.TimeoutError, TimeoutError):
+            if not self._awaiting:
+                self._lockstep_frame()  # start the frames (first setpoint, or back from free-running)
+            while not self._free_run:
+                late = (self._frame_wall + self.lockstep_timeout - loop.time()) if self._awaiting \
+                    else self.lockstep_timeout
+                if late > 0:
+                    await asyncio.sleep(late)
+                    continue
                 self.lockstep_timeouts += 1
+                self._awaiting = False
                 self._free_run = True
 
 
