@@ -12,6 +12,17 @@ Runs (all loopback, free ports):
 2. lockstep: the same flight with the fake vehicle in lockstep, (a) as a separate process and
    (b) as a task in this process (what ``px4-smc fly`` does): simulated seconds per wall second.
 
+3. ``--profile``: the main job (``px4-smc fly --scenario step --controller smc``, in this process)
+   with every hot function wrapped in a ``time.perf_counter`` timer: exclusive seconds per region
+   (MAVLink encode/decode, link framing, UDP, the fake vehicle's physics / PX4 emulation /
+   telemetry, the node's law / yaw reference / bookkeeping, scoring) and the rest (the asyncio
+   loop, socket receives, the clock). The wrappers cost a little; the shares are what to read.
+4. ``--before REV``: the main job itself (``python -m px4_smc.cli fly --json``, a subprocess each)
+   from this checkout and from git revision REV (``git archive`` into a temporary directory),
+   alternately ``--repeat`` times, truth and ``--estimator ekf``: real-time factor
+   (``speed_vs_real_time``: flown seconds / the node's wall time, start-up and landing included)
+   side by side, and whether the printed metrics (every axis) are identical.
+
 Each section prints the 1-minute load average before and after it: on a shared machine the
 latency tail is the scheduler's (the node waits for a core), which ``--sched-fifo PRIO`` (Linux
 SCHED_FIFO for the node process, as ``chrt -f PRIO`` would; needs CAP_SYS_NICE) takes out of the
@@ -19,6 +30,7 @@ measurement. Lockstep sections also print the speed per CPU second (simulated se
 second of the node and the vehicle together), which does not depend on the load.
 
 Usage: ``python scripts/bench_node.py [--duration 10] [--rate 100] [--sched-fifo 10]``
+``python scripts/bench_node.py --only-main-job --profile --before HEAD~5 [--repeat 3]``
 """
 
 from __future__ import annotations
@@ -138,6 +150,178 @@ async def _fly_inprocess_lockstep(duration: float, rate: float, estimator: str |
             "cpu_s": marks[-1] - marks[0], "lat_p99_us": float(np.percentile(a["latency_ns"] / 1e3, 99))}
 
 
+class _Timers:
+    """Exclusive wall time per label of wrapped functions (time.perf_counter; nesting subtracted)."""
+
+    def __init__(self) -> None:
+        self.stack: list = []
+        self.excl: dict[str, float] = {}
+        self.calls: dict[str, int] = {}
+        self._undo: list = []
+
+    def wrap(self, owner, attr: str, label: str) -> None:
+        orig = getattr(owner, attr)
+        stack, excl, calls = self.stack, self.excl, self.calls
+        excl.setdefault(label, 0.0)
+        calls.setdefault(label, 0)
+        clock = time.perf_counter
+
+        def timed(*a, **k):
+            frame = [0.0]
+            stack.append(frame)
+            t0 = clock()
+            try:
+                return orig(*a, **k)
+            finally:
+                el = clock() - t0
+                stack.pop()
+                excl[label] += el - frame[0]
+                calls[label] += 1
+                if stack:
+                    stack[-1][0] += el
+
+        setattr(owner, attr, timed)
+        self._undo.append((owner, attr, orig))
+
+    def restore(self) -> None:
+        for owner, attr, orig in reversed(self._undo):
+            setattr(owner, attr, orig)
+        self._undo.clear()
+
+
+def _profile_main_job(estimator: str | None, duration: float | None) -> None:
+    """The main job in this process, its time split by region (see the module docstring, 3)."""
+    from pymavlink.dialects.v20 import common as M
+
+    import sitl.core as core_mod
+    import sitl.estimation as est_mod
+    import sitl.physics as phys_mod
+    import sitl.vehicle as veh_mod
+    from px4_smc.commands.common import resolve_gains
+    from px4_smc.link import connection as conn_mod
+    from px4_smc.offboard import flight as flight_mod
+    from px4_smc.offboard import node as node_mod
+
+    tm = _Timers()
+    regions = {
+        "MAVLink decode (pymavlink)": [(M.MAVLink, "decode")],
+        "MAVLink encode (pymavlink pack)": [(M.MAVLink_message, "_pack")],
+        "link: framing, dispatch, send bookkeeping": [
+            (conn_mod.MavlinkConnection, "_feed"), (conn_mod.MavlinkConnection, "_handle_frame"),
+            (conn_mod._UdpProtocol, "datagram_received"), (conn_mod.MavlinkConnection, "send")],
+        "UDP sendto": [(conn_mod._UdpProtocol, "write")],
+        "vehicle: telemetry out (outbox, datagrams)": [(veh_mod, "_send_packed"), (veh_mod.FakeVehicle, "_flush")],
+        "vehicle: setpoints and commands in": [(veh_mod.FakeVehicle, "_on_message"), (core_mod.VehicleCore, "handle")],
+        "vehicle: frame (advance loop, chunking)": [(veh_mod.FakeVehicle, "_lockstep_frame"),
+                                                    (core_mod.VehicleCore, "_advance_compiled")],
+        "vehicle: plant RK4 1 kHz (numba)": [(phys_mod, "advance_physics")],
+        "vehicle: PX4 emulation 250 Hz (modes, env, inner loop, mixer)": [
+            (core_mod.VehicleCore, "_control"), (core_mod.VehicleCore, "_update_env"),
+            (core_mod.VehicleCore, "_supervise"), (core_mod.VehicleCore, "service")],
+        "vehicle: telemetry build (pymavlink messages)": [(core_mod.VehicleCore, "_streams"),
+                                                          (core_mod.VehicleCore, "_after_step")],
+        "vehicle: sensors + estimator": [(est_mod.TruthEstimator, "step"), (est_mod.TruthEstimator, "estimate"),
+                                         (est_mod.EstimationChain, "step"), (est_mod.EstimationChain, "estimate")],
+        "node: yaw reference (control/, Python RK4)": [(node_mod, "shaped_setpoint")],
+        "node: SMC position law + supervisor": [(node_mod, "control_step")],
+        "node: step bookkeeping (checks, estimate, record, log)": [
+            (node_mod.OffboardNode, "_on_position"), (node_mod.OffboardNode, "_on_local_position"),
+            (node_mod, "reference"), (node_mod.OffboardNode, "_record"), (node_mod.OffboardNode, "_gc_after_send")],
+        "node: other listeners (attitude, SYSTEM_TIME, heartbeat)": [
+            (node_mod.OffboardNode, "_on_attitude_quaternion"), (node_mod.OffboardNode, "_on_system_time"),
+            (node_mod.OffboardNode, "_on_heartbeat"), (node_mod.OffboardNode, "_on_ext_state")],
+        "node: send setpoint (encode call)": [(node_mod.OffboardNode, "_send_att")],
+        "scoring": [(flight_mod, "score_result")],
+    }
+    for label, targets in regions.items():
+        for owner, attr in targets:
+            if hasattr(owner, attr):
+                tm.wrap(owner, attr, label)
+    cfg = load_config(sets=[f"simulation.estimator={estimator}"] if estimator else [])
+    sc = load_scenario("step")
+    if duration is not None:
+        sc = dataclasses.replace(sc, duration=duration)
+    req = FlightRequest(scenario=sc, controller="smc", gains=resolve_gains("smc", "tuned"),
+                        profile=load_profile("paper"), node=NodeConfig(), limits=SafetyLimits())
+    l0 = _load()
+    t0 = time.perf_counter()
+    try:
+        result, scored = asyncio.run(fly_fake_vehicle(req, cfg))
+    finally:
+        tm.restore()
+    total = time.perf_counter() - t0
+    ex = scored["extras"]
+    frames = len(result.record.t)
+    print(f"\n## where the main job's time goes ({estimator or 'config'} estimator, {sc.duration:g} s scenario, "
+          f"perf_counter wrappers; {l0} -> {_load()})")
+    print(f"  vehicle start + flight + landing + scoring: {total:.2f} s wall; node.run {ex['wall_time_s']:.2f} s "
+          f"-> {ex['speed_vs_real_time']:.1f}x real time (instrumented); {frames} control steps")
+    covered = sum(tm.excl.values())
+    rows = sorted(tm.excl.items(), key=lambda kv: -kv[1]) + [("asyncio loop, socket receives, clock, rest", total - covered)]
+    for label, sec in rows:
+        calls = tm.calls.get(label)
+        per = f"{1e6 * sec / calls:7.1f} us/call" if calls else " " * 15
+        print(f"  {sec:7.3f} s {100 * sec / total:5.1f} %  {calls if calls else '':>7}  {per}  {label}")
+
+
+def _main_job_once(root: str, estimator: str | None) -> dict:
+    """One ``python -m px4_smc.cli fly --scenario step --controller smc --json`` from checkout ``root``."""
+    cmd = [sys.executable, "-m", "px4_smc.cli", "fly", "--scenario", "step", "--controller", "smc", "--json"]
+    if estimator:
+        cmd += ["--estimator", estimator]
+    env = dict(os.environ, PYTHONPATH=root)
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, check=True).stdout
+    import json
+
+    scored = json.loads(out)
+    scored["process_s"] = time.perf_counter() - t0
+    return scored
+
+
+def _before_after(rev: str, repeat: int) -> None:
+    """The main job from revision ``rev`` and from this checkout, alternately (module docstring, 4)."""
+    import json
+    import tempfile
+
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    sha = subprocess.run(["git", "rev-parse", "--short", rev], cwd=here, capture_output=True, text=True,
+                         check=True).stdout.strip()
+    with tempfile.TemporaryDirectory(prefix="bench_node_before_") as old:
+        archive = subprocess.run(["git", "archive", rev], cwd=here, capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", old], input=archive, check=True)
+        for estimator in (None, "ekf"):
+            name = estimator or "truth"
+            l0 = _load()
+            runs: dict[str, list] = {"before": [], "after": []}
+            for _ in range(repeat):
+                for key, root in (("before", old), ("after", here)):
+                    runs[key].append(_main_job_once(root, estimator))
+            same = all(json.dumps(b["axes"], sort_keys=True) == json.dumps(runs["before"][0]["axes"], sort_keys=True)
+                       for b in runs["before"] + runs["after"])
+            print(f"\n## the main job, {name} estimator: {sha} (before) and this checkout (after), alternately "
+                  f"x{repeat} ({l0} -> {_load()}; uptime: {_uptime()})")
+            for key in ("before", "after"):
+                sp = [r["extras"]["speed_vs_real_time"] for r in runs[key]]
+                wall = [r["extras"]["wall_time_s"] for r in runs[key]]
+                proc = [r["process_s"] for r in runs[key]]
+                print(f"  {key:6s}: {' '.join(f'{v:5.1f}x' for v in sp)} real time (median {np.median(sp):.1f}x); "
+                      f"node.run {np.median(wall):.2f} s, whole process {np.median(proc):.2f} s (medians)")
+            print(f"  speed-up {np.median([r['extras']['speed_vs_real_time'] for r in runs['after']]) / np.median([r['extras']['speed_vs_real_time'] for r in runs['before']]):.2f}x; "
+                  f"metrics of every axis identical in all runs: {same}")
+            ax = runs["after"][0]["axes"]
+            print("  " + "; ".join(f"{a} Mp {ax[a]['overshoot_pct']:.3f} % Ts "
+                                   + (f"{ax[a]['settling_time_s']:.3f} s" if ax[a]['settling_time_s'] is not None else "-")
+                                   for a in ax))
+
+
+def _uptime() -> str:
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    except OSError:
+        return "n/a"
+
+
 def main() -> int:
     p = OneLineParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--duration", type=number(gt=0, le=3600), default=10.0, help="flight length (s, simulated)")
@@ -150,12 +334,27 @@ def main() -> int:
                    help="lockstep: keep PX4's default streams the node does not read (px4-smc fly stops them)")
     p.add_argument("--estimator", choices=("truth", "ekf"), default=None,
                    help="the fake vehicle's estimator for the in-process lockstep section (default: config)")
+    p.add_argument("--profile", action="store_true",
+                   help="also split the main job's time by region (perf_counter wrappers), truth and EKF")
+    p.add_argument("--before", metavar="REV",
+                   help="also run the main job from git revision REV and from this checkout, alternately")
+    p.add_argument("--repeat", type=number(int, ge=1, le=20), default=3, help="runs of each with --before")
+    p.add_argument("--only-main-job", action="store_true",
+                   help="only the --profile and --before sections (not the node sections 1-2 above)")
     args = p.parse_args()
     if not args.no_gc_tuning:
         import gc
 
         gc.freeze()
         gc.set_threshold(20000, 20, 20)
+    if args.only_main_job:
+        print(f"# bench_node: the main job, python {sys.version.split()[0]}, {os.cpu_count()} CPUs; {_uptime()}")
+        if args.profile:
+            for estimator in ("truth", "ekf"):
+                _profile_main_job(estimator, None)
+        if args.before:
+            _before_after(args.before, args.repeat)
+        return 0
     print(f"# bench_node: step scenario, SMC, paper profile, telemetry {args.rate:g} Hz, "
           f"{args.duration:g} s flights, python {sys.version.split()[0]}, {os.cpu_count()} CPUs")
     policy = "normal (CFS)"
@@ -198,6 +397,11 @@ def main() -> int:
     print(f"\n## lockstep, fake vehicle as a task in the node's process (px4-smc fly; {l0} -> {_load()})")
     print(f"  {ip['sim_s']:.2f} s simulated in {ip['wall_s']:.2f} s wall: {ip['sim_s'] / ip['wall_s']:.1f}x real time"
           f"; {ip['sim_s'] / ip['cpu_s']:.1f}x per CPU second   (goal >= 20x)")
+    if args.profile:
+        for estimator in ("truth", "ekf"):
+            _profile_main_job(estimator, None)
+    if args.before:
+        _before_after(args.before, args.repeat)
     return 0
 
 

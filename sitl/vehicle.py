@@ -39,6 +39,7 @@ import logging
 from typing import Any, Sequence
 
 from px4_smc.link import open_connection, parse_url
+from px4_smc.link.codec import pack as pack_frame
 
 from .core import STREAM_RATES_GCS, STREAM_RATES_ONBOARD, VehicleCore
 
@@ -89,7 +90,7 @@ def _send_packed(conn, msgs) -> None:
             chunk.clear()
 
     for m in msgs:
-        buf = m.pack(mav)
+        buf = pack_frame(m, mav)
         mav.seq = (mav.seq + 1) & 0xFF
         if size + len(buf) > DATAGRAM_MAX:
             flush()

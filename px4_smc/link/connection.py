@@ -6,7 +6,8 @@ pymavlink ``MAVLink`` codec objects; nothing is shared between connections.
 Receive path
 ------------
 Bytes are framed here (find the start marker, read the length, wait for the
-whole frame) and each complete frame is handed to the codec's ``decode``.
+whole frame) and each complete frame is handed to the codec's ``decode`` (through
+:class:`px4_smc.link.codec.Decoder`: the same messages and errors, faster).
 Nothing raised by the codec escapes: every frame ends in exactly one counter
 of `LinkStats`.  The order of checks is
 
@@ -30,7 +31,7 @@ on their own: a partial frame never carries over into the next datagram.
 Transmit path
 -------------
 `MavlinkConnection.send` packs with the codec (sequence number, MAVLink 2,
-signature) and hands the bytes to the transport without awaiting.  A frame
+signature; :func:`px4_smc.link.codec.pack`: pymavlink's bytes, faster) and hands the bytes to the transport without awaiting.  A frame
 that cannot be sent (no peer yet, transport closed, write buffer over
 `WRITE_BUFFER_LIMIT`, socket error) is counted in ``tx_dropped``, never raised:
 a stale setpoint is worth less than the next one.
@@ -52,6 +53,8 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as _common
 
+from .codec import Decoder
+from .codec import pack as _pack_frame
 from .signing import SignatureVerifier, SigningConfig, signing_timestamp_now
 from .url import LOOPBACK, Endpoint, parse_url
 
@@ -173,6 +176,8 @@ class MavlinkConnection:
         self.mav = self._dialect.MAVLink(None, srcSystem=source_system, srcComponent=source_component)
         # Separate codec for decoding, with pymavlink's own signature check off.
         self._decoder = self._dialect.MAVLink(None)
+        # pymavlink's decode, with a fast path for well-formed MAVLink 2 frames (px4_smc.link.codec)
+        self._decode = Decoder(self._decoder, self._dialect).decode
         self._signing = signing
         self._verifier: SignatureVerifier | None = None
         if signing is not None:
@@ -259,7 +264,7 @@ class MavlinkConnection:
             now = signing_timestamp_now()
             if now > mav.signing.timestamp:
                 mav.signing.timestamp = now
-        buf = msg.pack(mav)
+        buf = _pack_frame(msg, mav)  # the bytes of msg.pack(mav), faster
         mav.seq = (mav.seq + 1) & 0xFF
         stats = self.stats
         if self._closed or self._transport is None or not self._transport.write(buf):
@@ -486,7 +491,7 @@ class MavlinkConnection:
             signed = 0
             sysid, compid = frame[3], frame[4]
         try:
-            msg = self._decoder.decode(frame)
+            msg = self._decode(frame)
         except Exception as exc:  # pymavlink raises its MAVError (and could raise others)
             if "CRC" in str(exc):
                 stats.rx_bad_crc += 1
