@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 from typing import Any, Sequence
 
 from px4_smc.link import open_connection, parse_url
@@ -177,6 +178,7 @@ class FakeVehicle:
         self._task: asyncio.Task | None = None
         self._param_backlog: list = []
         self._await_ms = -1
+        self._greeted: set[str] = set()  # links whose first client got a HEARTBEAT at once (held clock)
         self._awaiting = False  # a lockstep frame went out and waits for its answer
         self._frame_wall = 0.0
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -238,6 +240,12 @@ class FakeVehicle:
             if src not in self.control_from and (src[0], 0) not in self.control_from:
                 self.rejected_control += 1
                 return
+        if core.setpoints_received == 0 and name not in self._greeted and self._task is not None:
+            # the clock is held: its HEARTBEAT goes out once a wall second, and the first one went
+            # nowhere if no client had sent anything yet (a udpin link learns its peers from them);
+            # greet a link's first client at once instead of keeping it waiting up to a second
+            self._greeted.add(name)
+            core.outbox.append((core.heartbeat(), name))
         core.handle(msg, name)
         answered = False
         if self.lockstep and msg.get_type() in _SETPOINTS:
@@ -348,7 +356,7 @@ class FakeVehicle:
         ``lockstep_timeout`` without one."""
         loop = self._loop = asyncio.get_running_loop()
         core = self.core
-        last_hb = loop.time()
+        last_hb = -math.inf  # the first HEARTBEAT at once, then every wall second
         while True:
             if core.setpoints_received == 0:
                 # clock held at its start until the first setpoint: answer commands, say we are here
