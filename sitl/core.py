@@ -105,6 +105,8 @@ DUPLICATE_WINDOW_US = 3_000_000
 _OBL_ACTION = {0: "POSCTL", 1: "ALTCTL", 2: "POSCTL", 3: "RTL", 4: "LAND", 5: "HOLD"}
 #: The telemetry that carries the sensors' samples (HIGHRES_IMU: IMU, magnetometer, barometer).
 SENSOR_STREAMS = ("HIGHRES_IMU", "SCALED_PRESSURE", "GPS_RAW_INT")
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
 _SENSORS = (1 | 2 | 4 | 8 | 32 | 0x8000 | 0x200000 | 0x10000000)  # gyro acc mag baro gps motors ahrs prearm
 
 
@@ -337,6 +339,9 @@ class VehicleCore:
         self.wind_model = WindModel(cfg.wind, scenario.wind) if scenario is not None else WindModel(cfg.wind)
         self.gust = np.zeros(3)
         self._has_gust = self.wind_model.has_gust
+        self._steady_wind = self.wind_model.steady
+        self._env_profiles_zero = scenario is not None and not (
+            self.wind_model.profile.terms or scenario.disturbances.force.terms or scenario.disturbances.torque.terms)
         self._rng = np.random.default_rng(self.seed)
         self.force_dist = np.zeros(3)
         self.torque_dist = np.zeros(3)
@@ -403,7 +408,16 @@ class VehicleCore:
         self._update_sensor_sampling()
 
     def _recompute_next_due(self) -> None:
-        nd = [t for ln in self.links.values() for k, t in ln.next_due.items() if ln.interval[k] > 0]
+        """Every link's enabled streams (in the links' order) and the earliest time one is due (us).
+
+        Called whenever an interval changes; :meth:`_streams` then walks only the enabled streams.
+        """
+        self._enabled = [(lname, ln, [name for name, iv in ln.interval.items() if iv > 0])
+                         for lname, ln in self.links.items()]
+        self._refresh_next_due()
+
+    def _refresh_next_due(self) -> None:
+        nd = [ln.next_due[name] for _, ln, names in self._enabled for name in names]
         self._next_due = min(nd) if nd else 1 << 62
 
     def _update_sensor_sampling(self) -> None:
@@ -580,9 +594,17 @@ class VehicleCore:
         ts = None if self._scenario_t0_us is None else t - self._scenario_t0_us * 1e-6
         gust = self.gust if self._has_gust else None
         if sc is not None and ts is not None:
-            self.wind = self.wind_model.at(ts, gust) + self.extra_wind
-            self.force_dist = np.asarray(sc.disturbances.force.at(ts), dtype=float) + self.extra_force
-            self.torque_dist = np.asarray(sc.disturbances.torque.at(ts), dtype=float) + self.extra_torque
+            if self._env_profiles_zero:
+                # what WindModel.at and the profiles' at() return for profiles without terms (zeros
+                # added: the same sums), without building them 250 times a second
+                w = self._steady_wind + _ZERO3
+                self.wind = (w if gust is None else w + gust) + self.extra_wind
+                self.force_dist = _ZERO3 + self.extra_force
+                self.torque_dist = _ZERO3 + self.extra_torque
+            else:
+                self.wind = self.wind_model.at(ts, gust) + self.extra_wind
+                self.force_dist = np.asarray(sc.disturbances.force.at(ts), dtype=float) + self.extra_force
+                self.torque_dist = np.asarray(sc.disturbances.torque.at(ts), dtype=float) + self.extra_torque
         else:
             self.wind = self.wind_model.at(0.0, gust) + self.extra_wind if sc is None else \
                 self.wind_model.steady + (gust if gust is not None else 0.0) + self.extra_wind
@@ -1121,11 +1143,13 @@ class VehicleCore:
     # --------------------------------------------------------- messages out
     def _streams(self, t_us: int) -> None:
         cache: dict[str, Any] = {}
-        for lname, ln in self.links.items():
-            for name, due in ln.next_due.items():
-                iv = ln.interval[name]
-                if iv <= 0 or t_us < due:
+        for lname, ln, names in self._enabled:
+            next_due, interval = ln.next_due, ln.interval
+            for name in names:
+                due = next_due[name]
+                if t_us < due:
                     continue
+                iv = interval[name]
                 msg = cache.get(name)
                 if msg is None:
                     msg = cache[name] = self._build(name, t_us)
@@ -1135,8 +1159,8 @@ class VehicleCore:
                 else:
                     self._send(msg, lname)
                 due += iv
-                ln.next_due[name] = due if due > t_us else t_us + iv
-        self._recompute_next_due()
+                next_due[name] = due if due > t_us else t_us + iv
+        self._refresh_next_due()
 
     def _build(self, name: str, t_us: int):
         return _BUILDERS[name](self, t_us)
