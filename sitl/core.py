@@ -1031,11 +1031,11 @@ class VehicleCore:
             return
         thrust = min(1.0, max(0.0, thrust))
         if not m & _ATT_IGN_ATTITUDE:
-            q = tuple(float(c) for c in msg.q)
-            n = math.sqrt(sum(c * c for c in q))
+            q0, q1, q2, q3 = (float(c) for c in msg.q)
+            n = math.sqrt(sum((q0 * q0, q1 * q1, q2 * q2, q3 * q3)))
             if not (math.isfinite(n) and n > 0.5):
                 return
-            q = tuple(c / n for c in q)
+            q = (q0 / n, q1 / n, q2 / n, q3 / n)
             yaw_rate = 0.0 if m & _ATT_IGN_YAW_RATE else float(msg.body_yaw_rate)
             if not math.isfinite(yaw_rate):  # a NaN yaw-rate feed-forward made the inner loop's torques NaN
                 return

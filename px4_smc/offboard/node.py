@@ -215,9 +215,14 @@ class NodeConfig:
             raise ValueError(f"liftoff_height_m: expected a height >= 0, got {self.liftoff_height_m!r}")
 
 
-@dataclass
+@dataclass(repr=False)
 class FlightRecord:
     """What the node saw and sent at each control step (scenario time base)."""
+
+    def __repr__(self) -> str:
+        # short: asyncio.run's signal.getsignal() formats the main task's repr, with its result (this
+        # record) in it, twice at exit; the full 6000-row repr took 0.3 s each time
+        return f"FlightRecord({len(self.t)} steps)"
 
     t: list = field(default_factory=list)
     position: list = field(default_factory=list)
@@ -975,9 +980,9 @@ class OffboardNode:
         r = self.record
         r.arrival_ns.append(t_arr)
         r.t.append(ts)
-        r.position.append(tuple(est.position))
-        r.velocity.append(tuple(est.velocity))
-        r.euler.append(tuple(est.euler))
+        r.position.append(est.position.tolist())  # plain floats: tuple() of an array makes numpy scalars
+        r.velocity.append(est.velocity.tolist())
+        r.euler.append(est.euler.tolist())
         r.setpoint.append((*sp.position, sp.yaw))
         r.sent.append(sent)
         r.latency_ns.append(lat)
