@@ -17,7 +17,8 @@ Runs (all loopback, free ports):
    (MAVLink encode/decode, link framing, UDP, the fake vehicle's physics / PX4 emulation /
    telemetry, the node's law / yaw reference / bookkeeping, scoring) and the rest (the asyncio
    loop, socket receives, the clock). The wrappers cost a little; the shares are what to read.
-4. ``--before REV``: the main job itself (``python -m px4_smc.cli fly --json``, a subprocess each)
+4. ``--before REV``: (with ``--profile``, section 3 first on REV's code, then on this checkout's;)
+   the main job itself (``python -m px4_smc.cli fly --json``, a subprocess each)
    from this checkout and from git revision REV (``git archive`` into a temporary directory),
    alternately ``--repeat`` times, truth and ``--estimator ekf``: real-time factor
    (``speed_vs_real_time``: flown seconds / the node's wall time, start-up and landing included)
@@ -200,12 +201,18 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
     from px4_smc.commands.common import resolve_gains
     from px4_smc.link import connection as conn_mod
     from px4_smc.offboard import flight as flight_mod
+
+    try:
+        from px4_smc.link import codec as codec_mod
+    except ImportError:  # before px4_smc.link.codec
+        codec_mod = None
     from px4_smc.offboard import node as node_mod
 
     tm = _Timers()
     regions = {
-        "MAVLink decode (pymavlink)": [(M.MAVLink, "decode")],
-        "MAVLink encode (pymavlink pack)": [(M.MAVLink_message, "_pack")],
+        "MAVLink decode (pymavlink / px4_smc.link.codec)": [(M.MAVLink, "decode"), (codec_mod.Decoder, "decode")],
+        "MAVLink encode (pymavlink / px4_smc.link.codec)": [(M.MAVLink_message, "_pack"), (conn_mod, "_pack_frame"),
+                                                            (veh_mod, "pack_frame")],
         "link: framing, dispatch, send bookkeeping": [
             (conn_mod.MavlinkConnection, "_feed"), (conn_mod.MavlinkConnection, "_handle_frame"),
             (conn_mod._UdpProtocol, "datagram_received"), (conn_mod.MavlinkConnection, "send")],
@@ -235,8 +242,16 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
     }
     for label, targets in regions.items():
         for owner, attr in targets:
-            if hasattr(owner, attr):
+            if owner is not None and hasattr(owner, attr):
                 tm.wrap(owner, attr, label)
+    frames = [0]
+    orig_start = veh_mod.FakeVehicle.start
+
+    async def start(self):
+        frames.append(self)
+        return await orig_start(self)
+
+    veh_mod.FakeVehicle.start = start
     cfg = load_config(sets=[f"simulation.estimator={estimator}"] if estimator else [])
     sc = load_scenario("step")
     if duration is not None:
@@ -249,19 +264,24 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
         result, scored = asyncio.run(fly_fake_vehicle(req, cfg))
     finally:
         tm.restore()
+        veh_mod.FakeVehicle.start = orig_start
     total = time.perf_counter() - t0
     ex = scored["extras"]
-    frames = len(result.record.t)
+    n_frames = frames[-1].frames if len(frames) > 1 else 0
     print(f"\n## where the main job's time goes ({estimator or 'config'} estimator, {sc.duration:g} s scenario, "
           f"perf_counter wrappers; {l0} -> {_load()})")
     print(f"  vehicle start + flight + landing + scoring: {total:.2f} s wall; node.run {ex['wall_time_s']:.2f} s "
-          f"-> {ex['speed_vs_real_time']:.1f}x real time (instrumented); {frames} control steps")
+          f"-> {ex['speed_vs_real_time']:.1f}x real time (instrumented); {len(result.record.t)} control steps, "
+          f"{n_frames} lockstep frames of 10 ms ({n_frames / 100:.1f} s simulated: start-up, flight, landing)")
     covered = sum(tm.excl.values())
     rows = sorted(tm.excl.items(), key=lambda kv: -kv[1]) + [("asyncio loop, socket receives, clock, rest", total - covered)]
+    print("        s   share   calls  us/frame  region")
     for label, sec in rows:
+        if sec <= 0.0 and not tm.calls.get(label):
+            continue
         calls = tm.calls.get(label)
-        per = f"{1e6 * sec / calls:7.1f} us/call" if calls else " " * 15
-        print(f"  {sec:7.3f} s {100 * sec / total:5.1f} %  {calls if calls else '':>7}  {per}  {label}")
+        per = f"{1e6 * sec / n_frames:8.1f}" if n_frames else " " * 8
+        print(f"  {sec:7.3f} {100 * sec / total:5.1f} %  {calls if calls else '':>7}  {per}  {label}")
 
 
 def _main_job_once(root: str, estimator: str | None) -> dict:
@@ -279,7 +299,16 @@ def _main_job_once(root: str, estimator: str | None) -> dict:
     return scored
 
 
-def _before_after(rev: str, repeat: int) -> None:
+def _profile_in(root: str, label: str) -> None:
+    """``--profile`` of the main job on the code of checkout ``root`` (a subprocess; this script's wrappers)."""
+    env = dict(os.environ, PYTHONPATH=root)
+    out = subprocess.run([sys.executable, os.path.abspath(__file__), "--only-main-job", "--profile"], cwd=root,
+                         env=env, capture_output=True, text=True, check=True).stdout
+    print(f"\n# --profile on {label}:")
+    print("\n".join(out.splitlines()[1:]))
+
+
+def _before_after(rev: str, repeat: int, profile: bool = False) -> None:
     """The main job from revision ``rev`` and from this checkout, alternately (module docstring, 4)."""
     import json
     import tempfile
@@ -290,6 +319,9 @@ def _before_after(rev: str, repeat: int) -> None:
     with tempfile.TemporaryDirectory(prefix="bench_node_before_") as old:
         archive = subprocess.run(["git", "archive", rev], cwd=here, capture_output=True, check=True).stdout
         subprocess.run(["tar", "-x", "-C", old], input=archive, check=True)
+        if profile:
+            _profile_in(old, f"{sha} (before)")
+            _profile_in(here, "this checkout (after)")
         for estimator in (None, "ekf"):
             name = estimator or "truth"
             l0 = _load()
@@ -349,11 +381,11 @@ def main() -> int:
         gc.set_threshold(20000, 20, 20)
     if args.only_main_job:
         print(f"# bench_node: the main job, python {sys.version.split()[0]}, {os.cpu_count()} CPUs; {_uptime()}")
-        if args.profile:
+        if args.before:
+            _before_after(args.before, args.repeat, profile=args.profile)
+        elif args.profile:
             for estimator in ("truth", "ekf"):
                 _profile_main_job(estimator, None)
-        if args.before:
-            _before_after(args.before, args.repeat)
         return 0
     print(f"# bench_node: step scenario, SMC, paper profile, telemetry {args.rate:g} Hz, "
           f"{args.duration:g} s flights, python {sys.version.split()[0]}, {os.cpu_count()} CPUs")
@@ -397,11 +429,11 @@ def main() -> int:
     print(f"\n## lockstep, fake vehicle as a task in the node's process (px4-smc fly; {l0} -> {_load()})")
     print(f"  {ip['sim_s']:.2f} s simulated in {ip['wall_s']:.2f} s wall: {ip['sim_s'] / ip['wall_s']:.1f}x real time"
           f"; {ip['sim_s'] / ip['cpu_s']:.1f}x per CPU second   (goal >= 20x)")
-    if args.profile:
+    if args.before:
+        _before_after(args.before, args.repeat, profile=args.profile)
+    elif args.profile:
         for estimator in ("truth", "ekf"):
             _profile_main_job(estimator, None)
-    if args.before:
-        _before_after(args.before, args.repeat)
     return 0
 
 

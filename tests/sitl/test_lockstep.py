@@ -72,3 +72,33 @@ def test_lockstep_same_seed_same_log(vehicle_factory, free_port_factory, tmp_pat
         for field, col in a[key].items():
             np.testing.assert_array_equal(col[ka], b[key][field][kb], err_msg=f"{key} {field}")
     assert a[("vehicle_local_position", 0)]["timestamp"].size > 100
+
+
+def test_held_clock_greets_a_new_client_at_once():
+    """A udpin link knows no peer before a client speaks, so the held clock's first wall-second
+    HEARTBEAT went nowhere and a client waited up to a second for one (issue 17: a second of every
+    ``px4-smc fly``); the first message on a link is answered by a HEARTBEAT at once."""
+    import asyncio
+
+    from px4_smc.link import open_connection
+    from sitl import FakeVehicle
+
+    async def main():
+        async with FakeVehicle(urls=["udpin://127.0.0.1:0"], speed="lockstep") as fv:
+            await asyncio.sleep(0.05)  # the clock task's first (lost) HEARTBEAT has gone
+            port = fv.local_addresses[0][1]
+            conn = await open_connection(f"udpout://127.0.0.1:{port}", source_system=245, source_component=190)
+            try:
+                q = conn.subscribe("HEARTBEAT")
+                t0 = time.monotonic()
+                conn.send(conn.mav.heartbeat_encode(18, 8, 0, 0, 4))
+                hb = await asyncio.wait_for(q.get(), 2.0)
+                waited = time.monotonic() - t0
+            finally:
+                conn.close()
+            assert fv.core.t == 0.0  # still held: no setpoint yet
+        return hb, waited
+
+    hb, waited = asyncio.run(main())
+    assert hb.autopilot == 12  # MAV_AUTOPILOT_PX4
+    assert waited < 0.5, waited  # was 0.95 s (the next wall second)
