@@ -210,7 +210,8 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
 
     tm = _Timers()
     regions = {
-        "MAVLink decode (pymavlink / px4_smc.link.codec)": [(M.MAVLink, "decode"), (codec_mod.Decoder, "decode")],
+        "MAVLink decode (pymavlink / px4_smc.link.codec)": [(M.MAVLink, "decode"),
+                                                            (getattr(codec_mod, "Decoder", None), "decode")],
         "MAVLink encode (pymavlink / px4_smc.link.codec)": [(M.MAVLink_message, "_pack"), (conn_mod, "_pack_frame"),
                                                             (veh_mod, "pack_frame")],
         "link: framing, dispatch, send bookkeeping": [
@@ -319,6 +320,9 @@ def _before_after(rev: str, repeat: int, profile: bool = False) -> None:
     with tempfile.TemporaryDirectory(prefix="bench_node_before_") as old:
         archive = subprocess.run(["git", "archive", rev], cwd=here, capture_output=True, check=True).stdout
         subprocess.run(["tar", "-x", "-C", old], input=archive, check=True)
+        # numba caches compiled code per source path: compile the temporary tree's kernels before timing
+        subprocess.run([sys.executable, "-m", "px4_smc.cli", "fly", "--scenario", "step", "--duration", "1"],
+                       cwd=old, env=dict(os.environ, PYTHONPATH=old), capture_output=True, check=True)
         if profile:
             _profile_in(old, f"{sha} (before)")
             _profile_in(here, "this checkout (after)")

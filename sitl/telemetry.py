@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from pymavlink.dialects.v20 import common as M
 
 from px4_smc.frames import euler_to_quat
@@ -22,7 +23,8 @@ _NAN4 = [math.nan] * 21
 
 
 def _q(est):
-    return [float(c) for c in est.quaternion]
+    # est.quaternion's numbers, from plain floats (numpy scalars made it 8 us a message)
+    return [float(c) for c in euler_to_quat(*np.asarray(est.euler, dtype=float).tolist())]
 
 
 _I16, _I32 = (-32768, 32767), (-(2**31), 2**31 - 1)
