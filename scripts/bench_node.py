@@ -341,9 +341,18 @@ def _before_after(rev: str, repeat: int, profile: bool = False) -> None:
                 sp = [r["extras"]["speed_vs_real_time"] for r in runs[key]]
                 wall = [r["extras"]["wall_time_s"] for r in runs[key]]
                 proc = [r["process_s"] for r in runs[key]]
-                print(f"  {key:6s}: {' '.join(f'{v:5.1f}x' for v in sp)} real time (median {np.median(sp):.1f}x); "
-                      f"node.run {np.median(wall):.2f} s, whole process {np.median(proc):.2f} s (medians)")
-            print(f"  speed-up {np.median([r['extras']['speed_vs_real_time'] for r in runs['after']]) / np.median([r['extras']['speed_vs_real_time'] for r in runs['before']]):.2f}x; "
+                cpu = [r["extras"]["duration_s"] / r["extras"]["cpu_time_s"] for r in runs[key]]
+                print(f"  {key:6s}: {' '.join(f'{v:5.1f}x' for v in sp)} real time (median {np.median(sp):.1f}x), "
+                      f"{np.median(cpu):.1f}x per CPU second of node.run; node.run {np.median(wall):.2f} s, whole "
+                      f"process {np.median(proc):.2f} s (medians)")
+
+            def med(key: str, f) -> float:
+                return float(np.median([f(r["extras"]) for r in runs[key]]))
+
+            wall_ratio = med("after", lambda e: e["speed_vs_real_time"]) / med("before", lambda e: e["speed_vs_real_time"])
+            cpu_ratio = (med("after", lambda e: e["duration_s"] / e["cpu_time_s"])
+                         / med("before", lambda e: e["duration_s"] / e["cpu_time_s"]))
+            print(f"  speed-up {wall_ratio:.2f}x wall, {cpu_ratio:.2f}x per CPU second (the load-independent one); "
                   f"metrics of every axis identical in all runs: {same}")
             ax = runs["after"][0]["axes"]
             print("  " + "; ".join(f"{a} Mp {ax[a]['overshoot_pct']:.3f} % Ts "
