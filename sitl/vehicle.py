@@ -22,7 +22,7 @@ Clock modes (``speed``):
   answer is acted on before the next frame, so a client that answers every
   frame gets a deterministic flight. Before the first setpoint of the run the
   clock is held at 0 (commands are answered and a HEARTBEAT goes out every wall
-  second); if no answer comes within ``lockstep_timeout`` (1 s of wall time), the
+  second, and at once to a link's first client); if no answer comes within ``lockstep_timeout`` (1 s of wall time), the
   vehicle free-runs in real time until the next setpoint arrives, so a client
   that stops streaming meets the offboard-loss failsafe after COM_OF_LOSS_T
   of simulation time, as on PX4. In lockstep the messages of a frame go out
