@@ -394,11 +394,7 @@ def main() -> int:
         gc.set_threshold(20000, 20, 20)
     if args.only_main_job:
         print(f"# bench_node: the main job, python {sys.version.split()[0]}, {os.cpu_count()} CPUs; {_uptime()}")
-        if args.before:
-            _before_after(args.before, args.repeat, profile=args.profile)
-        elif args.profile:
-            for estimator in ("truth", "ekf"):
-                _profile_main_job(estimator, None)
+        _main_job_sections(args)
         return 0
     print(f"# bench_node: step scenario, SMC, paper profile, telemetry {args.rate:g} Hz, "
           f"{args.duration:g} s flights, python {sys.version.split()[0]}, {os.cpu_count()} CPUs")
@@ -442,12 +438,17 @@ def main() -> int:
     print(f"\n## lockstep, fake vehicle as a task in the node's process (px4-smc fly; {l0} -> {_load()})")
     print(f"  {ip['sim_s']:.2f} s simulated in {ip['wall_s']:.2f} s wall: {ip['sim_s'] / ip['wall_s']:.1f}x real time"
           f"; {ip['sim_s'] / ip['cpu_s']:.1f}x per CPU second   (goal >= 20x)")
+    _main_job_sections(args)
+    return 0
+
+
+def _main_job_sections(args: argparse.Namespace) -> None:
+    """Sections 3 and 4 of the module docstring (``--profile``, ``--before``)."""
     if args.before:
         _before_after(args.before, args.repeat, profile=args.profile)
     elif args.profile:
         for estimator in ("truth", "ekf"):
             _profile_main_job(estimator, None)
-    return 0
 
 
 if __name__ == "__main__":
