@@ -58,7 +58,7 @@ from px4_smc.model.sensors import TIME_TOL, SensorSuite, ned_to_geodetic
 from px4_smc.model.wind import WindModel, gust_step
 
 from . import modes
-from .estimation import make_estimator
+from .estimation import TruthEstimator, make_estimator
 from .params import INT32, REAL32, ParamSpec, ParamTable, decode_value, encode_value
 from .px4_defaults import BOUNDS, load_px4_params
 
@@ -103,6 +103,10 @@ _EPOCH_US = 1735689600 * 1_000_000
 #: a TEMPORARILY_REJECTED command is always evaluated again ("try again later").
 DUPLICATE_WINDOW_US = 3_000_000
 _OBL_ACTION = {0: "POSCTL", 1: "ALTCTL", 2: "POSCTL", 3: "RTL", 4: "LAND", 5: "HOLD"}
+#: The telemetry that carries the sensors' samples (HIGHRES_IMU: IMU, magnetometer, barometer).
+SENSOR_STREAMS = ("HIGHRES_IMU", "SCALED_PRESSURE", "GPS_RAW_INT")
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
 _SENSORS = (1 | 2 | 4 | 8 | 32 | 0x8000 | 0x200000 | 0x10000000)  # gyro acc mag baro gps motors ahrs prearm
 
 
@@ -335,6 +339,9 @@ class VehicleCore:
         self.wind_model = WindModel(cfg.wind, scenario.wind) if scenario is not None else WindModel(cfg.wind)
         self.gust = np.zeros(3)
         self._has_gust = self.wind_model.has_gust
+        self._steady_wind = self.wind_model.steady
+        self._env_profiles_zero = scenario is not None and not (
+            self.wind_model.profile.terms or scenario.disturbances.force.terms or scenario.disturbances.torque.terms)
         self._rng = np.random.default_rng(self.seed)
         self.force_dist = np.zeros(3)
         self.torque_dist = np.zeros(3)
@@ -345,6 +352,7 @@ class VehicleCore:
 
         # sensors and estimator: one sensor suite, the estimator's
         self.estimator = make_estimator(cfg, self.seed, self.state)
+        self._truth = isinstance(self.estimator, TruthEstimator)
         self._work = np.zeros(12)
         self._prev = np.zeros(12)
         self._vp_src = None
@@ -374,6 +382,7 @@ class VehicleCore:
         self.log_server = LogServer(self.mav, self._send, self.log_dir, busy=self._busy_log)
         self.ftp = FtpServer(self.mav, self._send, self.log_dir)
         self._recompute_next_due()
+        self._update_sensor_sampling()
 
     # ------------------------------------------------------------------ time
     @property
@@ -396,10 +405,35 @@ class VehicleCore:
         """Register a link with its default stream rates (Hz)."""
         self.links[name] = _Link(rates, self.k * self.dt_us)
         self._recompute_next_due()
+        self._update_sensor_sampling()
 
     def _recompute_next_due(self) -> None:
-        nd = [t for ln in self.links.values() for k, t in ln.next_due.items() if ln.interval[k] > 0]
+        """Every link's enabled streams (in the links' order) and the earliest time one is due (us).
+
+        Called whenever an interval changes; :meth:`_streams` then walks only the enabled streams.
+        """
+        self._enabled = [(lname, ln, [name for name, iv in ln.interval.items() if iv > 0])
+                         for lname, ln in self.links.items()]
+        self._refresh_next_due()
+
+    def _refresh_next_due(self) -> None:
+        nd = [ln.next_due[name] for _, ln, names in self._enabled for name in names]
         self._next_due = min(nd) if nd else 1 << 62
+
+    def _update_sensor_sampling(self) -> None:
+        """With the truth estimator, sample the sensors only while a stream or the log reads them.
+
+        Nothing else uses the samples then (the estimate is the true state), and they were a
+        third of a lockstep frame's time in ``px4-smc fly``, which stops those streams. The
+        suite keeps its own noise generators, so the flight is the same either way; the samples
+        a stream turned on later carries are fresh ones from then on (missed sample times are
+        skipped, the bias walk spans the gap).
+        """
+        estimator = getattr(self, "estimator", None)
+        if not isinstance(estimator, TruthEstimator):
+            return
+        estimator.sample_sensors = self.log_dir is not None or any(
+            ln.interval.get(name, 0) > 0 for ln in self.links.values() for name in SENSOR_STREAMS)
 
     # ---------------------------------------------------------- control API
     def set_disturbance(self, force=None, torque=None, wind=None) -> None:
@@ -528,7 +562,8 @@ class VehicleCore:
             motors = self.motors = np.asarray(self.motors, dtype=float)
             # the chunk ends at the next event that reads or changes the state: control step,
             # sensor sample, log sample (streams read only what those set, see below)
-            k_end = min(end, (k // ratio + 1) * ratio, self._steps_until(estimator.suite.next_time))
+            next_sample = estimator.next_sample_time if self._truth else estimator.suite.next_time
+            k_end = min(end, (k // ratio + 1) * ratio, self._steps_until(next_sample))
             if self._log is not None:
                 k_end = min(k_end, max(k + 1, -(-self._next_log_us // dt_us)))
             m = k_end - k
@@ -559,9 +594,17 @@ class VehicleCore:
         ts = None if self._scenario_t0_us is None else t - self._scenario_t0_us * 1e-6
         gust = self.gust if self._has_gust else None
         if sc is not None and ts is not None:
-            self.wind = self.wind_model.at(ts, gust) + self.extra_wind
-            self.force_dist = np.asarray(sc.disturbances.force.at(ts), dtype=float) + self.extra_force
-            self.torque_dist = np.asarray(sc.disturbances.torque.at(ts), dtype=float) + self.extra_torque
+            if self._env_profiles_zero:
+                # what WindModel.at and the profiles' at() return for profiles without terms (zeros
+                # added: the same sums), without building them 250 times a second
+                w = self._steady_wind + _ZERO3
+                self.wind = (w if gust is None else w + gust) + self.extra_wind
+                self.force_dist = _ZERO3 + self.extra_force
+                self.torque_dist = _ZERO3 + self.extra_torque
+            else:
+                self.wind = self.wind_model.at(ts, gust) + self.extra_wind
+                self.force_dist = np.asarray(sc.disturbances.force.at(ts), dtype=float) + self.extra_force
+                self.torque_dist = np.asarray(sc.disturbances.torque.at(ts), dtype=float) + self.extra_torque
         else:
             self.wind = self.wind_model.at(0.0, gust) + self.extra_wind if sc is None else \
                 self.wind_model.steady + (gust if gust is not None else 0.0) + self.extra_wind
@@ -938,6 +981,7 @@ class VehicleCore:
                 ln.interval[name] = interval
                 ln.next_due[name] = self.t_us
             self._recompute_next_due()
+            self._update_sensor_sampling()
             return _ACC
         if cmd == M.MAV_CMD_GET_MESSAGE_INTERVAL:
             name = _msg_name(int(p[0]))
@@ -987,11 +1031,11 @@ class VehicleCore:
             return
         thrust = min(1.0, max(0.0, thrust))
         if not m & _ATT_IGN_ATTITUDE:
-            q = tuple(float(c) for c in msg.q)
-            n = math.sqrt(sum(c * c for c in q))
+            q0, q1, q2, q3 = (float(c) for c in msg.q)
+            n = math.sqrt(sum((q0 * q0, q1 * q1, q2 * q2, q3 * q3)))
             if not (math.isfinite(n) and n > 0.5):
                 return
-            q = tuple(c / n for c in q)
+            q = (q0 / n, q1 / n, q2 / n, q3 / n)
             yaw_rate = 0.0 if m & _ATT_IGN_YAW_RATE else float(msg.body_yaw_rate)
             if not math.isfinite(yaw_rate):  # a NaN yaw-rate feed-forward made the inner loop's torques NaN
                 return
@@ -1099,11 +1143,13 @@ class VehicleCore:
     # --------------------------------------------------------- messages out
     def _streams(self, t_us: int) -> None:
         cache: dict[str, Any] = {}
-        for lname, ln in self.links.items():
-            for name, due in ln.next_due.items():
-                iv = ln.interval[name]
-                if iv <= 0 or t_us < due:
+        for lname, ln, names in self._enabled:
+            next_due, interval = ln.next_due, ln.interval
+            for name in names:
+                due = next_due[name]
+                if t_us < due:
                     continue
+                iv = interval[name]
                 msg = cache.get(name)
                 if msg is None:
                     msg = cache[name] = self._build(name, t_us)
@@ -1113,8 +1159,8 @@ class VehicleCore:
                 else:
                     self._send(msg, lname)
                 due += iv
-                ln.next_due[name] = due if due > t_us else t_us + iv
-        self._recompute_next_due()
+                next_due[name] = due if due > t_us else t_us + iv
+        self._refresh_next_due()
 
     def _build(self, name: str, t_us: int):
         return _BUILDERS[name](self, t_us)
