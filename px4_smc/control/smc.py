@@ -283,16 +283,18 @@ def _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, th
     ed_z = vz - pvz
     s_z = a2 * e_z + ed_z  # eq. (15)
     k3p = _adaptive_gain(gk[G_K3], gk[G_B3], gk[G_B4], e_z, ed_z) + kz_add  # eq. (17)
-    tau_t = (m / (4.0 * cc * Tmax) * k3p * sat(s_z / eps)  # eq. (16)
-             + k4 * ed_z / cc
-             + (-K1 * vz * abs(vz) + m * gravity - m * paz) / (4.0 * Tmax * cc)
-             + 1.0)
-    tau_t += d_z * m / (4.0 * Tmax * cc)  # observer feedback, as eq. (40) for z
+    tau_model = (m / (4.0 * cc * Tmax) * k3p * sat(s_z / eps)  # eq. (16)
+                 + k4 * ed_z / cc
+                 + (-K1 * vz * abs(vz) + m * gravity - m * paz) / (4.0 * Tmax * cc)
+                 + 1.0)
+    tau_t = tau_model + d_z * m / (4.0 * Tmax * cc)  # observer feedback, as eq. (40) for z
     tau_t = min(TAU_T_HI, max(TAU_T_LO, tau_t))
     thrust = Tmax * (4.0 * tau_t - 4.0)  # eq. (5)
-    # the x/y laws and observers see the thrust of the law's model, without the z observer's share:
-    # a mass or rotor mismatch is then the z observer's alone, not a lagged error in x and y too
-    thrust_model = thrust - d_z * m / cc
+    # the x/y laws and observers see the thrust of the law's model, eq. (16) without the z observer's
+    # share: a mass or rotor mismatch is then the z observer's alone, not a lagged error in x and y too.
+    # Clipped by itself: with the collective at its limit the observer's share would otherwise eat
+    # the model's thrust and eq. (9)'s tilt would grow without bound
+    thrust_model = Tmax * (4.0 * min(TAU_T_HI, max(TAU_T_LO, tau_model)) - 4.0)
     thrust_ctrl = max(thrust_model, 0.05 * 4.0 * Tmax)  # the x/y laws divide by Thrust
 
     # --- x and y, eq. (6)-(12), with observer feedback eq. (40)
