@@ -2,7 +2,8 @@
 """Write the estimator's golden file from a reference checkout (issue 15/17: one compiled EKF).
 
     git worktree add /tmp/ekf_ref 6c005b5
-    git -C /tmp/ekf_ref cherry-pick -n 5f70300   # the SMC's thrust-model change, which the closed loop flies
+    git -C /tmp/ekf_ref cherry-pick -n 5f70300   # the SMC's thrust-model change, which the closed loop flies,
+    git -C /work/main show dd4b54d -- px4_smc/control/smc.py | git -C /tmp/ekf_ref apply --index   # and its clip
     PYTHONPATH=/tmp/ekf_ref python scripts/make_ekf_golden.py [--out tests/data/ekf_golden_6c005b5.npz]
 
 Runs the flights of ``tests/ekf_golden.py`` with whatever ``px4_smc`` is first on the path (the

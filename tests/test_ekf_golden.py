@@ -1,8 +1,8 @@
 """The compiled estimator gives the numbers of the plain-Python one it replaced (issues 15, 17).
 
 ``tests/data/ekf_golden_6c005b5.npz`` was written by ``scripts/make_ekf_golden.py`` with the
-estimator of commit 6c005b5 (numpy matrix products, before the kernels), with 5f70300 (the SMC x/y laws
-on the model's thrust, which the closed-loop flight flies) cherry-picked onto it; the flights are those
+estimator of commit 6c005b5 (numpy matrix products, before the kernels), with 5f70300 and dd4b54d's smc.py (the SMC x/y
+laws on the model's thrust, which the closed-loop flight flies) applied onto it; the flights are those
 of ``tests/ekf_golden.py``. Only the order of the sums in the covariance products differs, so the
 estimates agree to rounding, far inside 1e-9 (m, m/s, rad) on these flights.
 """
