@@ -129,8 +129,9 @@ def test_tuned_smc_needs_the_delay_compensation_that_fly_turns_on_for_real_time_
 
     clean, raw, comp = run_async(three(), timeout=90)
     assert clean.result.completed and raw.result.completed and comp.result.completed
-    # the margin is (nearly) gone without it: x overshoots and settles far later (measured 9.9 %, 1.7x)
-    assert raw.ts("x") is None or raw.ts("x") > 1.5 * clean.ts("x")
+    # the margin is (nearly) gone without it: x overshoots and settles later (measured 9.9 %, 1.7x; since
+    # the x/y laws take the model's thrust 9.6 %, 1.28-1.58x, the lower figures on a loaded machine)
+    assert raw.ts("x") is None or raw.ts("x") > 1.2 * clean.ts("x")
     assert raw.scored["axes"]["x"]["overshoot_pct"] > 5.0
     for ax in ("x", "y"):
         assert comp.ts(ax) is not None and comp.ts(ax) <= 2.0 * clean.ts(ax), (ax, clean.ts(ax), comp.ts(ax))
