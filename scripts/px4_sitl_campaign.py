@@ -106,8 +106,9 @@ def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
     The node's log holds PX4's ``vehicle_local_position`` as received, on the scenario's clock; PX4's log
     holds the same topic and the ground truth on PX4's clock. The two clocks are mapped by the times the
     estimate crosses the same levels in both logs (z during the climb, x and y during their steps; least
-    squares ``t_px4 = a + b t_scenario``, since lockstep SITL runs off real time), and the ground truth is
-    scored against the node's reference as :func:`rescore` scores the estimate.
+    squares ``t_px4 = a + b t_scenario``, since lockstep SITL runs off real time), and the ground truth,
+    shifted per axis by EKF2's median offset over the 2 s before that axis' step, is scored against the
+    node's reference as :func:`rescore` scores the estimate.
     """
     import numpy as np
     from pyulog import ULog
@@ -145,13 +146,20 @@ def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
     for ax in AXES:
         key = "heading" if ax == "yaw" else ax
         y = np.interp(t_sc, t_gt, np.unwrap(gt[key]) if ax == "yaw" else gt[key])
+        e = np.interp(t_sc, t_nv, np.unwrap(nv[key]) if ax == "yaw" else nv[key])
         r = np.asarray(ref[ax], dtype=float)
         if ax == "yaw":
-            y, r = np.degrees(y), np.degrees(np.unwrap(r))
+            y, e, r = np.degrees(y), np.degrees(e), np.degrees(np.unwrap(r))
         steps = [term.t0 for term in getattr(sc, ax) if term.type == "step"]
         if not steps:
             continue
         t0 = steps[0]
+        # the truth in EKF2's frame as it stood before the step: EKF2's slowly varying position error
+        # (and a ground-truth origin apart from EKF2's) would otherwise read as overshoot or as never
+        # settling; what is left is what the vehicle did while EKF2 reported its own version of it
+        pre = (t_sc >= t0 - 2.0) & (t_sc < t0)
+        if pre.any():
+            y = y + float(np.median(e[pre] - y[pre]))
         t1 = min([s for s in (term.t0 for axis in AXES for term in getattr(sc, axis)) if s > t0] + [t_sc[-1]])
         sel = (t_sc <= t1 + 1e-9) & (t_sc >= t_gt[0]) & (t_sc <= t_gt[-1])
         m = axis_metrics(t_sc[sel], y[sel], r[sel], t0, settling_band=band)
@@ -266,8 +274,8 @@ def main(argv=None) -> int:
               f"{'yes' if met else 'no'} |")
     print(f"setpoints clipped (median share): {_fmt(None if clipped is None else 100 * clipped, ' %')}")
     if truth:
-        print("PX4's ground truth (vehicle_local_position_groundtruth; it carries EKF2's position error, so a "
-              "biased estimate shows as an offset): medians " + "; ".join(
+        print("PX4's ground truth (vehicle_local_position_groundtruth, shifted by EKF2's offset before each "
+              "step): medians " + "; ".join(
                   f"{ax} {_fmt(truth[ax]['overshoot_pct'])} % / {_fmt(truth[ax]['settling_time_s'])} s" for ax in AXES))
     for f in flights:
         print(f"  flight {f['flight']}: {f['reason']}" + "".join(
