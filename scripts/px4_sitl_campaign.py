@@ -100,6 +100,33 @@ def _crossings(t, y, levels):
     return out
 
 
+#: Levels (m) the estimate crosses in the step scenario: z in the 20 m climb, x and y in their 4 m steps.
+CLOCK_LEVELS = (("z", (-4.0, -8.0, -12.0, -16.0)), ("x", (1.0, 2.0, 3.0)), ("y", (1.0, 2.0, 3.0)))
+
+
+def map_clocks(t_a, series_a, t_b, series_b, levels=CLOCK_LEVELS, max_residual: float = 0.05):
+    """``t_b = a + b t_a`` from the times the same signal crosses the same levels on both clocks.
+
+    ``series_*``: {axis: values at ``t_*``}. Returns (a, b, max residual in s, anchors); raises
+    ValueError with fewer than 3 anchors or a residual above ``max_residual`` (not the same flight).
+    """
+    import numpy as np
+
+    anchors = []
+    for ax, lv in levels:
+        ca = _crossings(np.asarray(t_a, float), np.asarray(series_a[ax], float), lv)
+        cb = _crossings(np.asarray(t_b, float), np.asarray(series_b[ax], float), lv)
+        anchors += [(u, v) for u, v in zip(ca, cb) if u is not None and v is not None]
+    if len(anchors) < 3:
+        raise ValueError("fewer than 3 level crossings to map the clocks")
+    u, v = np.array(anchors).T
+    b, a = np.polyfit(u, v, 1)
+    resid = float(np.max(np.abs(a + b * u - v)))
+    if resid > max_residual:
+        raise ValueError(f"the clocks do not map (residual {resid * 1e3:.0f} ms): not this flight's log?")
+    return float(a), float(b), resid, len(anchors)
+
+
 def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
     """Mp and Ts per axis of PX4's own ground truth (``vehicle_local_position_groundtruth`` of the PX4 log).
 
@@ -127,22 +154,14 @@ def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
     t_nv = np.interp(nv["timestamp"], ref["timestamp"], t_sc)  # the same control steps: one clock
     pv = px4["vehicle_local_position"]
     t_pv = pv["timestamp"] / 1e6
-    anchors = []
-    for ax, levels in (("z", (-4.0, -8.0, -12.0, -16.0)), ("x", (1.0, 2.0, 3.0)), ("y", (1.0, 2.0, 3.0))):
-        a = _crossings(t_nv, np.asarray(nv[ax], float), levels)
-        b = _crossings(t_pv, np.asarray(pv[ax], float), levels)
-        anchors += [(u, v) for u, v in zip(a, b) if u is not None and v is not None]
-    if len(anchors) < 3:
-        raise ValueError(f"{px4_log}: fewer than 3 level crossings to map the clocks")
-    u, v = np.array(anchors).T
-    b_, a_ = np.polyfit(u, v, 1)
-    resid = float(np.max(np.abs(a_ + b_ * u - v)))
-    if resid > 0.05:
-        raise ValueError(f"{px4_log}: the clocks do not map (residual {resid * 1e3:.0f} ms): not this flight's log?")
+    try:
+        a_, b_, resid, n_anchors = map_clocks(t_nv, {ax: nv[ax] for ax in "xyz"}, t_pv, {ax: pv[ax] for ax in "xyz"})
+    except ValueError as exc:
+        raise ValueError(f"{px4_log}: {exc}") from None
     gt = px4["vehicle_local_position_groundtruth"]
     t_gt = (gt["timestamp"] / 1e6 - a_) / b_
     sc = load_scenario("step")
-    out = {"clock_map": {"rate": float(b_), "residual_ms": resid * 1e3, "anchors": len(anchors)}}
+    out = {"clock_map": {"rate": float(b_), "residual_ms": resid * 1e3, "anchors": n_anchors}}
     for ax in AXES:
         key = "heading" if ax == "yaw" else ax
         y = np.interp(t_sc, t_gt, np.unwrap(gt[key]) if ax == "yaw" else gt[key])
