@@ -11,24 +11,17 @@ with every default (tuned gains for the profile, delay compensation, the SMC yaw
 from __future__ import annotations
 
 import asyncio
-import importlib.util
 import os
-import sys
-from pathlib import Path
 
 import pytest
+from campaign_script import load_campaign_script
 
 URL = os.environ.get("PX4_SITL_URL")
 pytestmark = pytest.mark.skipif(not URL, reason="set PX4_SITL_URL (e.g. udpin://127.0.0.1:14540) to a PX4 SITL")
 
 
 def _campaign():
-    path = Path(__file__).resolve().parents[2] / "scripts" / "px4_sitl_campaign.py"
-    spec = importlib.util.spec_from_file_location("px4_sitl_campaign_script", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_campaign_script()
 
 
 def test_px4_sitl_step_meets_the_targets(tmp_path):

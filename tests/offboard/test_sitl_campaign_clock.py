@@ -1,20 +1,8 @@
 """scripts/px4_sitl_campaign.py maps the node's scenario clock onto PX4's log clock (for the ground truth)."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-
-def _campaign():
-    path = Path(__file__).resolve().parents[2] / "scripts" / "px4_sitl_campaign.py"
-    spec = importlib.util.spec_from_file_location("px4_sitl_campaign_clock", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+from campaign_script import load_campaign_script
 
 
 def _step_flight(t):
@@ -25,7 +13,7 @@ def _step_flight(t):
 
 
 def test_clock_map_recovers_offset_and_rate_of_a_slower_lockstep_clock():
-    c = _campaign()
+    c = load_campaign_script()
     t_node = np.arange(0.0, 40.0, 0.01)            # the node's scenario clock, 100 Hz
     t_px4 = np.arange(1000.0, 1030.0, 0.008)       # PX4's, 125 Hz, running at 0.7 of the node's
     on_px4 = _step_flight((t_px4 - 1000.0) / 0.7)
