@@ -46,6 +46,16 @@ def _usage(msg: str) -> None:
     raise SystemExit(2)
 
 
+def _step_window(sc, ax: str, t_end: float):
+    """(t0, t1) of ``ax``'s first step in scenario ``sc``, up to the scenario's next step (or ``t_end``);
+    None when the axis does not step."""
+    steps = [term.t0 for term in getattr(sc, ax) if term.type == "step"]
+    if not steps:
+        return None
+    t0 = steps[0]
+    return t0, min([s for s in (term.t0 for axis in AXES for term in getattr(sc, axis)) if s > t0] + [t_end])
+
+
 def rescore(log: Path, band: float) -> dict:
     """Mp, Ts (in ``band``) and rise time per axis from a node ULog (the project's own scoring)."""
     import numpy as np
@@ -66,11 +76,10 @@ def rescore(log: Path, band: float) -> dict:
         r = np.asarray(ref.fields[ax], dtype=float)
         if ax == "yaw":
             y, r = np.degrees(np.unwrap(y)), np.degrees(np.unwrap(r))
-        steps = [term.t0 for term in getattr(sc, ax) if term.type == "step"]
-        if not steps:
+        window = _step_window(sc, ax, t[-1])
+        if window is None:
             continue
-        t0 = steps[0]
-        t1 = min([s for s in (term.t0 for axis in AXES for term in getattr(sc, axis)) if s > t0] + [t[-1]])
+        t0, t1 = window
         sel = t <= t1 + 1e-9
         m = axis_metrics(t[sel], y[sel], r[sel], t0, settling_band=band)
         out[ax] = {"overshoot_pct": m.get("overshoot_pct"), "settling_time_s": m.get("settling_time_s"),
@@ -143,7 +152,8 @@ def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
     from px4_smc.metrics import axis_metrics
     from px4_smc.scenarios import load_scenario
 
-    node = {d.name: d.data for d in ULog(str(log), ["vehicle_local_position", "offboard_reference"]).data_list}
+    node_log = ULog(str(log), ["vehicle_local_position", "offboard_reference"])
+    node = {d.name: d.data for d in node_log.data_list}
     px4 = {d.name: d.data for d in ULog(str(px4_log), ["vehicle_local_position",
                                                        "vehicle_local_position_groundtruth"]).data_list}
     if "vehicle_local_position_groundtruth" not in px4 or "vehicle_local_position" not in px4:
@@ -160,7 +170,7 @@ def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
         raise ValueError(f"{px4_log}: {exc}") from None
     gt = px4["vehicle_local_position_groundtruth"]
     t_gt = (gt["timestamp"] / 1e6 - a_) / b_
-    sc = load_scenario("step")
+    sc = load_scenario(node_log.msg_info_dict.get("scenario", "step"))
     out = {"clock_map": {"rate": float(b_), "residual_ms": resid * 1e3, "anchors": n_anchors}}
     for ax in AXES:
         key = "heading" if ax == "yaw" else ax
@@ -169,17 +179,16 @@ def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
         r = np.asarray(ref[ax], dtype=float)
         if ax == "yaw":
             y, e, r = np.degrees(y), np.degrees(e), np.degrees(np.unwrap(r))
-        steps = [term.t0 for term in getattr(sc, ax) if term.type == "step"]
-        if not steps:
+        window = _step_window(sc, ax, t_sc[-1])
+        if window is None:
             continue
-        t0 = steps[0]
+        t0, t1 = window
         # the truth in EKF2's frame as it stood before the step: EKF2's slowly varying position error
         # (and a ground-truth origin apart from EKF2's) would otherwise read as overshoot or as never
         # settling; what is left is what the vehicle did while EKF2 reported its own version of it
         pre = (t_sc >= t0 - 2.0) & (t_sc < t0)
         if pre.any():
             y = y + float(np.median(e[pre] - y[pre]))
-        t1 = min([s for s in (term.t0 for axis in AXES for term in getattr(sc, axis)) if s > t0] + [t_sc[-1]])
         sel = (t_sc <= t1 + 1e-9) & (t_sc >= t_gt[0]) & (t_sc <= t_gt[-1])
         m = axis_metrics(t_sc[sel], y[sel], r[sel], t0, settling_band=band)
         out[ax] = {"overshoot_pct": m.get("overshoot_pct"), "settling_time_s": m.get("settling_time_s")}
