@@ -23,3 +23,14 @@ hover_param: MPC_THR_HOVER
 # is 200 ms late where EKF2_GPS_DELAY says 110 ms; SIH's EKF2 corrections): the node blends the
 # velocity towards the position's rate of change (NodeConfig.velocity_blend_s; docs/px4-sitl.md)
 velocity_blend_s: 0.1
+# EKF2's horizontal position error on jMAVSim's late GPS (200 ms, EKF2_GPS_DELAY 110 ms) as
+# second-order responses to EKF2's velocity, fitted on PX4 SITL logs against the ground truth
+# (scripts/px4_estimate_error.py, two terms, over 9 jMAVSim flights' x and y: 0.120 m RMS raw,
+# 0.025 m with the model; docs/px4-sitl.md); the node adds it back
+ekf_position_error:
+  gain_s: 0.135
+  wn_rad_s: 3.0
+  zeta: 0.8
+  slow_gain_s: -0.036
+  slow_wn_rad_s: 0.5
+  slow_zeta: 0.3

@@ -92,6 +92,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="> 0: the law's velocity has its slow offset from the position's rate of change removed "
                         "over TAU s (EKF2's velocity and position disagree for seconds after a manoeuvre); "
                         "0: as reported. Default: the vehicle profile's velocity_blend_s (PX4 profiles: on)")
+    p.add_argument("--position-correction", action=argparse.BooleanOptionalAction, default=None,
+                   help="add EKF2's modelled position error back before the law (jMAVSim's GPS is later than "
+                        "EKF2_GPS_DELAY). Default: with --connect, on where the vehicle profile models it "
+                        "(jmavsim_iris); on the fake vehicle, off (it reports its state without that error)")
     p.add_argument("--origin", choices=("takeoff", "local"), default="takeoff",
                    help="takeoff (default): the scenario relative to where the vehicle rests before take-off; "
                         "local: in the vehicle's local frame as it is")
@@ -254,6 +258,8 @@ async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None
                                             lockstep_period=1.0 / node.telemetry_rate_hz, signing=node.signing,
                                             smc_gains=inner_gains, airframe=airframe)
     node = replace(node, url=url, lockstep_answer=lockstep)
+    if node.position_correction is None:  # the fake reports its state without EKF2's error: nothing to add back
+        node = replace(node, position_correction=False)
     if lockstep and not node.stop_streams:
         # nothing reads them: they would only cost the vehicle and the node time per frame
         node = replace(node, stop_streams=UNUSED_STREAMS)
@@ -318,7 +324,8 @@ def _cmd(args: argparse.Namespace) -> int:
                       position_source="odometry" if args.odometry else "local_position",
                       log_path=log_path, land=not args.no_land, signing=signing,
                       delay_compensation=delay_compensation_for(args), yaw_law=args.yaw, origin=args.origin,
-                      yaw_feedforward=args.yaw_feedforward, velocity_blend_s=args.velocity_blend)
+                      yaw_feedforward=args.yaw_feedforward, velocity_blend_s=args.velocity_blend,
+                      position_correction=args.position_correction)
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, allow_unstable=args.allow_unstable_gains)
     if args.sched_fifo:

@@ -32,7 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["VelocityBlend", "VelocityBlendState", "blend_velocity"]
+from ..params import quantity
+
+__all__ = ["VelocityBlend", "VelocityBlendState", "blend_velocity", "PositionErrorModel", "PositionErrorState",
+           "correct_position"]
 
 
 @dataclass(frozen=True)
@@ -98,3 +101,96 @@ def blend_velocity(params: VelocityBlend, state: VelocityBlendState, t: float, p
         return v + b, state
     return v + b, VelocityBlendState(position=tuple(p.tolist()), velocity=tuple(v.tolist()), t=float(t),
                                      bias=tuple(b.tolist()))
+
+
+# --------------------------------------------------------------------------- EKF2's position error
+
+
+@dataclass(frozen=True)
+class PositionErrorModel:
+    """EKF2's horizontal position error as second-order responses to its own velocity.
+
+    PX4's EKF2 fuses each GNSS sample at its arrival time less ``EKF2_GPS_DELAY``; when the
+    receiver is later than that (jMAVSim's GPS is 200 ms late, EKF2 assumes 110 ms) the fused
+    position is an older one than EKF2 believes: while the vehicle moves EKF2's position falls
+    behind it, and after the stop it catches up, overshoots and settles through EKF2's own filter
+    dynamics. On jMAVSim's logs (:func:`px4_smc.logs.estimate_error.fit_position_error`) the true
+    position is EKF2's plus ``gain_s`` times a second-order low-pass (``wn_rad_s``, ``zeta``) of
+    EKF2's velocity, plus a slower second term (``slow_*``, 0: none) for the tail::
+
+        y'' = wn^2 (v - y) - 2 zeta wn y'   (one y per term)     p_vehicle = p_ekf + sum(gain y)
+
+    Attributes
+    ----------
+    gain_s, wn_rad_s, zeta : float
+        The main term: s (0 turns the model off), rad/s, damping ratio.
+    slow_gain_s, slow_wn_rad_s, slow_zeta : float
+        The second term (s, may be negative; rad/s; damping ratio).
+    """
+
+    gain_s: float = quantity("s", ge=0.0, le=1.0, default=0.0,
+                             doc="EKF2's position error per unit of the low-passed velocity; 0: off")
+    wn_rad_s: float = quantity("rad/s", ge=0.1, le=100.0, default=3.0, doc="natural frequency of the low-pass")
+    zeta: float = quantity("-", ge=0.05, le=5.0, default=0.6, doc="damping ratio of the low-pass")
+    slow_gain_s: float = quantity("s", ge=-1.0, le=1.0, default=0.0, doc="the second term's gain (0: none)")
+    slow_wn_rad_s: float = quantity("rad/s", ge=0.1, le=100.0, default=0.5, doc="its natural frequency")
+    slow_zeta: float = quantity("-", ge=0.05, le=5.0, default=0.3, doc="its damping ratio")
+
+    def __post_init__(self):
+        for name, lo, hi in (("gain_s", 0.0, 1.0), ("wn_rad_s", 0.1, 100.0), ("zeta", 0.05, 5.0),
+                             ("slow_gain_s", -1.0, 1.0), ("slow_wn_rad_s", 0.1, 100.0), ("slow_zeta", 0.05, 5.0)):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and lo <= v <= hi):
+                raise ValueError(f"{name} must be {lo} to {hi} (is {v})")
+
+    @property
+    def terms(self) -> tuple[tuple[float, float, float], ...]:
+        """(gain, wn, zeta) of each term."""
+        return ((self.gain_s, self.wn_rad_s, self.zeta), (self.slow_gain_s, self.slow_wn_rad_s, self.slow_zeta))
+
+
+@dataclass(frozen=True)
+class PositionErrorState:
+    """Each term's low-pass per horizontal axis: y (m/s), y' (m/s^2); the last sample's time (s)."""
+
+    y: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.0, 0.0))
+    yd: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.0, 0.0))
+    t: float | None = None
+
+
+def correct_position(model: PositionErrorModel, state: PositionErrorState, t: float, position, velocity):
+    """One sample: the estimate's position with EKF2's modelled error added back (north and east).
+
+    Parameters
+    ----------
+    model : PositionErrorModel
+    state : PositionErrorState
+        From the previous call (``PositionErrorState()`` at the start).
+    t : float
+        The sample's time (s); a sample not newer than the last leaves the state as it is.
+    position, velocity : array_like, shape (3,)
+        The estimate's NED position (m) and velocity (m/s).
+
+    Returns
+    -------
+    position : numpy.ndarray, shape (3,)
+        ``position + sum(gain y)`` on north and east, down as given (m).
+    state : PositionErrorState
+    """
+    p = np.array(position, dtype=float)
+    ys = [list(y) for y in state.y]
+    yds = [list(yd) for yd in state.yd]
+    step = state.t is not None and t > state.t
+    for j, (gain, wn, z) in enumerate(model.terms):
+        y, yd = ys[j], yds[j]
+        if step:
+            dt = t - state.t
+            for i in range(2):  # semi-implicit Euler, as the fit on the logs
+                ydd = wn * wn * (float(velocity[i]) - y[i]) - 2.0 * z * wn * yd[i]
+                yd[i] += dt * ydd
+                y[i] += dt * yd[i]
+        p[0] += gain * y[0]
+        p[1] += gain * y[1]
+    if state.t is not None and not step:
+        return p, state
+    return p, PositionErrorState(tuple((y[0], y[1]) for y in ys), tuple((yd[0], yd[1]) for yd in yds), float(t))

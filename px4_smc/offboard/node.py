@@ -52,7 +52,8 @@ from ..config import to_plain
 from ..control.base import Setpoint
 from ..control.yaw_reference import shaped_setpoint
 from ..estimate import StateEstimate
-from ..estimation.consistency import VelocityBlend, VelocityBlendState, blend_velocity
+from ..estimation.consistency import (PositionErrorState, VelocityBlend, VelocityBlendState, blend_velocity,
+                                      correct_position)
 from ..frames import quat_to_euler, quat_to_rotation
 from ..io_util import clean_text
 from ..link import command_long, heartbeat_loop, open_connection, set_message_interval, wait_heartbeat
@@ -176,6 +177,14 @@ class NodeConfig:
         of change removed, over this time constant (s) (:mod:`px4_smc.estimation.consistency`:
         EKF2's output velocity and position disagree for seconds after a manoeuvre). 0: the
         velocity as reported. Logged inputs (``offboard_law_io``) are the blended ones.
+    position_correction : bool or None
+        None (default): on when the vehicle profile models EKF2's position error
+        (``ekf_position_error.gain_s`` > 0: jmavsim_iris). On: the law sees the estimate's north and east
+        with that error added back (:func:`~px4_smc.estimation.consistency.correct_position`), before
+        the velocity blend, which then takes the velocity's slow content from the corrected position.
+        On jMAVSim EKF2 puts the vehicle 0.5 m short at the end of the paper's 4 m dash (its GPS is
+        200 ms late where EKF2_GPS_DELAY says 110 ms); the law brakes on that and the vehicle wanders
+        where the estimate does not show it (docs/px4-sitl.md). Off: as reported.
     """
 
     url: str = "udpin://127.0.0.1:14540"
@@ -202,6 +211,7 @@ class NodeConfig:
     yaw_law: str = "controller"
     yaw_feedforward: bool = True
     velocity_blend_s: float | None = None
+    position_correction: bool | None = None
 
     def __post_init__(self):
         if self.delay_compensation not in DELAY_COMPENSATION_MODES:
@@ -369,6 +379,10 @@ class OffboardNode:
         tau = profile.velocity_blend_s if config.velocity_blend_s is None else config.velocity_blend_s
         self._vblend = VelocityBlend(tau_s=tau) if tau > 0 else None
         self._vblend_state = VelocityBlendState()
+        pem = profile.ekf_position_error
+        on = pem.gain_s > 0.0 if config.position_correction is None else config.position_correction
+        self._pos_model = pem if (on and pem.gain_s > 0.0) else None
+        self._pos_state = PositionErrorState()
         self._yaw_ref = yaw_reference if (config.yaw_law == "controller" and mode == "attitude") else None
         self._yaw_state = None
 
@@ -929,6 +943,9 @@ class OffboardNode:
         measured = est
         scenario_sp = sp
         yaw_rate_ff = None
+        if self._pos_model is not None:  # EKF2's position error on a late GNSS, added back
+            pos, self._pos_state = correct_position(self._pos_model, self._pos_state, t, est.position, est.velocity)
+            est = StateEstimate(t=t, position=pos, velocity=est.velocity, euler=est.euler, rates=est.rates)
         if self._vblend is not None:
             vel, self._vblend_state = blend_velocity(self._vblend, self._vblend_state, t, est.position, est.velocity)
             est = StateEstimate(t=t, position=est.position, velocity=vel, euler=est.euler, rates=est.rates)

@@ -26,6 +26,7 @@ from typing import Literal
 
 from ..config import CONFIG_DIR, ConfigError, build, read_yaml
 from ..control.smc import dependent_gains, stability_violations
+from ..estimation.consistency import PositionErrorModel
 from ..params import VehicleParams, quantity
 
 __all__ = ["VehicleProfile", "PROFILE_DIR", "list_profiles", "load_profile", "force_to_thrust",
@@ -51,6 +52,10 @@ class VehicleProfile:
     velocity_blend_s: float = quantity(
         "s", ge=0.0, le=10.0, default=0.0,
         doc="time constant of the node's velocity blend (NodeConfig.velocity_blend_s); 0: velocity as reported")
+    ekf_position_error: PositionErrorModel = field(
+        default_factory=PositionErrorModel,
+        metadata={"unit": "-", "doc": "EKF2's horizontal position error, which the node adds back "
+                                      "(NodeConfig.position_correction; gain_s 0: off)"})
 
     def __post_init__(self):
         if self.thrust_model == "hover" and math.isfinite(self.hover_thrust) and 0.0 < self.hover_thrust < 1.0:

@@ -105,3 +105,48 @@ def test_fly_airframe_default_gains_are_the_airframes():
     out = _cli("--airframe", "sih_quadx", "--duration", "2", "--no-land", "--json")
     assert out.returncode == 0, out.stderr
     assert "PX4 airframe sih_quadx" in json.loads(out.stdout)["extras"]["gains"]
+
+
+def _law_vs_estimate(tmp_path, correction):
+    """A short step on jmavsim_iris with the node's log: (t, raw estimate position, velocity, law's position)."""
+    from px4_smc.logs.reader import ULog
+
+    cfg = load_config()
+    af = load_airframe("jmavsim_iris")
+    log = tmp_path / f"node_{correction}.ulg"
+    req = FlightRequest(scenario=short_step(8.0), controller="smc", gains=resolve_gains("smc", "tuned"),
+                        profile=profile_for_airframe(af),
+                        node=NodeConfig(url="", land=False, stop_streams=UNUSED_STREAMS, connect_timeout_s=10.0,
+                                        log_path=str(log), position_correction=correction),
+                        limits=SafetyLimits(), seed=0)
+    result, _ = asyncio.run(asyncio.wait_for(fly_fake_vehicle(req, cfg, airframe=af), 120))
+    assert result.completed, result.reason
+    u = ULog(str(log), ["offboard_law_io", "offboard_estimate"])
+    io, est = u.get_dataset("offboard_law_io").data, u.get_dataset("offboard_estimate").data
+    assert np.array_equal(io["timestamp"], est["timestamp"])  # one row each per law step
+    raw_p = np.column_stack([est["x"], est["y"], est["z"]]).astype(float)
+    raw_v = np.column_stack([est["vx"], est["vy"], est["vz"]]).astype(float)
+    law_p = np.column_stack([io["x"], io["y"], io["z"]])
+    return io["t"], raw_p, raw_v, law_p
+
+
+def test_position_correction_is_off_on_the_fake_vehicle_unless_asked(tmp_path):
+    """The fake reports its own state, without EKF2's error on a late GNSS: the law sees it as it is."""
+    _, raw_p, _, law_p = _law_vs_estimate(tmp_path, None)
+    assert np.allclose(law_p, raw_p, atol=1e-5)  # float32 log of the raw estimate
+
+
+def test_position_correction_adds_the_profiles_model_back(tmp_path):
+    """Asked for, the law's north and east are the estimate's plus the profile's model of EKF2's error
+    (correct_position over the same samples), down as reported."""
+    from px4_smc.estimation.consistency import PositionErrorState, correct_position
+
+    t, raw_p, raw_v, law_p = _law_vs_estimate(tmp_path, True)
+    model = profile_for_airframe(load_airframe("jmavsim_iris")).ekf_position_error
+    st = PositionErrorState()
+    want = np.empty_like(raw_p)
+    for k in range(t.size):
+        want[k], st = correct_position(model, st, float(t[k]), raw_p[k], raw_v[k])
+    assert np.allclose(law_p, want, atol=2e-4)  # the log's float32 estimate against the node's doubles
+    assert np.max(np.abs(law_p[:, 0] - raw_p[:, 0])) > 0.2  # 0.12 s x the dash's low-passed 2-4 m/s
+    assert np.allclose(law_p[:, 2], raw_p[:, 2], atol=1e-5)
