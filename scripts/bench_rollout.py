@@ -186,7 +186,7 @@ def _arithmetic(prep, R, gains, kernel_s: float, repeat: int) -> None:
         cs = np.zeros(8)
         a = 0.0
         for j in range(n):
-            a += ctrl(gk, vp, cs, x, sp_tab[j], x, dt)[0]
+            a += ctrl(gk, vp, cs, x, sp_tab[j], x, dt).thrust
         return a
 
     gk = R.pack_gains("smc", gains)

@@ -35,8 +35,8 @@ from px4_smc.control import base as _base
 from px4_smc.control import observer as _observer
 from px4_smc.control import px4_attitude as _att
 from px4_smc.control import smc as _smc
-from px4_smc.control.px4_attitude import Px4AttitudeLaw
-from px4_smc.control.smc import SmcAttitudeLaw
+from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeOut
+from px4_smc.control.smc import SmcAttitudeLaw, SmcAttitudeOut
 from px4_smc.frames import euler_to_quat
 from px4_smc.model import dynamics as _dyn
 from px4_smc.model import ground as _ground
@@ -130,28 +130,29 @@ def px4_inner(pk, euler, rates, qsp, yaw_ff, cs, dt, out):
 
     ``cs`` = (integral roll, pitch, yaw, previous p, q, r, has previous, yaw-torque filter, allocator
     saturation roll, pitch, yaw), updated in place (the saturation is the caller's to set); ``out``
-    receives the kernel's first 12 outputs.
+    receives the kernel's :class:`~px4_smc.control.px4_attitude.Px4AttitudeOut`, field by field.
     """
     q = euler_to_quat(euler[0], euler[1], euler[2])
     has_prev = cs[6] != 0.0
-    o = _px4_kernel(pk, q[0], q[1], q[2], q[3], rates[0], rates[1], rates[2], qsp[0], qsp[1], qsp[2], qsp[3],
+    a = _px4_kernel(pk, q[0], q[1], q[2], q[3], rates[0], rates[1], rates[2], qsp[0], qsp[1], qsp[2], qsp[3],
                     yaw_ff, cs[0], cs[1], cs[2], cs[3] if has_prev else rates[0],
                     cs[4] if has_prev else rates[1], cs[5] if has_prev else rates[2], cs[7], cs[8], cs[9], cs[10], dt)
-    cs[0], cs[1], cs[2] = o[3], o[4], o[5]
-    cs[3], cs[4], cs[5], cs[6], cs[7] = rates[0], rates[1], rates[2], 1.0, o[12]
-    for i in range(12):
-        out[i] = o[i]
+    cs[0], cs[1], cs[2] = a.i_roll, a.i_pitch, a.i_yaw
+    cs[3], cs[4], cs[5], cs[6], cs[7] = rates[0], rates[1], rates[2], 1.0, a.yaw_torque
+    for i in range(len(a)):  # a tuple of floats to numba: the fields in order
+        out[i] = a[i]
 
 
 @_jit
 def smc_inner(gk, vp, euler, rates, des, rate, acc, cs, dt, out):
-    """The paper's SMC attitude law (``_smc_attitude_kernel``); ``cs`` = (z_in p, q, r, started)."""
-    o = _smc_att_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0, rates[0], rates[1], rates[2],
+    """The paper's SMC attitude law (``_smc_attitude_kernel``); ``cs`` = (z_in p, q, r, started); ``out``
+    receives the kernel's :class:`~px4_smc.control.smc.SmcAttitudeOut`, field by field."""
+    a = _smc_att_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0, rates[0], rates[1], rates[2],
                         euler[0], euler[1], euler[2], des[0], des[1], des[2], rate[0], rate[1], rate[2],
                         acc[0], acc[1], acc[2], dt)
-    cs[0], cs[1], cs[2], cs[3] = o[3], o[4], o[5], 1.0
-    for i in range(12):
-        out[i] = o[i]
+    cs[0], cs[1], cs[2], cs[3] = a.z_p, a.z_q, a.z_r, 1.0
+    for i in range(len(a)):
+        out[i] = a[i]
 
 
 @_jit
@@ -170,11 +171,10 @@ def warm_up() -> None:
     s, p, m = np.zeros(12), np.zeros(12), np.zeros(4)
     vp = np.array([1.0] * 12)
     advance_physics(s, p, m, 1e-3, vp, np.zeros(9), 1, True)
-    out = np.zeros(12)
     px4_inner(np.array(_att.pack_px4_attitude_params(_att.Px4AttitudeParams())), np.zeros(3), np.zeros(3),
-              np.array([1.0, 0.0, 0.0, 0.0]), 0.0, np.zeros(11), 4e-3, out)
+              np.array([1.0, 0.0, 0.0, 0.0]), 0.0, np.zeros(11), 4e-3, np.zeros(len(Px4AttitudeOut._fields)))
     smc_inner(np.ones(len(_smc.SMC_GAIN_NAMES)), vp, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
-              np.zeros(3), np.zeros(4), 4e-3, out)
+              np.zeros(3), np.zeros(4), 4e-3, np.zeros(len(SmcAttitudeOut._fields)))
     mix(np.array([1.5, 0.0, 0.0, 0.0]), 1000.0, 2000.0, m)
 
 
@@ -194,7 +194,7 @@ class CompiledPx4Attitude:
         self.law = law
         self.name = law.name
         self._pk = np.array(law.packed)
-        self._out = np.zeros(12)
+        self._out = np.zeros(len(Px4AttitudeOut._fields))
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(11)
@@ -207,9 +207,10 @@ class CompiledPx4Attitude:
         out = self._out
         px4_inner(self._pk, np.asarray(est.euler, dtype=float), np.asarray(est.rates, dtype=float),
                   np.asarray(q_sp, dtype=float), float(target.euler_rate[2]), cs, float(dt), out)
-        o = out.tolist()
-        return ((o[0], o[1], o[2]), cs, {"rate_sp_p": o[6], "rate_sp_q": o[7], "rate_sp_r": o[8],
-                                         "u_roll": o[9], "u_pitch": o[10], "u_yaw": o[11]})
+        a = Px4AttitudeOut(*out.tolist())
+        return ((a.tau_pitch, a.tau_roll, a.tau_yaw), cs,
+                {"rate_sp_p": a.rate_sp_p, "rate_sp_q": a.rate_sp_q, "rate_sp_r": a.rate_sp_r,
+                 "u_roll": a.u_roll, "u_pitch": a.u_pitch, "u_yaw": a.u_yaw})
 
 
 class CompiledSmcAttitude:
@@ -220,7 +221,7 @@ class CompiledSmcAttitude:
         self.name = law.name
         self._gk = np.array(_smc.pack_smc_gains(law.gains))
         self._vp = np.array(_dyn.pack_vehicle(law.vehicle, 0.0))
-        self._out = np.zeros(12)
+        self._out = np.zeros(len(SmcAttitudeOut._fields))
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(4)
@@ -231,9 +232,9 @@ class CompiledSmcAttitude:
         smc_inner(self._gk, self._vp, np.asarray(est.euler, dtype=float), np.asarray(est.rates, dtype=float),
                   np.asarray(target.euler, dtype=float), np.asarray(target.euler_rate, dtype=float),
                   np.asarray(target.euler_accel, dtype=float), cs, float(dt), out)
-        o = out.tolist()
-        return ((o[0], o[1], o[2]), cs, {"s_phi": o[6], "s_theta": o[7], "s_psi": o[8],
-                                         "d_p": o[9], "d_q": o[10], "d_r": o[11]})
+        a = SmcAttitudeOut(*out.tolist())
+        return ((a.tau_pitch, a.tau_roll, a.tau_yaw), cs, {"s_phi": a.s_phi, "s_theta": a.s_theta, "s_psi": a.s_psi,
+                                                           "d_p": a.d_p, "d_q": a.d_q, "d_r": a.d_r})
 
 
 def compiled_inner(law):

@@ -27,18 +27,19 @@ guarantees and its bounds: ``docs/adaptive-smc.md``. The dependent gains of sect
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass, fields
 from functools import cached_property
 
 from ..estimate import StateEstimate
 from ..model.dynamics import pack_vehicle
-from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI, TAU_Y_LO
 from ..params import VehicleParams, quantity
-from .base import AttitudeTarget, CascadeController, Setpoint
+from .base import AttitudeTarget, CascadeController, Setpoint, clip_tau
 from .smc import (G_CX, G_CY, G_EPS, G_K5, G_K7, SMC_GAIN_NAMES, SmcGains, _smc_attitude_core,
                   _smc_position_core)
 
-__all__ = ["AsmcGains", "ASMC_GAIN_NAMES", "pack_asmc_gains", "adapt_gain", "AsmcPositionState",
+__all__ = ["AsmcGains", "ASMC_GAIN_NAMES", "pack_asmc_gains", "adapt_gain", "AsmcPositionGains",
+           "AsmcAttitudeGains", "AsmcPositionState",
            "AsmcPositionLaw", "AsmcAttitudeState", "AsmcAttitudeLaw", "asmc_controller"]
 
 
@@ -111,13 +112,17 @@ def adapt_gain(k: float, s: float, rate: float, layer: float, leak: float, k_lo:
 
 # --------------------------------------------------------------------------- outer loop
 
+#: The adapted gains of the outer law: extra switching gains added to eq. (10) / (17) (m/s^2) and the
+#: reaching gains of eq. (9) (1/s). Numba passes a namedtuple as a plain tuple.
+AsmcPositionGains = namedtuple("AsmcPositionGains", ("kh_x", "kh_y", "kh_z", "ch_x", "ch_y"))
+
 
 @dataclass(frozen=True)
 class AsmcPositionState:
     """Force observers' z_in (m/s^2) and the adapted gains kh_x, kh_y, kh_z (m/s^2), ch_x, ch_y (1/s)."""
 
     z_in: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    gains: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    gains: AsmcPositionGains = AsmcPositionGains(0.0, 0.0, 0.0, 0.0, 0.0)
     started: bool = False
 
 
@@ -128,9 +133,9 @@ def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kx, ky, kz, cx, cy, x, y,
 
     Returns
     -------
-    (tuple, tuple)
-        The SMC core's 17 outputs (its ``k1p_*``, ``k3p_z`` are the switching gains applied) and
-        the gains (kh_x, kh_y, kh_z, ch_x, ch_y) for the next step.
+    (SmcPositionOut, AsmcPositionGains)
+        The SMC core's step (its ``k1p_*``, ``k3p_z`` are the switching gains applied) and the
+        adapted gains for the next step.
     """
     c_lo_x, c_lo_y = gk[A_CFLOOR] * gk[G_CX], gk[A_CFLOOR] * gk[G_CY]
     if not started:  # start on the floors
@@ -138,14 +143,14 @@ def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kx, ky, kz, cx, cy, x, y,
         cx, cy = c_lo_x, c_lo_y
     o = _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, theta, psi,
                            px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt, kx, ky, kz, cx, cy)
-    s_x, s_y, s_z = o[6], o[7], o[8]
+    s_x, s_y, s_z = o.s_x, o.s_y, o.s_z
     eps, leak = gk[G_EPS], gk[A_LEAK]
     kx = adapt_gain(kx, s_x, gk[A_GXY] * abs(s_x), eps, leak, 0.0, gk[A_KXY], dt)
     ky = adapt_gain(ky, s_y, gk[A_GXY] * abs(s_y), eps, leak, 0.0, gk[A_KXY], dt)
     kz = adapt_gain(kz, s_z, gk[A_GZ] * abs(s_z), eps, leak, 0.0, gk[A_KZ], dt)
     cx = adapt_gain(cx, s_x, gk[A_GC] * s_x * s_x, eps, leak, c_lo_x, gk[G_CX], dt)
     cy = adapt_gain(cy, s_y, gk[A_GC] * s_y * s_y, eps, leak, c_lo_y, gk[G_CY], dt)
-    return o, (kx, ky, kz, cx, cy)
+    return o, AsmcPositionGains(kx, ky, kz, cx, cy)
 
 
 @dataclass(frozen=True)
@@ -171,26 +176,30 @@ class AsmcPositionLaw:
         vx, vy, vz = (float(c) for c in est.velocity)
         phi, theta, psi = (float(c) for c in est.euler)
         zx, zy, zz = state.z_in
-        kx, ky, kz, cx, cy = state.gains
+        kh = state.gains
         o, nxt = _asmc_position_kernel(
-            *self._packed, zx, zy, zz, state.started, kx, ky, kz, cx, cy, x, y, z, vx, vy, vz, phi, theta, psi,
+            *self._packed, zx, zy, zz, state.started, kh.kh_x, kh.kh_y, kh.kh_z, kh.ch_x, kh.ch_y,
+            x, y, z, vx, vy, vz, phi, theta, psi,
             float(sp.position[0]), float(sp.position[1]), float(sp.position[2]),
             float(sp.velocity[0]), float(sp.velocity[1]), float(sp.velocity[2]),
             float(sp.acceleration[0]), float(sp.acceleration[1]), float(sp.acceleration[2]), float(dt))
-        (des_phi, des_theta, tau_t, zx, zy, zz, s_x, s_y, s_z, d_x, d_y, d_z, k1p_x, k1p_y, k3p, u1, u2) = o
-        target = AttitudeTarget(euler=(des_phi, des_theta, sp.yaw), tau_thrust=tau_t,
+        target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         # the gains this step applied (the state holds the next step's)
-        applied = state.gains if state.started else (0.0, 0.0, 0.0, self.gains.c_floor * self.gains.c_x,
-                                                     self.gains.c_floor * self.gains.c_y)
-        outputs = {"s_x": s_x, "s_y": s_y, "s_z": s_z, "d_x": d_x, "d_y": d_y, "d_z": d_z,
-                   "k1p_x": k1p_x, "k1p_y": k1p_y, "k3p_z": k3p, "u1": u1, "u2": u2,
-                   "kh_x": applied[0], "kh_y": applied[1], "kh_z": applied[2], "ch_x": applied[3],
-                   "ch_y": applied[4]}
-        return target, AsmcPositionState((zx, zy, zz), nxt, True), outputs
+        g = self.gains
+        applied = state.gains if state.started else AsmcPositionGains(0.0, 0.0, 0.0, g.c_floor * g.c_x,
+                                                                      g.c_floor * g.c_y)
+        outputs = {"s_x": o.s_x, "s_y": o.s_y, "s_z": o.s_z, "d_x": o.d_x, "d_y": o.d_y, "d_z": o.d_z,
+                   "k1p_x": o.k1p_x, "k1p_y": o.k1p_y, "k3p_z": o.k3p_z, "u1": o.u1, "u2": o.u2,
+                   "kh_x": applied.kh_x, "kh_y": applied.kh_y, "kh_z": applied.kh_z, "ch_x": applied.ch_x,
+                   "ch_y": applied.ch_y}
+        return target, AsmcPositionState((o.z_x, o.z_y, o.z_z), nxt, True), outputs
 
 
 # --------------------------------------------------------------------------- inner loop
+
+#: The adapted switching gains of eq. (22), (27) (roll, pitch) and (32) (yaw).
+AsmcAttitudeGains = namedtuple("AsmcAttitudeGains", ("k5_phi", "k5_theta", "k7_psi"))
 
 
 @dataclass(frozen=True)
@@ -198,7 +207,7 @@ class AsmcAttitudeState:
     """Torque observers' z_in (rad/s^2) and the adapted switching gains k5_phi, k5_theta, k7_psi."""
 
     z_in: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    gains: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gains: AsmcAttitudeGains = AsmcAttitudeGains(0.0, 0.0, 0.0)
     started: bool = False
 
 
@@ -210,8 +219,8 @@ def _asmc_attitude_kernel(gk, vp, zp, zq, zr, started, kphi, ktheta, kpsi, p, q,
 
     Returns
     -------
-    (tuple, tuple)
-        The SMC core's 12 outputs and (k5_phi, k5_theta, k7_psi) for the next step.
+    (SmcAttitudeOut, AsmcAttitudeGains)
+        The SMC core's step and the adapted gains for the next step.
     """
     lo5, lo7 = gk[A_KFLOOR] * gk[G_K5], gk[A_KFLOOR] * gk[G_K7]
     if not started:
@@ -220,12 +229,12 @@ def _asmc_attitude_kernel(gk, vp, zp, zq, zr, started, kphi, ktheta, kpsi, p, q,
     i = _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
                            des_phi, des_theta, des_psi, rate_phi, rate_theta, rate_psi,
                            acc_phi, acc_theta, acc_psi, dt, kphi, ktheta, kpsi)
-    s_phi, s_theta, s_psi = i[6], i[7], i[8]
+    s_phi, s_theta, s_psi = i.s_phi, i.s_theta, i.s_psi
     eps, leak = gk[G_EPS], gk[A_LEAK]
     kphi = adapt_gain(kphi, s_phi, gk[A_GATT] * abs(s_phi), eps, leak, lo5, gk[G_K5], dt)
     ktheta = adapt_gain(ktheta, s_theta, gk[A_GATT] * abs(s_theta), eps, leak, lo5, gk[G_K5], dt)
     kpsi = adapt_gain(kpsi, s_psi, gk[A_GYAW] * abs(s_psi), eps, leak, lo7, gk[G_K7], dt)
-    return i, (kphi, ktheta, kpsi)
+    return i, AsmcAttitudeGains(kphi, ktheta, kpsi)
 
 
 @dataclass(frozen=True)
@@ -249,19 +258,19 @@ class AsmcAttitudeLaw:
         p, q, r = (float(c) for c in est.rates)
         phi, theta, psi = (float(c) for c in est.euler)
         zp, zq, zr = state.z_in
-        kphi, ktheta, kpsi = state.gains
+        k = state.gains
         des, rate, acc = target.euler, target.euler_rate, target.euler_accel
-        i, nxt = _asmc_attitude_kernel(
-            *self._packed, zp, zq, zr, state.started, kphi, ktheta, kpsi,
+        a, nxt = _asmc_attitude_kernel(
+            *self._packed, zp, zq, zr, state.started, k.k5_phi, k.k5_theta, k.k7_psi,
             p, q, r, phi, theta, psi, float(des[0]), float(des[1]), float(des[2]),
             float(rate[0]), float(rate[1]), float(rate[2]), float(acc[0]), float(acc[1]), float(acc[2]),
             float(dt))
-        (tau_p, tau_r, tau_y, zp, zq, zr, s_phi, s_theta, s_psi, d_p, d_q, d_r) = i
         g = self.gains
-        applied = state.gains if state.started else (g.k_floor * g.k5, g.k_floor * g.k5, g.k_floor * g.k7)
-        outputs = {"s_phi": s_phi, "s_theta": s_theta, "s_psi": s_psi, "d_p": d_p, "d_q": d_q, "d_r": d_r,
-                   "k5_phi": applied[0], "k5_theta": applied[1], "k7_psi": applied[2]}
-        return (tau_p, tau_r, tau_y), AsmcAttitudeState((zp, zq, zr), nxt, True), outputs
+        applied = state.gains if state.started else AsmcAttitudeGains(g.k_floor * g.k5, g.k_floor * g.k5,
+                                                                      g.k_floor * g.k7)
+        outputs = {"s_phi": a.s_phi, "s_theta": a.s_theta, "s_psi": a.s_psi, "d_p": a.d_p, "d_q": a.d_q,
+                   "d_r": a.d_r, "k5_phi": applied.k5_phi, "k5_theta": applied.k5_theta, "k7_psi": applied.k7_psi}
+        return (a.tau_pitch, a.tau_roll, a.tau_yaw), AsmcAttitudeState((a.z_p, a.z_q, a.z_r), nxt, True), outputs
 
 
 def _asmc_kernel(gk, vp, cs, eo, sp, est, dt):
@@ -270,21 +279,20 @@ def _asmc_kernel(gk, vp, cs, eo, sp, est, dt):
 
     ``cs`` is the 16-float controller state, updated in place: z_in x, y, z, started,
     kh_x, kh_y, kh_z, ch_x, ch_y | z_in p, q, r, started, k5_phi, k5_theta, k7_psi.
-    Returns the clipped (tau_T, tau_P, tau_R, tau_Y).
+    Returns the clipped :class:`~px4_smc.control.base.Tau`.
     """
     o, ko = _asmc_position_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0, cs[4], cs[5], cs[6], cs[7], cs[8],
                                   eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6], eo[7], eo[8],
                                   sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
-    i, ki = _asmc_attitude_kernel(gk, vp, cs[9], cs[10], cs[11], cs[12] != 0.0, cs[13], cs[14], cs[15],
+    a, ka = _asmc_attitude_kernel(gk, vp, cs[9], cs[10], cs[11], cs[12] != 0.0, cs[13], cs[14], cs[15],
                                   est[9], est[10], est[11], est[6], est[7], est[8],
-                                  o[0], o[1], sp[9], 0.0, 0.0, sp[10], 0.0, 0.0, sp[11], dt)
-    cs[0], cs[1], cs[2], cs[3] = o[3], o[4], o[5], 1.0
-    cs[4], cs[5], cs[6], cs[7], cs[8] = ko[0], ko[1], ko[2], ko[3], ko[4]
-    cs[9], cs[10], cs[11], cs[12] = i[3], i[4], i[5], 1.0
-    cs[13], cs[14], cs[15] = ki[0], ki[1], ki[2]
+                                  o.des_phi, o.des_theta, sp[9], 0.0, 0.0, sp[10], 0.0, 0.0, sp[11], dt)
+    cs[0], cs[1], cs[2], cs[3] = o.z_x, o.z_y, o.z_z, 1.0
+    cs[4], cs[5], cs[6], cs[7], cs[8] = ko.kh_x, ko.kh_y, ko.kh_z, ko.ch_x, ko.ch_y
+    cs[9], cs[10], cs[11], cs[12] = a.z_p, a.z_q, a.z_r, 1.0
+    cs[13], cs[14], cs[15] = ka.k5_phi, ka.k5_theta, ka.k7_psi
     # CascadeController clips the assembled command once more
-    return (min(max(o[2], TAU_T_LO), TAU_T_HI), min(max(i[0], TAU_P_LO), TAU_P_HI),
-            min(max(i[1], TAU_R_LO), TAU_R_HI), min(max(i[2], TAU_Y_LO), TAU_Y_HI))
+    return clip_tau(o.tau_thrust, a.tau_pitch, a.tau_roll, a.tau_yaw)
 
 
 def asmc_controller(gains: AsmcGains, vehicle: VehicleParams, gravity: float) -> CascadeController:

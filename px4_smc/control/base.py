@@ -25,18 +25,22 @@ kernel for the compiled rollout (:data:`px4_smc.tuning.rollout.CONTROLLER_KERNEL
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 from typing import Any, Generic, Mapping, Protocol, TypeVar
 
 import numpy as np
 
 from ..estimate import StateEstimate
-from ..model.mixer import TAU_MAX, TAU_MIN
+from ..model.mixer import (TAU_MAX, TAU_MIN, TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI,
+                           TAU_Y_LO)
 
 __all__ = [
     "Setpoint",
     "AttitudeTarget",
     "Command",
+    "Tau",
+    "clip_tau",
     "PositionLaw",
     "AttitudeLaw",
     "CascadeController",
@@ -126,6 +130,18 @@ class Command:
     tau: np.ndarray
     target: AttitudeTarget
     outputs: Mapping[str, float] = field(default_factory=dict)
+
+
+#: The four virtual controls of eq. (4)-(5) in the mixer's order, [tau_T, tau_P, tau_R, tau_Y] (as
+#: :attr:`Command.tau`): what a controller kernel of the compiled rollout returns. A namedtuple, so
+#: numba passes it as a plain tuple of floats and the loops read ``tau.thrust``, not ``tau[0]``.
+Tau = namedtuple("Tau", ("thrust", "pitch", "roll", "yaw"))
+
+
+def clip_tau(tau_t: float, tau_p: float, tau_r: float, tau_y: float) -> Tau:
+    """The clip :class:`CascadeController` applies to the assembled command (the section 2.1 ranges)."""
+    return Tau(min(max(tau_t, TAU_T_LO), TAU_T_HI), min(max(tau_p, TAU_P_LO), TAU_P_HI),
+               min(max(tau_r, TAU_R_LO), TAU_R_HI), min(max(tau_y, TAU_Y_LO), TAU_Y_HI))
 
 
 S = TypeVar("S")

@@ -34,6 +34,7 @@ element's arithmetic is the plain-float function :func:`pid_update`.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass, fields, replace
 from functools import cached_property
 from typing import Sequence
@@ -41,13 +42,16 @@ from typing import Sequence
 from ..estimate import StateEstimate
 from ..frames import wrap_pi
 from ..model.dynamics import VP_G, VP_M, VP_TMAX, pack_vehicle
-from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI, TAU_Y_LO
 from ..params import VehicleParams, quantity
-from .base import AttitudeTarget, CascadeController, Setpoint, attitude_from_u
+from .base import AttitudeTarget, CascadeController, Setpoint, attitude_from_u, clip_tau
 
 __all__ = [
     "Pid",
     "PidState",
+    "PidAxis",
+    "PidAttitudeOut",
+    "PidPositionOut",
+    "PidRateOut",
     "pid_update",
     "lowpass_alpha",
     "pid_step",
@@ -125,6 +129,21 @@ class PidState:
     last: float = 0.0
     d: float = 0.0
     started: bool = False
+
+
+#: One PID's state as the scalar kernels take and return it (the fields of :class:`PidState`): a
+#: namedtuple, which numba passes as a plain tuple, so a kernel reads ``pid_x.integral``, not ``s[0]``.
+PidAxis = namedtuple("PidAxis", ("integral", "last", "d", "started"))
+
+
+def _axis(st: PidState) -> PidAxis:
+    """A :class:`PidState` as the kernels' :data:`PidAxis`."""
+    return PidAxis(st.integral, st.last, st.d, st.started)
+
+
+def _state(a: PidAxis) -> PidState:
+    """A kernel's :data:`PidAxis` as the law's :class:`PidState`."""
+    return PidState(a.integral, a.last, a.d, a.started)
 
 
 def lowpass_alpha(dt: float, cutoff_hz: float) -> float:
@@ -316,9 +335,17 @@ _PR_FIELDS = tuple(f.name for f in fields(PidRateGains))
 PP_TILT = _PP_FIELDS.index("tilt_max_deg")
 PR_TILT, PR_VXY, PR_VZ, PR_FC = (_PR_FIELDS.index(n) for n in
                                  ("tilt_max_deg", "vel_max_xy", "vel_max_z", "vel_d_cutoff_hz"))
-#: Index of kp_yaw, kp_pitch, kp_roll (each followed by its ki, kd) in the packed tuples.
+#: Index of each PID's kp (followed by its ki, kd) in the packed tuples.
+PP_KX, PP_KY, PP_KZ = (_PP_FIELDS.index(n) for n in ("kp_x", "kp_y", "kp_z"))
+PR_KX, PR_KY, PR_KZ, PR_KVX, PR_KVY, PR_KVZ = (_PR_FIELDS.index(n) for n in
+                                               ("kp_x", "kp_y", "kp_z", "kp_vx", "kp_vy", "kp_vz"))
 PP_ATT = (_PP_FIELDS.index("kp_roll"), _PP_FIELDS.index("kp_pitch"), _PP_FIELDS.index("kp_yaw"))
 PR_ATT = (_PR_FIELDS.index("kp_roll"), _PR_FIELDS.index("kp_pitch"), _PR_FIELDS.index("kp_yaw"))
+
+#: One PID's gains and limits as the scalar kernels take them (the fields of :class:`Pid`).
+PidParams = namedtuple("PidParams", ("kp", "ki", "kd", "u_min", "u_max", "d_cutoff_hz"))
+#: The roll, pitch, yaw PIDs' :data:`PidParams`, as :func:`_pid_attitude_kernel` takes them.
+PidAttitudeParams = namedtuple("PidAttitudeParams", ("roll", "pitch", "yaw"))
 
 
 def pack_pid_gains(g: PidPositionGains | PidRateGains) -> tuple[float, ...]:
@@ -326,11 +353,26 @@ def pack_pid_gains(g: PidPositionGains | PidRateGains) -> tuple[float, ...]:
     return tuple(float(getattr(g, f.name)) for f in fields(g))
 
 
+def _pid_params(gk, i, u_min, u_max, cutoff_hz):
+    """The :data:`PidParams` of the PID whose kp is ``gk[i]`` (ki, kd follow it) in a packed gain tuple."""
+    return PidParams(gk[i], gk[i + 1], gk[i + 2], u_min, u_max, cutoff_hz)
+
+
 def _attitude_params(gk, i_roll, i_pitch, i_yaw):
-    """(kp, ki, kd, u_min, u_max, d_cutoff_hz) of roll, pitch, yaw from a packed gain tuple: 18 floats."""
-    return (gk[i_roll], gk[i_roll + 1], gk[i_roll + 2], -TAU_PR_MAX, TAU_PR_MAX, 0.0,
-            gk[i_pitch], gk[i_pitch + 1], gk[i_pitch + 2], -TAU_PR_MAX, TAU_PR_MAX, 0.0,
-            gk[i_yaw], gk[i_yaw + 1], gk[i_yaw + 2], -TAU_Y_MAX, TAU_Y_MAX, 0.0)
+    """The roll, pitch, yaw PIDs from a packed gain tuple (section 2.1's ranges as their limits)."""
+    return PidAttitudeParams(_pid_params(gk, i_roll, -TAU_PR_MAX, TAU_PR_MAX, 0.0),
+                             _pid_params(gk, i_pitch, -TAU_PR_MAX, TAU_PR_MAX, 0.0),
+                             _pid_params(gk, i_yaw, -TAU_Y_MAX, TAU_Y_MAX, 0.0))
+
+
+def _pid_run(g, st, e, dt, measurement, rate, has_rate, rate_ff):
+    """One PID (:data:`PidParams` ``g``, :data:`PidAxis` ``st``) on error ``e`` -> (u, next PidAxis).
+
+    :func:`_pid_axis` on named gains and state; the next ``last`` is ``measurement``.
+    """
+    u, integral, d = _pid_axis(g.kp, g.ki, g.kd, g.u_min, g.u_max, g.d_cutoff_hz, st.integral, st.last, st.d,
+                               st.started, e, dt, measurement, rate, has_rate, rate_ff)
+    return u, PidAxis(integral, measurement, d, True)
 
 
 # --------------------------------------------------------------------------- inner loop
@@ -371,12 +413,13 @@ class PidAttitudeLaw:
     @classmethod
     def from_gains(cls, g: PidPositionGains | PidRateGains, name: str = "pid") -> "PidAttitudeLaw":
         a = _attitude_params(pack_pid_gains(g), *(PP_ATT if isinstance(g, PidPositionGains) else PR_ATT))
-        return cls(roll=Pid(*a[0:6]), pitch=Pid(*a[6:12]), yaw=Pid(*a[12:18]), name=name)
+        return cls(roll=Pid(*a.roll), pitch=Pid(*a.pitch), yaw=Pid(*a.yaw), name=name)
 
     @cached_property
-    def _params(self) -> tuple[float, ...]:
-        return tuple(float(v) for pid in (self.roll, self.pitch, self.yaw)
-                     for v in (pid.kp, pid.ki, pid.kd, pid.u_min, pid.u_max, pid.d_cutoff_hz))
+    def _params(self) -> PidAttitudeParams:
+        return PidAttitudeParams(*(PidParams(float(pid.kp), float(pid.ki), float(pid.kd), float(pid.u_min),
+                                             float(pid.u_max), float(pid.d_cutoff_hz))
+                                   for pid in (self.roll, self.pitch, self.yaw)))
 
     def initial_state(self) -> PidAttitudeState:
         return PidAttitudeState()
@@ -388,39 +431,38 @@ class PidAttitudeLaw:
         p, q, r = float(est.rates[0]), float(est.rates[1]), float(est.rates[2])
         des_phi, des_theta, des_psi = (float(v) for v in target.euler)
         ff_phi, ff_theta, ff_psi = (float(v) for v in target.euler_rate)
-        sr, sp_, sy = state.roll, state.pitch, state.yaw
-        o = _pid_attitude_kernel(self._params, (sr.integral, sr.last, sr.d, sp_.integral, sp_.last, sp_.d,
-                                                sy.integral, sy.last, sy.d),
-                                 (sr.started, sp_.started, sy.started), phi, theta, psi, p, q, r,
-                                 des_phi, des_theta, des_psi, ff_phi, ff_theta, ff_psi, float(dt))
-        s_roll, s_pitch, s_yaw = (PidState(o[3 + 3 * i], o[4 + 3 * i], o[5 + 3 * i], True) for i in range(3))
-        outputs = {"i_roll": s_roll.integral, "i_pitch": s_pitch.integral, "i_yaw": s_yaw.integral}
-        return (o[0], o[1], o[2]), PidAttitudeState(s_roll, s_pitch, s_yaw), outputs
+        o = _pid_attitude_kernel(self._params, _axis(state.roll), _axis(state.pitch), _axis(state.yaw),
+                                 phi, theta, psi, p, q, r, des_phi, des_theta, des_psi, ff_phi, ff_theta, ff_psi,
+                                 float(dt))
+        outputs = {"i_roll": o.roll.integral, "i_pitch": o.pitch.integral, "i_yaw": o.yaw.integral}
+        return ((o.tau_pitch, o.tau_roll, o.tau_yaw),
+                PidAttitudeState(_state(o.roll), _state(o.pitch), _state(o.yaw)), outputs)
 
 
-def _pid_attitude_kernel(att, s, started, phi, theta, psi, p, q, r, des_phi, des_theta, des_psi,
+#: One step of the attitude PIDs, as :func:`_pid_attitude_kernel` returns it: the torques (eq. 5's
+#: signs applied) and each PID's next :data:`PidAxis`.
+PidAttitudeOut = namedtuple("PidAttitudeOut", ("tau_pitch", "tau_roll", "tau_yaw", "roll", "pitch", "yaw"))
+
+
+def _pid_attitude_kernel(att, roll, pitch, yaw, phi, theta, psi, p, q, r, des_phi, des_theta, des_psi,
                          ff_phi, ff_theta, ff_psi, dt):
     """The attitude PIDs in scalar form (:class:`PidAttitudeLaw` and the fast rollout run this).
 
-    ``att``: 18 floats, (kp, ki, kd, u_min, u_max, d_cutoff_hz) of roll, pitch, yaw;
-    ``s``: 9 floats, (integral, last, d) of roll, pitch, yaw; ``started``: 3 bools.
+    ``att``: :data:`PidAttitudeParams`; ``roll``, ``pitch``, ``yaw``: the PIDs' :data:`PidAxis`.
 
     Returns
     -------
-    tuple of 12 floats
-        (tau_P, tau_R, tau_Y, then (integral, last, d) of roll, pitch, yaw at the next step).
+    PidAttitudeOut
+        tau_pitch, tau_roll, tau_yaw and the roll, pitch, yaw PIDs at the next step.
     """
     phid, thetad, psid = euler_rates(phi, theta, p, q, r)
-    u_roll, i_r, d_r = _pid_axis(att[0], att[1], att[2], att[3], att[4], att[5], s[0], s[1], s[2], started[0],
-                                 des_phi - phi, dt, phi, phid, True, ff_phi)
-    u_pitch, i_p, d_p = _pid_axis(att[6], att[7], att[8], att[9], att[10], att[11], s[3], s[4], s[5],
-                                  started[1], des_theta - theta, dt, theta, thetad, True, ff_theta)
-    u_yaw, i_y, d_y = _pid_axis(att[12], att[13], att[14], att[15], att[16], att[17], s[6], s[7], s[8],
-                                started[2], wrap_pi(des_psi - psi), dt, psi, psid, True, ff_psi)
+    u_roll, roll = _pid_run(att.roll, roll, des_phi - phi, dt, phi, phid, True, ff_phi)
+    u_pitch, pitch = _pid_run(att.pitch, pitch, des_theta - theta, dt, theta, thetad, True, ff_theta)
+    u_yaw, yaw = _pid_run(att.yaw, yaw, wrap_pi(des_psi - psi), dt, psi, psid, True, ff_psi)
     tau_r = -u_roll  # eq. (5): positive tau_R rolls negatively
     tau_p = -u_pitch  # eq. (5): positive tau_P pitches negatively
     tau_y = u_yaw  # eq. (5): positive tau_Y yaws positively
-    return (tau_p, tau_r, tau_y, i_r, phi, d_r, i_p, theta, d_p, i_y, psi, d_y)
+    return PidAttitudeOut(tau_p, tau_r, tau_y, roll, pitch, yaw)
 
 
 # --------------------------------------------------------------------------- outer loops
@@ -483,17 +525,13 @@ class PidPositionLaw:
              ) -> tuple[AttitudeTarget, PidPositionState, dict[str, float]]:
         """One outer-loop step -> (AttitudeTarget, next state, logged signals)."""
         gk, vp = self._packed
-        sx, sy, sz = state.x, state.y, state.z
-        o = _pid_position_kernel(
-            gk, vp, (sx.integral, sx.last, sx.d, sy.integral, sy.last, sy.d, sz.integral, sz.last, sz.d),
-            (sx.started, sy.started, sz.started), *_est_floats(est), *_sp_floats(sp), float(dt))
-        tau_t, des_phi, des_theta, a_x, a_y, a_z = o[0:6]
-        s_x, s_y, s_z = (PidState(o[6 + 3 * i], o[7 + 3 * i], o[8 + 3 * i], True) for i in range(3))
-        target = AttitudeTarget(euler=(des_phi, des_theta, sp.yaw), tau_thrust=tau_t,
+        o = _pid_position_kernel(gk, vp, _axis(state.x), _axis(state.y), _axis(state.z),
+                                 *_est_floats(est), *_sp_floats(sp), float(dt))
+        target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
-        outputs = {"a_x": a_x, "a_y": a_y, "a_z": a_z,
-                   "i_x": s_x.integral, "i_y": s_y.integral, "i_z": s_z.integral}
-        return target, PidPositionState(s_x, s_y, s_z), outputs
+        outputs = {"a_x": o.a_x, "a_y": o.a_y, "a_z": o.a_z,
+                   "i_x": o.x.integral, "i_y": o.y.integral, "i_z": o.z.integral}
+        return target, PidPositionState(_state(o.x), _state(o.y), _state(o.z)), outputs
 
 
 def _est_floats(est: StateEstimate) -> tuple[float, ...]:
@@ -510,34 +548,36 @@ def _sp_floats(sp: Setpoint) -> tuple[float, ...]:
             float(sp.acceleration[0]), float(sp.acceleration[1]), float(sp.acceleration[2]))
 
 
-def _pid_position_kernel(gk, vp, s, started, x, y, z, vx, vy, vz, phi, theta, psi,
+#: One step of Figure 2's outer loop, as :func:`_pid_position_kernel` returns it: tau_T and eq. (13)'s
+#: attitude, the desired acceleration (m/s^2, NED) they come from, and the x, y, z PIDs' next :data:`PidAxis`.
+PidPositionOut = namedtuple("PidPositionOut", ("tau_thrust", "des_phi", "des_theta", "a_x", "a_y", "a_z",
+                                               "x", "y", "z"))
+
+
+def _pid_position_kernel(gk, vp, pid_x, pid_y, pid_z, x, y, z, vx, vy, vz, phi, theta, psi,
                          px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt):
     """Figure 2's outer loop in scalar form (:class:`PidPositionLaw` and the fast rollout run this).
 
     ``gk`` = :func:`pack_pid_gains` of :class:`PidPositionGains`, ``vp`` =
-    :func:`px4_smc.model.dynamics.pack_vehicle`; ``s``: 9 floats, (integral, last, d)
-    of x, y, z; ``started``: 3 bools.
+    :func:`px4_smc.model.dynamics.pack_vehicle`; ``pid_x``, ``pid_y``, ``pid_z``: the
+    PIDs' :data:`PidAxis`.
 
     Returns
     -------
-    tuple of 15 floats
-        (tau_T, des_phi, des_theta, a_x, a_y, a_z, then (integral, last, d) of x, y, z).
+    PidPositionOut
     """
     m, t_max, gravity = vp[VP_M], vp[VP_TMAX], vp[VP_G]
     tilt = gk[PP_TILT]
     a_xy, az_min, az_max = _acc_limits_f(m, t_max, gravity, tilt)
     # position PIDs, derivative on the measured velocity -> desired acceleration (m/s^2, NED)
-    a_x, i_x, d_x = _pid_axis(gk[0], gk[1], gk[2], -a_xy, a_xy, 0.0, s[0], s[1], s[2], started[0],
-                              px - x, dt, x, vx, True, pvx)
-    a_y, i_y, d_y = _pid_axis(gk[3], gk[4], gk[5], -a_xy, a_xy, 0.0, s[3], s[4], s[5], started[1],
-                              py - y, dt, y, vy, True, pvy)
-    a_z, i_z, d_z = _pid_axis(gk[6], gk[7], gk[8], az_min, az_max, 0.0, s[6], s[7], s[8], started[2],
-                              pz - z, dt, z, vz, True, pvz)
+    a_x, pid_x = _pid_run(_pid_params(gk, PP_KX, -a_xy, a_xy, 0.0), pid_x, px - x, dt, x, vx, True, pvx)
+    a_y, pid_y = _pid_run(_pid_params(gk, PP_KY, -a_xy, a_xy, 0.0), pid_y, py - y, dt, y, vy, True, pvy)
+    a_z, pid_z = _pid_run(_pid_params(gk, PP_KZ, az_min, az_max, 0.0), pid_z, pz - z, dt, z, vz, True, pvz)
     a_x += pax  # trajectory feed-forward (zero for steps)
     a_y += pay
     a_z += paz
     tau_t, des_phi, des_theta = thrust_and_attitude(a_x, a_y, a_z, phi, theta, psi, m, t_max, gravity, tilt)
-    return (tau_t, des_phi, des_theta, a_x, a_y, a_z, i_x, x, d_x, i_y, y, d_y, i_z, z, d_z)
+    return PidPositionOut(tau_t, des_phi, des_theta, a_x, a_y, a_z, pid_x, pid_y, pid_z)
 
 
 @dataclass(frozen=True)
@@ -572,42 +612,41 @@ class PidRateLaw:
              ) -> tuple[AttitudeTarget, PidRateState, dict[str, float]]:
         """One outer-loop step -> (AttitudeTarget, next state, logged signals)."""
         gk, vp = self._packed
-        ps = (state.x, state.y, state.z, state.vx, state.vy, state.vz)
-        o = _pid_rate_kernel(gk, vp, tuple(v for st in ps for v in (st.integral, st.last, st.d)),
-                             tuple(st.started for st in ps), *_est_floats(est), *_sp_floats(sp), float(dt))
-        tau_t, des_phi, des_theta, vs_x, vs_y, vs_z, a_x, a_y, a_z = o[0:9]
-        s_x, s_y, s_z, s_vx, s_vy, s_vz = (PidState(o[9 + 3 * i], o[10 + 3 * i], o[11 + 3 * i], True)
-                                           for i in range(6))
-        target = AttitudeTarget(euler=(des_phi, des_theta, sp.yaw), tau_thrust=tau_t,
+        o = _pid_rate_kernel(gk, vp, _axis(state.x), _axis(state.y), _axis(state.z),
+                             _axis(state.vx), _axis(state.vy), _axis(state.vz),
+                             *_est_floats(est), *_sp_floats(sp), float(dt))
+        target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
-        outputs = {"vsp_x": vs_x, "vsp_y": vs_y, "vsp_z": vs_z, "a_x": a_x, "a_y": a_y, "a_z": a_z,
-                   "i_vx": s_vx.integral, "i_vy": s_vy.integral, "i_vz": s_vz.integral, "i_z": s_z.integral}
-        return target, PidRateState(s_x, s_y, s_z, s_vx, s_vy, s_vz), outputs
+        outputs = {"vsp_x": o.vsp_x, "vsp_y": o.vsp_y, "vsp_z": o.vsp_z, "a_x": o.a_x, "a_y": o.a_y, "a_z": o.a_z,
+                   "i_vx": o.vx.integral, "i_vy": o.vy.integral, "i_vz": o.vz.integral, "i_z": o.z.integral}
+        return target, PidRateState(*(_state(a) for a in (o.x, o.y, o.z, o.vx, o.vy, o.vz))), outputs
 
 
-def _pid_rate_kernel(gk, vp, s, started, x, y, z, vx, vy, vz, phi, theta, psi,
+#: One step of Figure 3's outer loop, as :func:`_pid_rate_kernel` returns it: tau_T and eq. (13)'s
+#: attitude, the limited velocity setpoint (m/s) and desired acceleration (m/s^2, NED), and the
+#: x, y, z, vx, vy, vz PIDs' next :data:`PidAxis`.
+PidRateOut = namedtuple("PidRateOut", ("tau_thrust", "des_phi", "des_theta", "vsp_x", "vsp_y", "vsp_z",
+                                       "a_x", "a_y", "a_z", "x", "y", "z", "vx", "vy", "vz"))
+
+
+def _pid_rate_kernel(gk, vp, pid_x, pid_y, pid_z, pid_vx, pid_vy, pid_vz, x, y, z, vx, vy, vz, phi, theta, psi,
                      px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt):
     """Figure 3's outer loop in scalar form (:class:`PidRateLaw` and the fast rollout run this).
 
-    ``gk`` = :func:`pack_pid_gains` of :class:`PidRateGains`; ``s``: 18 floats,
-    (integral, last, d) of x, y, z, vx, vy, vz; ``started``: 6 bools.
+    ``gk`` = :func:`pack_pid_gains` of :class:`PidRateGains`; ``pid_*``: the position
+    and velocity PIDs' :data:`PidAxis`.
 
     Returns
     -------
-    tuple of 27 floats
-        (tau_T, des_phi, des_theta, vsp_x, vsp_y, vsp_z, a_x, a_y, a_z, then (integral, last, d)
-        of x, y, z, vx, vy, vz).
+    PidRateOut
     """
     m, t_max, gravity = vp[VP_M], vp[VP_TMAX], vp[VP_G]
     tilt, v_xy, v_z, fc = gk[PR_TILT], gk[PR_VXY], gk[PR_VZ], gk[PR_FC]
     a_xy, az_min, az_max = _acc_limits_f(m, t_max, gravity, tilt)
     # position PIDs -> velocity setpoint (m/s, NED), plus the trajectory's velocity
-    vs_x, i_x, d_x = _pid_axis(gk[0], gk[1], gk[2], -v_xy, v_xy, 0.0, s[0], s[1], s[2], started[0],
-                               px - x, dt, x, vx, True, pvx)
-    vs_y, i_y, d_y = _pid_axis(gk[3], gk[4], gk[5], -v_xy, v_xy, 0.0, s[3], s[4], s[5], started[1],
-                               py - y, dt, y, vy, True, pvy)
-    vs_z, i_z, d_z = _pid_axis(gk[6], gk[7], gk[8], -v_z, v_z, 0.0, s[6], s[7], s[8], started[2],
-                               pz - z, dt, z, vz, True, pvz)
+    vs_x, pid_x = _pid_run(_pid_params(gk, PR_KX, -v_xy, v_xy, 0.0), pid_x, px - x, dt, x, vx, True, pvx)
+    vs_y, pid_y = _pid_run(_pid_params(gk, PR_KY, -v_xy, v_xy, 0.0), pid_y, py - y, dt, y, vy, True, pvy)
+    vs_z, pid_z = _pid_run(_pid_params(gk, PR_KZ, -v_z, v_z, 0.0), pid_z, pz - z, dt, z, vz, True, pvz)
     vs_x += pvx
     vs_y += pvy
     vs_z += pvz
@@ -617,75 +656,94 @@ def _pid_rate_kernel(gk, vp, s, started, x, y, z, vx, vy, vz, phi, theta, psi,
         vs_x, vs_y = vs_x * v_xy / h, vs_y * v_xy / h
     vs_z = min(v_z, max(-v_z, vs_z))
     # velocity PIDs, derivative on the differenced (low-passed) measured velocity -> m/s^2
-    a_x, i_vx, d_vx = _pid_axis(gk[9], gk[10], gk[11], -a_xy, a_xy, fc, s[9], s[10], s[11], started[3],
-                                vs_x - vx, dt, vx, 0.0, False, 0.0)
-    a_y, i_vy, d_vy = _pid_axis(gk[12], gk[13], gk[14], -a_xy, a_xy, fc, s[12], s[13], s[14], started[4],
-                                vs_y - vy, dt, vy, 0.0, False, 0.0)
-    a_z, i_vz, d_vz = _pid_axis(gk[15], gk[16], gk[17], az_min, az_max, fc, s[15], s[16], s[17], started[5],
-                                vs_z - vz, dt, vz, 0.0, False, 0.0)
+    a_x, pid_vx = _pid_run(_pid_params(gk, PR_KVX, -a_xy, a_xy, fc), pid_vx, vs_x - vx, dt, vx, 0.0, False, 0.0)
+    a_y, pid_vy = _pid_run(_pid_params(gk, PR_KVY, -a_xy, a_xy, fc), pid_vy, vs_y - vy, dt, vy, 0.0, False, 0.0)
+    a_z, pid_vz = _pid_run(_pid_params(gk, PR_KVZ, az_min, az_max, fc), pid_vz, vs_z - vz, dt, vz, 0.0, False, 0.0)
     a_x += pax  # trajectory feed-forward (zero for steps)
     a_y += pay
     a_z += paz
     tau_t, des_phi, des_theta = thrust_and_attitude(a_x, a_y, a_z, phi, theta, psi, m, t_max, gravity, tilt)
-    return (tau_t, des_phi, des_theta, vs_x, vs_y, vs_z, a_x, a_y, a_z,
-            i_x, x, d_x, i_y, y, d_y, i_z, z, d_z, i_vx, vx, d_vx, i_vy, vy, d_vy, i_vz, vz, d_vz)
+    return PidRateOut(tau_t, des_phi, des_theta, vs_x, vs_y, vs_z, a_x, a_y, a_z,
+                      pid_x, pid_y, pid_z, pid_vx, pid_vy, pid_vz)
 
 
-def _clip_tau(tau_t, tau_p, tau_r, tau_y):
-    """The clip :class:`~px4_smc.control.base.CascadeController` applies to the assembled command."""
-    return (min(max(tau_t, TAU_T_LO), TAU_T_HI), min(max(tau_p, TAU_P_LO), TAU_P_HI),
-            min(max(tau_r, TAU_R_LO), TAU_R_HI), min(max(tau_y, TAU_Y_LO), TAU_Y_HI))
+# The compiled rollout keeps a controller's state in one float array ``cs``: each PID's
+# (integral, last, d) at the offsets below, and one started flag per loop (outer, inner).
+PP_CS_X, PP_CS_Y, PP_CS_Z, PP_CS_OUTER_STARTED = 0, 3, 6, 9
+PP_CS_ROLL, PP_CS_PITCH, PP_CS_YAW, PP_CS_INNER_STARTED = 10, 13, 16, 19
+PP_CS_SIZE = 20
+PR_CS_X, PR_CS_Y, PR_CS_Z, PR_CS_VX, PR_CS_VY, PR_CS_VZ, PR_CS_OUTER_STARTED = 0, 3, 6, 9, 12, 15, 18
+PR_CS_ROLL, PR_CS_PITCH, PR_CS_YAW, PR_CS_INNER_STARTED = 19, 22, 25, 28
+PR_CS_SIZE = 29
+
+
+def _load_axis(cs, at, started):
+    """The :data:`PidAxis` stored at ``cs[at:at + 3]``."""
+    return PidAxis(cs[at], cs[at + 1], cs[at + 2], started)
+
+
+def _store_axis(cs, at, a):
+    """Store a :data:`PidAxis` at ``cs[at:at + 3]`` (its started flag is the loop's)."""
+    cs[at], cs[at + 1], cs[at + 2] = a.integral, a.last, a.d
 
 
 def _pid_position_controller_kernel(gk, vp, cs, eo, sp, est, dt):
     """Figure 2 in scalar form for the compiled rollout: outer kernel then attitude kernel.
 
-    ``cs`` (20 floats, updated in place): (integral, last, d) of x, y, z, started,
-    then of roll, pitch, yaw, started; ``eo`` / ``sp`` the 12-state and reference
+    ``cs`` (``PP_CS_SIZE`` floats, updated in place, layout ``PP_CS_*``): the x, y, z PIDs, started,
+    then roll, pitch, yaw, started; ``eo`` / ``sp`` the 12-state and reference
     (x, y, z, vx, vy, vz, ax, ay, az, yaw, yaw_rate, yaw_accel) the outer law sees,
     ``est`` the 12-state the attitude law sees (as :func:`px4_smc.control.smc._smc_kernel`).
-    Returns the clipped (tau_T, tau_P, tau_R, tau_Y), as :class:`~px4_smc.control.base.CascadeController`.
+    Returns the clipped :class:`~px4_smc.control.base.Tau`, as :class:`~px4_smc.control.base.CascadeController`.
     """
-    so = cs[9] != 0.0
-    o = _pid_position_kernel(gk, vp, (cs[0], cs[1], cs[2], cs[3], cs[4], cs[5], cs[6], cs[7], cs[8]),
-                             (so, so, so), eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6], eo[7],
+    so = cs[PP_CS_OUTER_STARTED] != 0.0
+    o = _pid_position_kernel(gk, vp, _load_axis(cs, PP_CS_X, so), _load_axis(cs, PP_CS_Y, so),
+                             _load_axis(cs, PP_CS_Z, so), eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6], eo[7],
                              eo[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
-    si = cs[19] != 0.0
-    i = _pid_attitude_kernel(_attitude_params(gk, PP_ATT[0], PP_ATT[1], PP_ATT[2]),
-                             (cs[10], cs[11], cs[12], cs[13], cs[14], cs[15], cs[16], cs[17], cs[18]),
-                             (si, si, si), est[6], est[7], est[8], est[9], est[10], est[11],
-                             o[1], o[2], sp[9], 0.0, 0.0, sp[10], dt)
-    for k in range(9):
-        cs[k] = o[6 + k]
-        cs[10 + k] = i[3 + k]
-    cs[9] = 1.0
-    cs[19] = 1.0
-    return _clip_tau(o[0], i[0], i[1], i[2])
+    si = cs[PP_CS_INNER_STARTED] != 0.0
+    a = _pid_attitude_kernel(_attitude_params(gk, PP_ATT[0], PP_ATT[1], PP_ATT[2]),
+                             _load_axis(cs, PP_CS_ROLL, si), _load_axis(cs, PP_CS_PITCH, si),
+                             _load_axis(cs, PP_CS_YAW, si), est[6], est[7], est[8], est[9], est[10], est[11],
+                             o.des_phi, o.des_theta, sp[9], 0.0, 0.0, sp[10], dt)
+    _store_axis(cs, PP_CS_X, o.x)
+    _store_axis(cs, PP_CS_Y, o.y)
+    _store_axis(cs, PP_CS_Z, o.z)
+    _store_axis(cs, PP_CS_ROLL, a.roll)
+    _store_axis(cs, PP_CS_PITCH, a.pitch)
+    _store_axis(cs, PP_CS_YAW, a.yaw)
+    cs[PP_CS_OUTER_STARTED] = 1.0
+    cs[PP_CS_INNER_STARTED] = 1.0
+    return clip_tau(o.tau_thrust, a.tau_pitch, a.tau_roll, a.tau_yaw)
 
 
 def _pid_rate_controller_kernel(gk, vp, cs, eo, sp, est, dt):
     """Figure 3 in scalar form for the compiled rollout (as :func:`_pid_position_controller_kernel`).
 
-    ``cs`` (29 floats): (integral, last, d) of x, y, z, vx, vy, vz, started, then of
+    ``cs`` (``PR_CS_SIZE`` floats, layout ``PR_CS_*``): the x, y, z, vx, vy, vz PIDs, started, then
     roll, pitch, yaw, started.
     """
-    so = cs[18] != 0.0
-    o = _pid_rate_kernel(gk, vp, (cs[0], cs[1], cs[2], cs[3], cs[4], cs[5], cs[6], cs[7], cs[8], cs[9], cs[10],
-                                  cs[11], cs[12], cs[13], cs[14], cs[15], cs[16], cs[17]),
-                         (so, so, so, so, so, so), eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6],
+    so = cs[PR_CS_OUTER_STARTED] != 0.0
+    o = _pid_rate_kernel(gk, vp, _load_axis(cs, PR_CS_X, so), _load_axis(cs, PR_CS_Y, so),
+                         _load_axis(cs, PR_CS_Z, so), _load_axis(cs, PR_CS_VX, so), _load_axis(cs, PR_CS_VY, so),
+                         _load_axis(cs, PR_CS_VZ, so), eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6],
                          eo[7], eo[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
-    si = cs[28] != 0.0
-    i = _pid_attitude_kernel(_attitude_params(gk, PR_ATT[0], PR_ATT[1], PR_ATT[2]),
-                             (cs[19], cs[20], cs[21], cs[22], cs[23], cs[24], cs[25], cs[26], cs[27]),
-                             (si, si, si), est[6], est[7], est[8], est[9], est[10], est[11],
-                             o[1], o[2], sp[9], 0.0, 0.0, sp[10], dt)
-    for k in range(18):
-        cs[k] = o[9 + k]
-    for k in range(9):
-        cs[19 + k] = i[3 + k]
-    cs[18] = 1.0
-    cs[28] = 1.0
-    return _clip_tau(o[0], i[0], i[1], i[2])
+    si = cs[PR_CS_INNER_STARTED] != 0.0
+    a = _pid_attitude_kernel(_attitude_params(gk, PR_ATT[0], PR_ATT[1], PR_ATT[2]),
+                             _load_axis(cs, PR_CS_ROLL, si), _load_axis(cs, PR_CS_PITCH, si),
+                             _load_axis(cs, PR_CS_YAW, si), est[6], est[7], est[8], est[9], est[10], est[11],
+                             o.des_phi, o.des_theta, sp[9], 0.0, 0.0, sp[10], dt)
+    _store_axis(cs, PR_CS_X, o.x)
+    _store_axis(cs, PR_CS_Y, o.y)
+    _store_axis(cs, PR_CS_Z, o.z)
+    _store_axis(cs, PR_CS_VX, o.vx)
+    _store_axis(cs, PR_CS_VY, o.vy)
+    _store_axis(cs, PR_CS_VZ, o.vz)
+    _store_axis(cs, PR_CS_ROLL, a.roll)
+    _store_axis(cs, PR_CS_PITCH, a.pitch)
+    _store_axis(cs, PR_CS_YAW, a.yaw)
+    cs[PR_CS_OUTER_STARTED] = 1.0
+    cs[PR_CS_INNER_STARTED] = 1.0
+    return clip_tau(o.tau_thrust, a.tau_pitch, a.tau_roll, a.tau_yaw)
 
 
 # --------------------------------------------------------------------------- factories

@@ -39,6 +39,7 @@ SITL logs, docs/px4-sitl.md).
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass, fields, replace
 
 from ..estimate import StateEstimate
@@ -46,7 +47,8 @@ from ..frames import euler_to_quat, quat_between, quat_canonical, quat_conj, qua
 from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_Y_HI, TAU_Y_LO
 from .base import AttitudeTarget
 
-__all__ = ["Px4AttitudeParams", "Px4AttitudeState", "Px4AttitudeLaw", "pack_px4_attitude_params",
+__all__ = ["Px4AttitudeParams", "Px4AttitudeState", "Px4AttitudeLaw", "Px4RatePidOut", "Px4AttitudeOut",
+           "pack_px4_attitude_params",
            "airframe_attitude_params", "PX4_ATT_PARAM_NAMES"]
 
 
@@ -196,9 +198,23 @@ def _rate_axis(kp, ki, kd, kff, kk, ilim, sat_lim, rs, rate, prev, integral, sat
     return u, _clip(integral + i_factor * ki * e_i * dt, -ilim, ilim)
 
 
+#: One step of PX4's rate PID, as :func:`_px4_rate_pid_kernel` returns it: the normalised torques
+#: (PX4's ``u``), the integrators at t + dt and the yaw-torque filter's state. A namedtuple: numba
+#: passes it as a plain tuple.
+Px4RatePidOut = namedtuple("Px4RatePidOut", ("u_roll", "u_pitch", "u_yaw", "i_roll", "i_pitch", "i_yaw",
+                                             "yaw_torque"))
+
+#: One step of the attitude P + rate PID, as :func:`_px4_attitude_kernel` returns it: the virtual
+#: controls of eq. (5) (tau_P, tau_R, tau_Y), the integrators at t + dt, the body-rate setpoint
+#: (rad/s), PX4's normalised torques and the yaw-torque filter's state.
+Px4AttitudeOut = namedtuple("Px4AttitudeOut", ("tau_pitch", "tau_roll", "tau_yaw", "i_roll", "i_pitch", "i_yaw",
+                                               "rate_sp_p", "rate_sp_q", "rate_sp_r", "u_roll", "u_pitch", "u_yaw",
+                                               "yaw_torque"))
+
+
 def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev_q, prev_r, yf,
                          s0, s1, s2, dt):
-    """PX4's rate PID in scalar form -> (u_roll, u_pitch, u_yaw, integral roll, pitch, yaw, yaw filter).
+    """PX4's rate PID in scalar form -> :data:`Px4RatePidOut`.
 
     ``yf`` is the state of the yaw-torque low-pass (``MC_YAW_TQ_CUTOFF``; unused when 0);
     ``s0, s1, s2`` the allocator's saturation per axis (see :class:`Px4AttitudeState`).
@@ -220,7 +236,7 @@ def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev
         u2 = _clip(yf, -1.0, 1.0)
     else:
         yf = u2
-    return (u0, u1, u2, i0, i1, i2, yf)
+    return Px4RatePidOut(u0, u1, u2, i0, i1, i2, yf)
 
 
 def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0, i1, i2,
@@ -232,10 +248,9 @@ def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0
 
     Returns
     -------
-    tuple of 13 floats
-        (tau_P, tau_R, tau_Y, integral roll, pitch, yaw, rate setpoint p, q, r, u_roll, u_pitch, u_yaw,
-        yaw-torque filter state). With ``paper_limits = 0`` tau is ``u`` scaled by ``torque_scale``
-        without the paper's clip; the airframe's allocation takes ``u``.
+    Px4AttitudeOut
+        With ``paper_limits = 0`` tau is ``u`` scaled by ``torque_scale`` without the paper's clip;
+        the airframe's allocation takes ``u``.
     """
     rs0, rs1, rs2 = _px4_rate_sp_kernel(pk, qw, qx, qy, qz, dw, dx, dy, dz)
     # yaw-rate feed-forward, in the body frame (PX4 adds it along the body z seen from NED)
@@ -250,15 +265,16 @@ def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0
     rs0 = _clip(rs0, -l0, l0)
     rs1 = _clip(rs1, -l1, l1)
     rs2 = _clip(rs2, -l2, l2)
-    u0, u1, u2, i0, i1, i2, yf = _px4_rate_pid_kernel(pk, p, q, r, rs0, rs1, rs2, i0, i1, i2,
-                                                      prev_p, prev_q, prev_r, yf, s0, s1, s2, dt)
+    o = _px4_rate_pid_kernel(pk, p, q, r, rs0, rs1, rs2, i0, i1, i2, prev_p, prev_q, prev_r, yf, s0, s1, s2, dt)
     s = pk[A_TORQUE_SCALE]
-    tau_r, tau_p, tau_y = -s * u0, -s * u1, s * u2
+    # the module docstring: eq. (5)'s signs, a unit PX4 torque is torque_scale of a virtual control
+    tau_r, tau_p, tau_y = -s * o.u_roll, -s * o.u_pitch, s * o.u_yaw
     if pk[A_PAPER_LIMITS] != 0.0:
         tau_r = _clip(tau_r, TAU_R_LO, TAU_R_HI)
         tau_p = _clip(tau_p, TAU_P_LO, TAU_P_HI)
         tau_y = _clip(tau_y, TAU_Y_LO, TAU_Y_HI)
-    return (tau_p, tau_r, tau_y, i0, i1, i2, rs0, rs1, rs2, u0, u1, u2, yf)
+    return Px4AttitudeOut(tau_p, tau_r, tau_y, o.i_roll, o.i_pitch, o.i_yaw, rs0, rs1, rs2,
+                          o.u_roll, o.u_pitch, o.u_yaw, o.yaw_torque)
 
 
 @dataclass(frozen=True)
@@ -312,22 +328,23 @@ class Px4AttitudeLaw:
         p, q, r = (float(c) for c in est.rates)
         pp, pq, pr = state.prev_rates if state.prev_rates is not None else (p, q, r)
         i0, i1, i2 = state.integral
-        (tau_p, tau_r, tau_y, i0, i1, i2, rs0, rs1, rs2, u0, u1, u2, yf) = _px4_attitude_kernel(
+        a = _px4_attitude_kernel(
             self.packed, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, float(target.euler_rate[2]),
             i0, i1, i2, pp, pq, pr, state.yaw_torque, *state.saturation, float(dt))
-        out = {"rate_sp_p": rs0, "rate_sp_q": rs1, "rate_sp_r": rs2,
-               "u_roll": u0, "u_pitch": u1, "u_yaw": u2}
-        return (tau_p, tau_r, tau_y), Px4AttitudeState((i0, i1, i2), (p, q, r), yf), out
+        out = {"rate_sp_p": a.rate_sp_p, "rate_sp_q": a.rate_sp_q, "rate_sp_r": a.rate_sp_r,
+               "u_roll": a.u_roll, "u_pitch": a.u_pitch, "u_yaw": a.u_yaw}
+        return ((a.tau_pitch, a.tau_roll, a.tau_yaw),
+                Px4AttitudeState((a.i_roll, a.i_pitch, a.i_yaw), (p, q, r), a.yaw_torque), out)
 
     def _rate_pid(self, state: Px4AttitudeState, est: StateEstimate, rs, dt: float):
         """The rate PID alone (body-rate setpoints) -> ([u_roll, u_pitch, u_yaw], next state)."""
         p, q, r = (float(c) for c in est.rates)
         pp, pq, pr = state.prev_rates if state.prev_rates is not None else (p, q, r)
         i0, i1, i2 = state.integral
-        u0, u1, u2, i0, i1, i2, yf = _px4_rate_pid_kernel(self.packed, p, q, r, float(rs[0]), float(rs[1]),
-                                                          float(rs[2]), i0, i1, i2, pp, pq, pr,
-                                                          state.yaw_torque, *state.saturation, float(dt))
-        return [u0, u1, u2], Px4AttitudeState((i0, i1, i2), (p, q, r), yf)
+        o = _px4_rate_pid_kernel(self.packed, p, q, r, float(rs[0]), float(rs[1]), float(rs[2]), i0, i1, i2,
+                                 pp, pq, pr, state.yaw_torque, *state.saturation, float(dt))
+        return [o.u_roll, o.u_pitch, o.u_yaw], Px4AttitudeState((o.i_roll, o.i_pitch, o.i_yaw), (p, q, r),
+                                                                 o.yaw_torque)
 
 
 #: Every scalar function of this law, with the quaternion helpers of :mod:`px4_smc.frames` it calls, for a

@@ -12,6 +12,7 @@ positions NED in m; ``tau_*`` are the virtual controls of eq. (4)-(5).
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from functools import cached_property
 from dataclasses import dataclass, field, fields
 
@@ -20,7 +21,7 @@ from ..frames import wrap_pi
 from ..model.dynamics import VP_G, VP_JX, VP_JY, VP_JZ, VP_K1, VP_K2, VP_L, VP_M, VP_QMAX, VP_TMAX, pack_vehicle
 from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI, TAU_Y_LO
 from ..params import VehicleParams, quantity
-from .base import AttitudeTarget, CascadeController, Setpoint, attitude_from_u, sat
+from .base import AttitudeTarget, CascadeController, Setpoint, attitude_from_u, clip_tau, sat
 from .observer import dob_step
 
 __all__ = [
@@ -29,6 +30,8 @@ __all__ = [
     "stability_violations",
     "check_stability",
     "dependent_gains",
+    "SmcPositionOut",
+    "SmcAttitudeOut",
     "SmcPositionState",
     "SmcPositionLaw",
     "SmcAttitudeState",
@@ -173,6 +176,18 @@ def _adaptive_gain(floor: float, b_e: float, b_edot: float, e: float, edot: floa
 
 # --------------------------------------------------------------------------- outer loop
 
+#: One step of the outer law (eq. 6-18, 37-40), as :func:`_smc_position_kernel` returns it. A
+#: namedtuple: a plain tuple to numba (built and read in compiled code at no cost), names to a reader.
+SmcPositionOut = namedtuple("SmcPositionOut", (
+    "des_phi", "des_theta",  # eq. (13), tilt limited (rad)
+    "tau_thrust",  # eq. (16) with the z observer's share, clipped (tau_T)
+    "z_x", "z_y", "z_z",  # the x, y, z observers' z_in at t + dt (eq. 39, m/s^2)
+    "s_x", "s_y", "s_z",  # sliding variables, eq. (7) and (15) (m/s)
+    "d_x", "d_y", "d_z",  # the observers' force estimates fed back, eq. (38) (m/s^2)
+    "k1p_x", "k1p_y", "k3p_z",  # switching gains applied, eq. (10) and (17) (m/s^2)
+    "u1", "u2",  # eq. (9): the horizontal thrust directions eq. (13) turns into des_phi, des_theta
+))
+
 
 @dataclass(frozen=True)
 class SmcPositionState:
@@ -222,18 +237,18 @@ class SmcPositionLaw:
         vx, vy, vz = (float(c) for c in est.velocity)
         phi, theta, psi = (float(c) for c in est.euler)
         zx, zy, zz = state.z_in
-        (des_phi, des_theta, tau_t, zx, zy, zz, s_x, s_y, s_z, d_x, d_y, d_z, k1p_x, k1p_y, k3p, u1, u2,
-         ) = _smc_position_kernel(
+        o = _smc_position_kernel(
             *self._packed,
             zx, zy, zz, state.started, x, y, z, vx, vy, vz, phi, theta, psi,
             float(sp.position[0]), float(sp.position[1]), float(sp.position[2]),
             float(sp.velocity[0]), float(sp.velocity[1]), float(sp.velocity[2]),
             float(sp.acceleration[0]), float(sp.acceleration[1]), float(sp.acceleration[2]), float(dt))
-        target = AttitudeTarget(euler=(des_phi, des_theta, sp.yaw), tau_thrust=tau_t,
+        # eq. (13)'s attitude and eq. (16)'s thrust go to the inner loop; the yaw reference passes through
+        target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
-        outputs = {"s_x": s_x, "s_y": s_y, "s_z": s_z, "d_x": d_x, "d_y": d_y, "d_z": d_z,
-                   "k1p_x": k1p_x, "k1p_y": k1p_y, "k3p_z": k3p, "u1": u1, "u2": u2}
-        return target, SmcPositionState((zx, zy, zz), True), outputs
+        outputs = {"s_x": o.s_x, "s_y": o.s_y, "s_z": o.s_z, "d_x": o.d_x, "d_y": o.d_y, "d_z": o.d_z,
+                   "k1p_x": o.k1p_x, "k1p_y": o.k1p_y, "k3p_z": o.k3p_z, "u1": o.u1, "u2": o.u2}
+        return target, SmcPositionState((o.z_x, o.z_y, o.z_z), True), outputs
 
 
 def _smc_position_kernel(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, theta, psi,
@@ -247,9 +262,9 @@ def _smc_position_kernel(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, 
 
     Returns
     -------
-    tuple of 17 floats
-        (des_phi, des_theta, tau_T, z_in x, y, z at t + dt, s_x, s_y, s_z, d_x, d_y, d_z,
-        k1p_x, k1p_y, k3p_z, u1, u2).
+    SmcPositionOut
+        des_phi, des_theta, tau_thrust, the observers' z_in at t + dt, the sliding variables,
+        the observers' estimates, the switching gains, u1, u2.
     """
     return _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, theta, psi,
                               px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt, 0.0, 0.0, 0.0, gk[G_CX], gk[G_CY])
@@ -323,10 +338,19 @@ def _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, th
     _, zx = dob_step(zx, vx, f_x, k_ob, dt)
     _, zy = dob_step(zy, vy, f_y, k_ob, dt)
     _, zz = dob_step(zz, vz, f_z, k_ob, dt)
-    return (des_phi, des_theta, tau_t, zx, zy, zz, s_x, s_y, s_z, d_x, d_y, d_z, k1p_x, k1p_y, k3p, u1, u2)
+    return SmcPositionOut(des_phi, des_theta, tau_t, zx, zy, zz, s_x, s_y, s_z, d_x, d_y, d_z, k1p_x, k1p_y, k3p,
+                          u1, u2)
 
 
 # --------------------------------------------------------------------------- inner loop
+
+#: One step of the inner law (eq. 19-36, 41-43), as :func:`_smc_attitude_kernel` returns it.
+SmcAttitudeOut = namedtuple("SmcAttitudeOut", (
+    "tau_pitch", "tau_roll", "tau_yaw",  # eq. (34)-(36) with the observers' share, clipped (tau_P, tau_R, tau_Y)
+    "z_p", "z_q", "z_r",  # the roll, pitch, yaw observers' z_in at t + dt (eq. 42, rad/s^2)
+    "s_phi", "s_theta", "s_psi",  # sliding variables, eq. (21), (26), (31) (rad/s)
+    "d_p", "d_q", "d_r",  # the observers' torque estimates fed back (eq. 42-43, rad/s^2)
+))
 
 
 @dataclass(frozen=True)
@@ -367,14 +391,14 @@ class SmcAttitudeLaw:
         des = target.euler
         rate = target.euler_rate
         acc = target.euler_accel
-        (tau_p, tau_r, tau_y, zp, zq, zr, s_phi, s_theta, s_psi, d_p, d_q, d_r) = _smc_attitude_kernel(
+        a = _smc_attitude_kernel(
             *self._packed, zp, zq, zr, state.started,
             p, q, r, phi, theta, psi, float(des[0]), float(des[1]), float(des[2]),
             float(rate[0]), float(rate[1]), float(rate[2]), float(acc[0]), float(acc[1]), float(acc[2]),
             float(dt))
-        outputs = {"s_phi": s_phi, "s_theta": s_theta, "s_psi": s_psi,
-                   "d_p": d_p, "d_q": d_q, "d_r": d_r}
-        return (tau_p, tau_r, tau_y), SmcAttitudeState((zp, zq, zr), True), outputs
+        outputs = {"s_phi": a.s_phi, "s_theta": a.s_theta, "s_psi": a.s_psi,
+                   "d_p": a.d_p, "d_q": a.d_q, "d_r": a.d_r}
+        return (a.tau_pitch, a.tau_roll, a.tau_yaw), SmcAttitudeState((a.z_p, a.z_q, a.z_r), True), outputs
 
 
 def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
@@ -388,8 +412,9 @@ def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
 
     Returns
     -------
-    tuple of 12 floats
-        (tau_P, tau_R, tau_Y, z_in p, q, r at t + dt, s_phi, s_theta, s_psi, d_p, d_q, d_r).
+    SmcAttitudeOut
+        tau_pitch, tau_roll, tau_yaw, the observers' z_in at t + dt, the sliding variables, the
+        observers' estimates.
     """
     return _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
                               des_phi, des_theta, des_psi, rate_phi, rate_theta, rate_psi,
@@ -481,7 +506,7 @@ def _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
     _, zp = dob_step(zp, p, f_p, k_ob, dt)
     _, zq = dob_step(zq, q, f_q, k_ob, dt)
     _, zr = dob_step(zr, r, f_r, k_ob, dt)
-    return (tau_p, tau_r, tau_y, zp, zq, zr, s_phi, s_theta, s_psi, d_p, d_q, d_r)
+    return SmcAttitudeOut(tau_p, tau_r, tau_y, zp, zq, zr, s_phi, s_theta, s_psi, d_p, d_q, d_r)
 
 
 def _smc_kernel(gk, vp, cs, eo, sp, est, dt):
@@ -492,19 +517,18 @@ def _smc_kernel(gk, vp, cs, eo, sp, est, dt):
     position law sees and ``sp`` its reference (x, y, z, vx, vy, vz, ax, ay, az,
     yaw, yaw_rate, yaw_accel), older than ``est``, the state the attitude law sees,
     when the outer loop runs over a link (``eo is est`` without one).
-    Returns the clipped (tau_T, tau_P, tau_R, tau_Y).
+    Returns the clipped :class:`~px4_smc.control.base.Tau`.
     """
     o = _smc_position_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0,
                              eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6], eo[7], eo[8],
                              sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
-    i = _smc_attitude_kernel(gk, vp, cs[4], cs[5], cs[6], cs[7] != 0.0,
+    a = _smc_attitude_kernel(gk, vp, cs[4], cs[5], cs[6], cs[7] != 0.0,
                              est[9], est[10], est[11], est[6], est[7], est[8],
-                             o[0], o[1], sp[9], 0.0, 0.0, sp[10], 0.0, 0.0, sp[11], dt)
-    cs[0], cs[1], cs[2], cs[3] = o[3], o[4], o[5], 1.0
-    cs[4], cs[5], cs[6], cs[7] = i[3], i[4], i[5], 1.0
+                             o.des_phi, o.des_theta, sp[9], 0.0, 0.0, sp[10], 0.0, 0.0, sp[11], dt)
+    cs[0], cs[1], cs[2], cs[3] = o.z_x, o.z_y, o.z_z, 1.0
+    cs[4], cs[5], cs[6], cs[7] = a.z_p, a.z_q, a.z_r, 1.0
     # CascadeController clips the assembled command once more
-    return (min(max(o[2], TAU_T_LO), TAU_T_HI), min(max(i[0], TAU_P_LO), TAU_P_HI),
-            min(max(i[1], TAU_R_LO), TAU_R_HI), min(max(i[2], TAU_Y_LO), TAU_Y_HI))
+    return clip_tau(o.tau_thrust, a.tau_pitch, a.tau_roll, a.tau_yaw)
 
 
 def smc_controller(gains: SmcGains, vehicle: VehicleParams, gravity: float):

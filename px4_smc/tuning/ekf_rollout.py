@@ -147,11 +147,11 @@ def _make_ekf_loop(ctrl: Callable[..., Any], src_key: str) -> Callable[..., Any]
                     for i in range(12):
                         est[i] = x0[i]
                 tau = ctrl(gk, vpl, cs, est, sp_tab[j], est, dt_ctrl)
-                mv = mix(tau[0], tau[1], tau[2], tau[3], vp[pmin], vp[pmax], True)
+                mv = mix(tau.thrust, tau.pitch, tau.roll, tau.yaw, vp[pmin], vp[pmax], True)
                 motors[0], motors[1], motors[2], motors[3] = mv[0], mv[1], mv[2], mv[3]
                 for i in range(12):
                     S[j, i] = state[i]
-                TAU[j, 0], TAU[j, 1], TAU[j, 2], TAU[j, 3] = tau[0], tau[1], tau[2], tau[3]
+                TAU[j, 0], TAU[j, 1], TAU[j, 2], TAU[j, 3] = tau.thrust, tau.pitch, tau.roll, tau.yaw
                 j += 1
             env = env_tab[0] if env_const else env_tab[kk]
             nx = rk4(state, motors, dt, vp, env)

@@ -125,13 +125,17 @@ _SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _pid.lowpass_alpha,
     _pid._pid_axis,
     _pid.euler_rates,
+    _pid._pid_params,
+    _pid._pid_run,
     _pid._attitude_params,
     _pid._pid_attitude_kernel,
     _pid._acc_limits_f,
     _pid.thrust_and_attitude,
     _pid._pid_position_kernel,
     _pid._pid_rate_kernel,
-    _pid._clip_tau,
+    _base.clip_tau,
+    _pid._load_axis,
+    _pid._store_axis,
     _pid._pid_position_controller_kernel,
     _pid._pid_rate_controller_kernel,
     euler_to_quat,
@@ -421,11 +425,11 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
                         seen[j % (delay + 1), i] = est[i]
                     jo = j - delay if j >= delay else 0
                     tau = ctrl(gk, vpl, cs, seen[jo % (delay + 1)], sp_tab[jo], est, dt_ctrl)
-                v = mix(tau[0], tau[1], tau[2], tau[3], vp[pmin], vp[pmax], True)
+                v = mix(tau.thrust, tau.pitch, tau.roll, tau.yaw, vp[pmin], vp[pmax], True)
                 motors[0], motors[1], motors[2], motors[3] = v[0], v[1], v[2], v[3]
                 for i in range(12):
                     S[j, i] = state[i]
-                TAU[j, 0], TAU[j, 1], TAU[j, 2], TAU[j, 3] = tau[0], tau[1], tau[2], tau[3]
+                TAU[j, 0], TAU[j, 1], TAU[j, 2], TAU[j, 3] = tau.thrust, tau.pitch, tau.roll, tau.yaw
                 j += 1
             env = env_tab[0] if env_const else env_tab[k]
             nxt = rk4(state, motors, dt, vp, env)
@@ -503,8 +507,8 @@ def _make_px4_loop() -> Callable[..., Any]:
                     o = outer_law(gk, vpo, zx, zy, zz, started, eo[0], eo[1], eo[2], eo[3], eo[4], eo[5],
                                   eo[6], eo[7], eo[8], so[0], so[1], so[2], so[3], so[4], so[5], so[6], so[7],
                                   so[8], law_dt)
-                    des_phi, des_theta, tau_t = o[0], o[1], o[2]
-                    zx, zy, zz = o[3], o[4], o[5]
+                    des_phi, des_theta, tau_t = o.des_phi, o.des_theta, o.tau_thrust
+                    zx, zy, zz = o.z_x, o.z_y, o.z_z
                     started = True
                     des_psi, yaw_ff = so[9], so[10]
                     last = clock
@@ -516,12 +520,12 @@ def _make_px4_loop() -> Callable[..., Any]:
                     pp, pq, pr = est[9], est[10], est[11]
                 a = inner_law(pk, q[0], q[1], q[2], q[3], est[9], est[10], est[11], qd[0], qd[1], qd[2], qd[3],
                               yaw_ff, i0, i1, i2, pp, pq, pr, yf, s0, s1, s2, dt_ctrl)
-                i0, i1, i2, yf = a[3], a[4], a[5], a[12]
+                i0, i1, i2, yf = a.i_roll, a.i_pitch, a.i_yaw, a.yaw_torque
                 pp, pq, pr = est[9], est[10], est[11]
                 has_prev = True
                 thrust = scale * (tau_t - 1.0)
                 thrust = 0.0 if thrust < 0.0 else (1.0 if thrust > 1.0 else thrust)
-                s0, s1, s2 = allocate(A, P, a[9], a[10], a[11], thrust, fac, mcmd)
+                s0, s1, s2 = allocate(A, P, a.u_roll, a.u_pitch, a.u_yaw, thrust, fac, mcmd)
                 for i in range(4):
                     motors[i] += alpha * (mcmd[i] - motors[i])
                 if has_drag:  # held over the control period
@@ -530,7 +534,7 @@ def _make_px4_loop() -> Callable[..., Any]:
                     f0, f1, f2, t0, t1, t2 = d[0], d[1], d[2], d[3], d[4], d[5]
                 for i in range(12):
                     S[j, i] = state[i]
-                TAU[j, 0], TAU[j, 1], TAU[j, 2], TAU[j, 3] = 1.0 + thrust, a[0], a[1], a[2]
+                TAU[j, 0], TAU[j, 1], TAU[j, 2], TAU[j, 3] = 1.0 + thrust, a.tau_pitch, a.tau_roll, a.tau_yaw
                 j += 1
             for i in range(9):
                 env[i] = row[i]
