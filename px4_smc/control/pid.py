@@ -131,19 +131,11 @@ class PidState:
     started: bool = False
 
 
-#: One PID's state as the scalar kernels take and return it (the fields of :class:`PidState`): a
-#: namedtuple, which numba passes as a plain tuple, so a kernel reads ``pid_x.integral``, not ``s[0]``.
+#: One PID's state as the laws hold it and the scalar kernels take and return it (the fields of
+#: :class:`PidState`): a namedtuple, which numba passes as a plain tuple, so a kernel reads
+#: ``pid_x.integral``, not ``s[0]``.
 PidAxis = namedtuple("PidAxis", ("integral", "last", "d", "started"))
-
-
-def _axis(st: PidState) -> PidAxis:
-    """A :class:`PidState` as the kernels' :data:`PidAxis`."""
-    return PidAxis(st.integral, st.last, st.d, st.started)
-
-
-def _state(a: PidAxis) -> PidState:
-    """A kernel's :data:`PidAxis` as the law's :class:`PidState`."""
-    return PidState(a.integral, a.last, a.d, a.started)
+_PID_START = PidAxis(0.0, 0.0, 0.0, False)
 
 
 def lowpass_alpha(dt: float, cutoff_hz: float) -> float:
@@ -382,9 +374,9 @@ def _pid_run(g, st, e, dt, measurement, rate, has_rate, rate_ff):
 class PidAttitudeState:
     """Internal state of the attitude PIDs."""
 
-    roll: PidState = PidState()
-    pitch: PidState = PidState()
-    yaw: PidState = PidState()
+    roll: PidAxis = _PID_START
+    pitch: PidAxis = _PID_START
+    yaw: PidAxis = _PID_START
 
 
 def euler_rates(phi: float, theta: float, p: float, q: float, r: float) -> tuple[float, float, float]:
@@ -431,12 +423,12 @@ class PidAttitudeLaw:
         p, q, r = float(est.rates[0]), float(est.rates[1]), float(est.rates[2])
         des_phi, des_theta, des_psi = (float(v) for v in target.euler)
         ff_phi, ff_theta, ff_psi = (float(v) for v in target.euler_rate)
-        o = _pid_attitude_kernel(self._params, _axis(state.roll), _axis(state.pitch), _axis(state.yaw),
+        o = _pid_attitude_kernel(self._params, state.roll, state.pitch, state.yaw,
                                  phi, theta, psi, p, q, r, des_phi, des_theta, des_psi, ff_phi, ff_theta, ff_psi,
                                  float(dt))
         outputs = {"i_roll": o.roll.integral, "i_pitch": o.pitch.integral, "i_yaw": o.yaw.integral}
         return ((o.tau_pitch, o.tau_roll, o.tau_yaw),
-                PidAttitudeState(_state(o.roll), _state(o.pitch), _state(o.yaw)), outputs)
+                PidAttitudeState(o.roll, o.pitch, o.yaw), outputs)
 
 
 #: One step of the attitude PIDs, as :func:`_pid_attitude_kernel` returns it: the torques (eq. 5's
@@ -500,9 +492,9 @@ def _acc_limits_f(mass, t_max, gravity, tilt_max_deg):
 class PidPositionState:
     """Internal state of PID-position: the x, y, z PIDs."""
 
-    x: PidState = PidState()
-    y: PidState = PidState()
-    z: PidState = PidState()
+    x: PidAxis = _PID_START
+    y: PidAxis = _PID_START
+    z: PidAxis = _PID_START
 
 
 @dataclass(frozen=True)
@@ -525,13 +517,13 @@ class PidPositionLaw:
              ) -> tuple[AttitudeTarget, PidPositionState, dict[str, float]]:
         """One outer-loop step -> (AttitudeTarget, next state, logged signals)."""
         gk, vp = self._packed
-        o = _pid_position_kernel(gk, vp, _axis(state.x), _axis(state.y), _axis(state.z),
+        o = _pid_position_kernel(gk, vp, state.x, state.y, state.z,
                                  *_est_floats(est), *_sp_floats(sp), float(dt))
         target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         outputs = {"a_x": o.a_x, "a_y": o.a_y, "a_z": o.a_z,
                    "i_x": o.x.integral, "i_y": o.y.integral, "i_z": o.z.integral}
-        return target, PidPositionState(_state(o.x), _state(o.y), _state(o.z)), outputs
+        return target, PidPositionState(o.x, o.y, o.z), outputs
 
 
 def _est_floats(est: StateEstimate) -> tuple[float, ...]:
@@ -584,12 +576,12 @@ def _pid_position_kernel(gk, vp, pid_x, pid_y, pid_z, x, y, z, vx, vy, vz, phi, 
 class PidRateState:
     """Internal state of PID-rate: the x, y, z position PIDs and the vx, vy, vz velocity PIDs."""
 
-    x: PidState = PidState()
-    y: PidState = PidState()
-    z: PidState = PidState()
-    vx: PidState = PidState()
-    vy: PidState = PidState()
-    vz: PidState = PidState()
+    x: PidAxis = _PID_START
+    y: PidAxis = _PID_START
+    z: PidAxis = _PID_START
+    vx: PidAxis = _PID_START
+    vy: PidAxis = _PID_START
+    vz: PidAxis = _PID_START
 
 
 @dataclass(frozen=True)
@@ -612,14 +604,13 @@ class PidRateLaw:
              ) -> tuple[AttitudeTarget, PidRateState, dict[str, float]]:
         """One outer-loop step -> (AttitudeTarget, next state, logged signals)."""
         gk, vp = self._packed
-        o = _pid_rate_kernel(gk, vp, _axis(state.x), _axis(state.y), _axis(state.z),
-                             _axis(state.vx), _axis(state.vy), _axis(state.vz),
+        o = _pid_rate_kernel(gk, vp, state.x, state.y, state.z, state.vx, state.vy, state.vz,
                              *_est_floats(est), *_sp_floats(sp), float(dt))
         target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         outputs = {"vsp_x": o.vsp_x, "vsp_y": o.vsp_y, "vsp_z": o.vsp_z, "a_x": o.a_x, "a_y": o.a_y, "a_z": o.a_z,
                    "i_vx": o.vx.integral, "i_vy": o.vy.integral, "i_vz": o.vz.integral, "i_z": o.z.integral}
-        return target, PidRateState(*(_state(a) for a in (o.x, o.y, o.z, o.vx, o.vy, o.vz))), outputs
+        return target, PidRateState(o.x, o.y, o.z, o.vx, o.vy, o.vz), outputs
 
 
 #: One step of Figure 3's outer loop, as :func:`_pid_rate_kernel` returns it: tau_T and eq. (13)'s
