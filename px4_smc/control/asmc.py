@@ -34,7 +34,8 @@ from functools import cached_property
 from ..estimate import StateEstimate
 from ..model.dynamics import pack_vehicle
 from ..params import VehicleParams, quantity
-from .base import AttitudeTarget, CascadeController, Setpoint, clip_tau
+from .base import (AttitudeTarget, CascadeController, Setpoint, clip_tau, kinematics_from, kinematics_of,
+                   reference_from, reference_of)
 from .smc import (G_CX, G_CY, G_EPS, G_K5, G_K7, SMC_GAIN_NAMES, SmcGains, _smc_attitude_core,
                   _smc_position_core)
 
@@ -126,8 +127,7 @@ class AsmcPositionState:
     started: bool = False
 
 
-def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kx, ky, kz, cx, cy, x, y, z, vx, vy, vz, phi, theta,
-                          psi, px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt):
+def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kx, ky, kz, cx, cy, est, ref, dt):
     """The SMC's outer law (:func:`~px4_smc.control.smc._smc_position_core`) on the adapted gains,
     then one step of their adaptation from the surfaces it computed.
 
@@ -141,8 +141,7 @@ def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kx, ky, kz, cx, cy, x, y,
     if not started:  # start on the floors
         kx = ky = kz = 0.0
         cx, cy = c_lo_x, c_lo_y
-    o = _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, theta, psi,
-                           px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt, kx, ky, kz, cx, cy)
+    o = _smc_position_core(gk, vp, zx, zy, zz, started, est, ref, dt, kx, ky, kz, cx, cy)
     s_x, s_y, s_z = o.s_x, o.s_y, o.s_z
     eps, leak = gk[G_EPS], gk[A_LEAK]
     kx = adapt_gain(kx, s_x, gk[A_GXY] * abs(s_x), eps, leak, 0.0, gk[A_KXY], dt)
@@ -172,17 +171,10 @@ class AsmcPositionLaw:
     def step(self, state: AsmcPositionState, est: StateEstimate, sp: Setpoint, dt: float,
              ) -> tuple[AttitudeTarget, AsmcPositionState, dict[str, float]]:
         """One outer-loop step (dt in s), as :meth:`px4_smc.control.smc.SmcPositionLaw.step`."""
-        x, y, z = (float(c) for c in est.position)
-        vx, vy, vz = (float(c) for c in est.velocity)
-        phi, theta, psi = (float(c) for c in est.euler)
         zx, zy, zz = state.z_in
         kh = state.gains
-        o, nxt = _asmc_position_kernel(
-            *self._packed, zx, zy, zz, state.started, kh.kh_x, kh.kh_y, kh.kh_z, kh.ch_x, kh.ch_y,
-            x, y, z, vx, vy, vz, phi, theta, psi,
-            float(sp.position[0]), float(sp.position[1]), float(sp.position[2]),
-            float(sp.velocity[0]), float(sp.velocity[1]), float(sp.velocity[2]),
-            float(sp.acceleration[0]), float(sp.acceleration[1]), float(sp.acceleration[2]), float(dt))
+        o, nxt = _asmc_position_kernel(*self._packed, zx, zy, zz, state.started, kh.kh_x, kh.kh_y, kh.kh_z,
+                                       kh.ch_x, kh.ch_y, kinematics_of(est), reference_of(sp), float(dt))
         target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         # the gains this step applied (the state holds the next step's)
@@ -282,8 +274,7 @@ def _asmc_kernel(gk, vp, cs, eo, sp, est, dt):
     Returns the clipped :class:`~px4_smc.control.base.Tau`.
     """
     o, ko = _asmc_position_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0, cs[4], cs[5], cs[6], cs[7], cs[8],
-                                  eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6], eo[7], eo[8],
-                                  sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
+                                  kinematics_from(eo), reference_from(sp), dt)
     a, ka = _asmc_attitude_kernel(gk, vp, cs[9], cs[10], cs[11], cs[12] != 0.0, cs[13], cs[14], cs[15],
                                   est[9], est[10], est[11], est[6], est[7], est[8],
                                   o.des_phi, o.des_theta, sp[9], 0.0, 0.0, sp[10], 0.0, 0.0, sp[11], dt)

@@ -41,6 +41,12 @@ __all__ = [
     "Command",
     "Tau",
     "clip_tau",
+    "Kinematics",
+    "Reference",
+    "kinematics_of",
+    "reference_of",
+    "kinematics_from",
+    "reference_from",
     "PositionLaw",
     "AttitudeLaw",
     "CascadeController",
@@ -142,6 +148,39 @@ def clip_tau(tau_t: float, tau_p: float, tau_r: float, tau_y: float) -> Tau:
     """The clip :class:`CascadeController` applies to the assembled command (the section 2.1 ranges)."""
     return Tau(min(max(tau_t, TAU_T_LO), TAU_T_HI), min(max(tau_p, TAU_P_LO), TAU_P_HI),
                min(max(tau_r, TAU_R_LO), TAU_R_HI), min(max(tau_y, TAU_Y_LO), TAU_Y_HI))
+
+
+#: The estimate as an outer-loop kernel takes it: position (m) and velocity (m/s), NED, and the ZYX
+#: Euler angles (rad); the paper's x, y, z, x-dot, ..., phi, theta, psi.
+Kinematics = namedtuple("Kinematics", ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi"))
+
+#: A :class:`Setpoint` as an outer-loop kernel takes it: des_x, des_y, des_z (m), their first (m/s) and
+#: second (m/s^2) derivatives, NED. The kernels compute errors as ``est.x - ref.x`` (eq. 6).
+Reference = namedtuple("Reference", ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"))
+
+
+def kinematics_of(est: StateEstimate) -> Kinematics:
+    """A :class:`StateEstimate` as :data:`Kinematics` of floats."""
+    p, v, e = est.position, est.velocity, est.euler
+    return Kinematics(float(p[0]), float(p[1]), float(p[2]), float(v[0]), float(v[1]), float(v[2]),
+                      float(e[0]), float(e[1]), float(e[2]))
+
+
+def reference_of(sp: Setpoint) -> Reference:
+    """A :class:`Setpoint`'s position, velocity and acceleration as a :data:`Reference` of floats."""
+    p, v, a = sp.position, sp.velocity, sp.acceleration
+    return Reference(float(p[0]), float(p[1]), float(p[2]), float(v[0]), float(v[1]), float(v[2]),
+                     float(a[0]), float(a[1]), float(a[2]))
+
+
+def kinematics_from(s) -> Kinematics:
+    """The :data:`Kinematics` of a state array in the plant's order (x, y, z, vx, vy, vz, phi, theta, psi, ...)."""
+    return Kinematics(s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8])
+
+
+def reference_from(row) -> Reference:
+    """The :data:`Reference` of a reference-table row (x, y, z, vx, vy, vz, ax, ay, az, yaw, ...)."""
+    return Reference(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
 
 
 S = TypeVar("S")

@@ -43,7 +43,8 @@ from ..estimate import StateEstimate
 from ..frames import wrap_pi
 from ..model.dynamics import VP_G, VP_M, VP_TMAX, pack_vehicle
 from ..params import VehicleParams, quantity
-from .base import AttitudeTarget, CascadeController, Setpoint, attitude_from_u, clip_tau
+from .base import (AttitudeTarget, CascadeController, Setpoint, attitude_from_u, clip_tau, kinematics_from,
+                   kinematics_of, reference_from, reference_of)
 
 __all__ = [
     "Pid",
@@ -517,27 +518,12 @@ class PidPositionLaw:
              ) -> tuple[AttitudeTarget, PidPositionState, dict[str, float]]:
         """One outer-loop step -> (AttitudeTarget, next state, logged signals)."""
         gk, vp = self._packed
-        o = _pid_position_kernel(gk, vp, state.x, state.y, state.z,
-                                 *_est_floats(est), *_sp_floats(sp), float(dt))
+        o = _pid_position_kernel(gk, vp, state.x, state.y, state.z, kinematics_of(est), reference_of(sp), float(dt))
         target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         outputs = {"a_x": o.a_x, "a_y": o.a_y, "a_z": o.a_z,
                    "i_x": o.x.integral, "i_y": o.y.integral, "i_z": o.z.integral}
         return target, PidPositionState(o.x, o.y, o.z), outputs
-
-
-def _est_floats(est: StateEstimate) -> tuple[float, ...]:
-    """x, y, z, vx, vy, vz, phi, theta, psi of an estimate as floats."""
-    return (float(est.position[0]), float(est.position[1]), float(est.position[2]),
-            float(est.velocity[0]), float(est.velocity[1]), float(est.velocity[2]),
-            float(est.euler[0]), float(est.euler[1]), float(est.euler[2]))
-
-
-def _sp_floats(sp: Setpoint) -> tuple[float, ...]:
-    """Position, velocity, acceleration of a setpoint as 9 floats."""
-    return (float(sp.position[0]), float(sp.position[1]), float(sp.position[2]),
-            float(sp.velocity[0]), float(sp.velocity[1]), float(sp.velocity[2]),
-            float(sp.acceleration[0]), float(sp.acceleration[1]), float(sp.acceleration[2]))
 
 
 #: One step of Figure 2's outer loop, as :func:`_pid_position_kernel` returns it: tau_T and eq. (13)'s
@@ -546,13 +532,13 @@ PidPositionOut = namedtuple("PidPositionOut", ("tau_thrust", "des_phi", "des_the
                                                "x", "y", "z"))
 
 
-def _pid_position_kernel(gk, vp, pid_x, pid_y, pid_z, x, y, z, vx, vy, vz, phi, theta, psi,
-                         px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt):
+def _pid_position_kernel(gk, vp, pid_x, pid_y, pid_z, est, ref, dt):
     """Figure 2's outer loop in scalar form (:class:`PidPositionLaw` and the fast rollout run this).
 
     ``gk`` = :func:`pack_pid_gains` of :class:`PidPositionGains`, ``vp`` =
     :func:`px4_smc.model.dynamics.pack_vehicle`; ``pid_x``, ``pid_y``, ``pid_z``: the
-    PIDs' :data:`PidAxis`.
+    PIDs' :data:`PidAxis`; ``est``: :data:`~px4_smc.control.base.Kinematics`, ``ref``:
+    :data:`~px4_smc.control.base.Reference`; ``dt`` in s.
 
     Returns
     -------
@@ -562,13 +548,17 @@ def _pid_position_kernel(gk, vp, pid_x, pid_y, pid_z, x, y, z, vx, vy, vz, phi, 
     tilt = gk[PP_TILT]
     a_xy, az_min, az_max = _acc_limits_f(m, t_max, gravity, tilt)
     # position PIDs, derivative on the measured velocity -> desired acceleration (m/s^2, NED)
-    a_x, pid_x = _pid_run(_pid_params(gk, PP_KX, -a_xy, a_xy, 0.0), pid_x, px - x, dt, x, vx, True, pvx)
-    a_y, pid_y = _pid_run(_pid_params(gk, PP_KY, -a_xy, a_xy, 0.0), pid_y, py - y, dt, y, vy, True, pvy)
-    a_z, pid_z = _pid_run(_pid_params(gk, PP_KZ, az_min, az_max, 0.0), pid_z, pz - z, dt, z, vz, True, pvz)
-    a_x += pax  # trajectory feed-forward (zero for steps)
-    a_y += pay
-    a_z += paz
-    tau_t, des_phi, des_theta = thrust_and_attitude(a_x, a_y, a_z, phi, theta, psi, m, t_max, gravity, tilt)
+    a_x, pid_x = _pid_run(_pid_params(gk, PP_KX, -a_xy, a_xy, 0.0), pid_x, ref.x - est.x, dt, est.x, est.vx,
+                          True, ref.vx)
+    a_y, pid_y = _pid_run(_pid_params(gk, PP_KY, -a_xy, a_xy, 0.0), pid_y, ref.y - est.y, dt, est.y, est.vy,
+                          True, ref.vy)
+    a_z, pid_z = _pid_run(_pid_params(gk, PP_KZ, az_min, az_max, 0.0), pid_z, ref.z - est.z, dt, est.z, est.vz,
+                          True, ref.vz)
+    a_x += ref.ax  # trajectory feed-forward (zero for steps)
+    a_y += ref.ay
+    a_z += ref.az
+    tau_t, des_phi, des_theta = thrust_and_attitude(a_x, a_y, a_z, est.phi, est.theta, est.psi, m, t_max, gravity,
+                                                    tilt)
     return PidPositionOut(tau_t, des_phi, des_theta, a_x, a_y, a_z, pid_x, pid_y, pid_z)
 
 
@@ -605,7 +595,7 @@ class PidRateLaw:
         """One outer-loop step -> (AttitudeTarget, next state, logged signals)."""
         gk, vp = self._packed
         o = _pid_rate_kernel(gk, vp, state.x, state.y, state.z, state.vx, state.vy, state.vz,
-                             *_est_floats(est), *_sp_floats(sp), float(dt))
+                             kinematics_of(est), reference_of(sp), float(dt))
         target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         outputs = {"vsp_x": o.vsp_x, "vsp_y": o.vsp_y, "vsp_z": o.vsp_z, "a_x": o.a_x, "a_y": o.a_y, "a_z": o.a_z,
@@ -620,12 +610,11 @@ PidRateOut = namedtuple("PidRateOut", ("tau_thrust", "des_phi", "des_theta", "vs
                                        "a_x", "a_y", "a_z", "x", "y", "z", "vx", "vy", "vz"))
 
 
-def _pid_rate_kernel(gk, vp, pid_x, pid_y, pid_z, pid_vx, pid_vy, pid_vz, x, y, z, vx, vy, vz, phi, theta, psi,
-                     px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt):
+def _pid_rate_kernel(gk, vp, pid_x, pid_y, pid_z, pid_vx, pid_vy, pid_vz, est, ref, dt):
     """Figure 3's outer loop in scalar form (:class:`PidRateLaw` and the fast rollout run this).
 
     ``gk`` = :func:`pack_pid_gains` of :class:`PidRateGains`; ``pid_*``: the position
-    and velocity PIDs' :data:`PidAxis`.
+    and velocity PIDs' :data:`PidAxis`; ``est``, ``ref`` as :func:`_pid_position_kernel`.
 
     Returns
     -------
@@ -635,25 +624,30 @@ def _pid_rate_kernel(gk, vp, pid_x, pid_y, pid_z, pid_vx, pid_vy, pid_vz, x, y, 
     tilt, v_xy, v_z, fc = gk[PR_TILT], gk[PR_VXY], gk[PR_VZ], gk[PR_FC]
     a_xy, az_min, az_max = _acc_limits_f(m, t_max, gravity, tilt)
     # position PIDs -> velocity setpoint (m/s, NED), plus the trajectory's velocity
-    vs_x, pid_x = _pid_run(_pid_params(gk, PR_KX, -v_xy, v_xy, 0.0), pid_x, px - x, dt, x, vx, True, pvx)
-    vs_y, pid_y = _pid_run(_pid_params(gk, PR_KY, -v_xy, v_xy, 0.0), pid_y, py - y, dt, y, vy, True, pvy)
-    vs_z, pid_z = _pid_run(_pid_params(gk, PR_KZ, -v_z, v_z, 0.0), pid_z, pz - z, dt, z, vz, True, pvz)
-    vs_x += pvx
-    vs_y += pvy
-    vs_z += pvz
+    vs_x, pid_x = _pid_run(_pid_params(gk, PR_KX, -v_xy, v_xy, 0.0), pid_x, ref.x - est.x, dt, est.x, est.vx,
+                           True, ref.vx)
+    vs_y, pid_y = _pid_run(_pid_params(gk, PR_KY, -v_xy, v_xy, 0.0), pid_y, ref.y - est.y, dt, est.y, est.vy,
+                           True, ref.vy)
+    vs_z, pid_z = _pid_run(_pid_params(gk, PR_KZ, -v_z, v_z, 0.0), pid_z, ref.z - est.z, dt, est.z, est.vz,
+                           True, ref.vz)
+    vs_x += ref.vx
+    vs_y += ref.vy
+    vs_z += ref.vz
     # section 2.1 limits: horizontal speed (norm) 20 m/s, vertical 10 m/s
     h = math.hypot(vs_x, vs_y)
     if h > v_xy:
         vs_x, vs_y = vs_x * v_xy / h, vs_y * v_xy / h
     vs_z = min(v_z, max(-v_z, vs_z))
     # velocity PIDs, derivative on the differenced (low-passed) measured velocity -> m/s^2
+    vx, vy, vz = est.vx, est.vy, est.vz
     a_x, pid_vx = _pid_run(_pid_params(gk, PR_KVX, -a_xy, a_xy, fc), pid_vx, vs_x - vx, dt, vx, 0.0, False, 0.0)
     a_y, pid_vy = _pid_run(_pid_params(gk, PR_KVY, -a_xy, a_xy, fc), pid_vy, vs_y - vy, dt, vy, 0.0, False, 0.0)
     a_z, pid_vz = _pid_run(_pid_params(gk, PR_KVZ, az_min, az_max, fc), pid_vz, vs_z - vz, dt, vz, 0.0, False, 0.0)
-    a_x += pax  # trajectory feed-forward (zero for steps)
-    a_y += pay
-    a_z += paz
-    tau_t, des_phi, des_theta = thrust_and_attitude(a_x, a_y, a_z, phi, theta, psi, m, t_max, gravity, tilt)
+    a_x += ref.ax  # trajectory feed-forward (zero for steps)
+    a_y += ref.ay
+    a_z += ref.az
+    tau_t, des_phi, des_theta = thrust_and_attitude(a_x, a_y, a_z, est.phi, est.theta, est.psi, m, t_max, gravity,
+                                                    tilt)
     return PidRateOut(tau_t, des_phi, des_theta, vs_x, vs_y, vs_z, a_x, a_y, a_z,
                       pid_x, pid_y, pid_z, pid_vx, pid_vy, pid_vz)
 
@@ -689,8 +683,7 @@ def _pid_position_controller_kernel(gk, vp, cs, eo, sp, est, dt):
     """
     so = cs[PP_CS_OUTER_STARTED] != 0.0
     o = _pid_position_kernel(gk, vp, _load_axis(cs, PP_CS_X, so), _load_axis(cs, PP_CS_Y, so),
-                             _load_axis(cs, PP_CS_Z, so), eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6], eo[7],
-                             eo[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
+                             _load_axis(cs, PP_CS_Z, so), kinematics_from(eo), reference_from(sp), dt)
     si = cs[PP_CS_INNER_STARTED] != 0.0
     a = _pid_attitude_kernel(_attitude_params(gk, PP_ATT[0], PP_ATT[1], PP_ATT[2]),
                              _load_axis(cs, PP_CS_ROLL, si), _load_axis(cs, PP_CS_PITCH, si),
@@ -716,8 +709,7 @@ def _pid_rate_controller_kernel(gk, vp, cs, eo, sp, est, dt):
     so = cs[PR_CS_OUTER_STARTED] != 0.0
     o = _pid_rate_kernel(gk, vp, _load_axis(cs, PR_CS_X, so), _load_axis(cs, PR_CS_Y, so),
                          _load_axis(cs, PR_CS_Z, so), _load_axis(cs, PR_CS_VX, so), _load_axis(cs, PR_CS_VY, so),
-                         _load_axis(cs, PR_CS_VZ, so), eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6],
-                         eo[7], eo[8], sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
+                         _load_axis(cs, PR_CS_VZ, so), kinematics_from(eo), reference_from(sp), dt)
     si = cs[PR_CS_INNER_STARTED] != 0.0
     a = _pid_attitude_kernel(_attitude_params(gk, PR_ATT[0], PR_ATT[1], PR_ATT[2]),
                              _load_axis(cs, PR_CS_ROLL, si), _load_axis(cs, PR_CS_PITCH, si),

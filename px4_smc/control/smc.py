@@ -21,7 +21,8 @@ from ..frames import wrap_pi
 from ..model.dynamics import VP_G, VP_JX, VP_JY, VP_JZ, VP_K1, VP_K2, VP_L, VP_M, VP_QMAX, VP_TMAX, pack_vehicle
 from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI, TAU_Y_LO
 from ..params import VehicleParams, quantity
-from .base import AttitudeTarget, CascadeController, Setpoint, attitude_from_u, clip_tau, sat
+from .base import (AttitudeTarget, CascadeController, Setpoint, attitude_from_u, clip_tau, kinematics_from,
+                   kinematics_of, reference_from, reference_of, sat)
 from .observer import dob_step
 
 __all__ = [
@@ -233,16 +234,9 @@ class SmcPositionLaw:
         (AttitudeTarget, SmcPositionState, dict)
             des_phi, des_theta, des_psi and tau_T; next state; logged signals.
         """
-        x, y, z = (float(c) for c in est.position)
-        vx, vy, vz = (float(c) for c in est.velocity)
-        phi, theta, psi = (float(c) for c in est.euler)
         zx, zy, zz = state.z_in
-        o = _smc_position_kernel(
-            *self._packed,
-            zx, zy, zz, state.started, x, y, z, vx, vy, vz, phi, theta, psi,
-            float(sp.position[0]), float(sp.position[1]), float(sp.position[2]),
-            float(sp.velocity[0]), float(sp.velocity[1]), float(sp.velocity[2]),
-            float(sp.acceleration[0]), float(sp.acceleration[1]), float(sp.acceleration[2]), float(dt))
+        o = _smc_position_kernel(*self._packed, zx, zy, zz, state.started, kinematics_of(est), reference_of(sp),
+                                 float(dt))
         # eq. (13)'s attitude and eq. (16)'s thrust go to the inner loop; the yaw reference passes through
         target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
@@ -251,12 +245,13 @@ class SmcPositionLaw:
         return target, SmcPositionState((o.z_x, o.z_y, o.z_z), True), outputs
 
 
-def _smc_position_kernel(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, theta, psi,
-                         px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt):
+def _smc_position_kernel(gk, vp, zx, zy, zz, started, est, ref, dt):
     """The outer loop in scalar form: x/y (eq. 6-13), z (eq. 14-18), x/y/z observers (eq. 37-40).
 
-    Plain floats in and out (``gk`` = :func:`pack_smc_gains`, ``vp`` =
-    :func:`px4_smc.model.dynamics.pack_vehicle`), so :class:`SmcPositionLaw`
+    Floats and namedtuples of floats in and out (``gk`` = :func:`pack_smc_gains`, ``vp`` =
+    :func:`px4_smc.model.dynamics.pack_vehicle`; ``zx, zy, zz, started``: the observers' state;
+    ``est``: :data:`~px4_smc.control.base.Kinematics`; ``ref``:
+    :data:`~px4_smc.control.base.Reference`; ``dt`` in s), so :class:`SmcPositionLaw`
     and the compiled fast rollout run this same function: :func:`_smc_position_core`
     with the paper's gains (eq. 10 and 17 switching gains, no extra; reaching gains c_x, c_y).
 
@@ -266,12 +261,10 @@ def _smc_position_kernel(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, 
         des_phi, des_theta, tau_thrust, the observers' z_in at t + dt, the sliding variables,
         the observers' estimates, the switching gains, u1, u2.
     """
-    return _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, theta, psi,
-                              px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt, 0.0, 0.0, 0.0, gk[G_CX], gk[G_CY])
+    return _smc_position_core(gk, vp, zx, zy, zz, started, est, ref, dt, 0.0, 0.0, 0.0, gk[G_CX], gk[G_CY])
 
 
-def _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, theta, psi,
-                       px, py, pz, pvx, pvy, pvz, pax, pay, paz, dt, kx_add, ky_add, kz_add, c_x, c_y):
+def _smc_position_core(gk, vp, zx, zy, zz, started, est, ref, dt, kx_add, ky_add, kz_add, c_x, c_y):
     """Eq. (6)-(18) and (37)-(40) with the switching and reaching gains given by the caller.
 
     The one copy of the outer sliding-mode law. The SMC calls it with
@@ -284,6 +277,8 @@ def _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, th
     a1, a2, k2 = gk[G_A1], gk[G_A2], gk[G_K2]
     k4, k_ob, eps = gk[G_K4], gk[G_KOB], gk[G_EPS]
     m, K1, Tmax, gravity = vp[VP_M], vp[VP_K1], vp[VP_TMAX], vp[VP_G]
+    vx, vy, vz = est.vx, est.vy, est.vz
+    phi, theta, psi = est.phi, est.theta, est.psi
     if not started:  # start each observer at d_ob = 0 for the current velocity
         zx, zy, zz = -k_ob * vx, -k_ob * vy, -k_ob * vz
     d_x, d_y, d_z = (zx + k_ob * vx, zy + k_ob * vy, zz + k_ob * vz)  # eq. (38)
@@ -294,13 +289,13 @@ def _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, th
     cc = max(cc, math.cos(math.radians(80.0)))  # guard the 1/(cos phi cos theta) of eq. (16)
 
     # --- altitude, eq. (14)-(18)
-    e_z = z - pz
-    ed_z = vz - pvz
+    e_z = est.z - ref.z  # e = measured - desired, as the paper
+    ed_z = vz - ref.vz
     s_z = a2 * e_z + ed_z  # eq. (15)
     k3p = _adaptive_gain(gk[G_K3], gk[G_B3], gk[G_B4], e_z, ed_z) + kz_add  # eq. (17)
     tau_model = (m / (4.0 * cc * Tmax) * k3p * sat(s_z / eps)  # eq. (16)
                  + k4 * ed_z / cc
-                 + (-K1 * vz * abs(vz) + m * gravity - m * paz) / (4.0 * Tmax * cc)
+                 + (-K1 * vz * abs(vz) + m * gravity - m * ref.az) / (4.0 * Tmax * cc)
                  + 1.0)
     tau_t = tau_model + d_z * m / (4.0 * Tmax * cc)  # observer feedback, as eq. (40) for z
     tau_t = min(TAU_T_HI, max(TAU_T_LO, tau_t))
@@ -313,17 +308,17 @@ def _smc_position_core(gk, vp, zx, zy, zz, started, x, y, z, vx, vy, vz, phi, th
     thrust_ctrl = max(thrust_model, 0.05 * 4.0 * Tmax)  # the x/y laws divide by Thrust
 
     # --- x and y, eq. (6)-(12), with observer feedback eq. (40)
-    e_x, ed_x = x - px, vx - pvx
-    e_y, ed_y = y - py, vy - pvy
+    e_x, ed_x = est.x - ref.x, vx - ref.vx
+    e_y, ed_y = est.y - ref.y, vy - ref.vy
     s_x = a1 * e_x + ed_x  # eq. (7)
     s_y = a1 * e_y + ed_y
     k1p_x = _adaptive_gain(gk[G_K1], gk[G_B1X], gk[G_B2X], e_x, ed_x) + kx_add  # eq. (10)
     k1p_y = _adaptive_gain(gk[G_K1], gk[G_B1Y], gk[G_B2Y], e_y, ed_y) + ky_add
     mt = m / thrust_ctrl
     u1 = (k1p_x * mt * sat(s_x / eps) + k2 * mt * ed_x + c_x * mt * s_x  # eq. (9)
-          - K1 * vx * abs(vx) / thrust_ctrl - mt * pax) + d_x * mt  # eq. (40)
+          - K1 * vx * abs(vx) / thrust_ctrl - mt * ref.ax) + d_x * mt  # eq. (40)
     u2 = (k1p_y * mt * sat(s_y / eps) + k2 * mt * ed_y + c_y * mt * s_y
-          - K1 * vy * abs(vy) / thrust_ctrl - mt * pay) + d_y * mt
+          - K1 * vy * abs(vy) / thrust_ctrl - mt * ref.ay) + d_y * mt
 
     # --- desired attitude, eq. (13), with the tilt limit of section 2.1 (shared with the PIDs)
     des_phi, des_theta = attitude_from_u(u1, u2, psi, gk[G_TILT])
@@ -519,9 +514,7 @@ def _smc_kernel(gk, vp, cs, eo, sp, est, dt):
     when the outer loop runs over a link (``eo is est`` without one).
     Returns the clipped :class:`~px4_smc.control.base.Tau`.
     """
-    o = _smc_position_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0,
-                             eo[0], eo[1], eo[2], eo[3], eo[4], eo[5], eo[6], eo[7], eo[8],
-                             sp[0], sp[1], sp[2], sp[3], sp[4], sp[5], sp[6], sp[7], sp[8], dt)
+    o = _smc_position_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0, kinematics_from(eo), reference_from(sp), dt)
     a = _smc_attitude_kernel(gk, vp, cs[4], cs[5], cs[6], cs[7] != 0.0,
                              est[9], est[10], est[11], est[6], est[7], est[8],
                              o.des_phi, o.des_theta, sp[9], 0.0, 0.0, sp[10], 0.0, 0.0, sp[11], dt)

@@ -134,6 +134,8 @@ _SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _pid._pid_position_kernel,
     _pid._pid_rate_kernel,
     _base.clip_tau,
+    _base.kinematics_from,
+    _base.reference_from,
     _pid._load_axis,
     _pid._store_axis,
     _pid._pid_position_controller_kernel,
@@ -452,6 +454,7 @@ def _make_px4_loop() -> Callable[..., Any]:
     """The closed loop of :func:`px4_smc.simulate.simulate` with an airframe, around the outer SMC."""
     rk4, ground = _dyn._rk4_kernel, _ground.apply_ground
     outer_law, inner_law = _smc._smc_position_kernel, _att._px4_attitude_kernel
+    kinematics, reference = _base.kinematics_from, _base.reference_from
     allocate, drag = _airframe._allocate_kernel, _airframe._drag_kernel
     e2q = euler_to_quat
     limit = _dyn.DIVERGENCE_LIMIT
@@ -504,9 +507,7 @@ def _make_px4_loop() -> Callable[..., Any]:
                         for i in range(9):
                             eo[i] = S[jd, i] + noise[jd, i] if noisy else S[jd, i]
                     so = sp_tab[jd]
-                    o = outer_law(gk, vpo, zx, zy, zz, started, eo[0], eo[1], eo[2], eo[3], eo[4], eo[5],
-                                  eo[6], eo[7], eo[8], so[0], so[1], so[2], so[3], so[4], so[5], so[6], so[7],
-                                  so[8], law_dt)
+                    o = outer_law(gk, vpo, zx, zy, zz, started, kinematics(eo), reference(so), law_dt)
                     des_phi, des_theta, tau_t = o.des_phi, o.des_theta, o.tau_thrust
                     zx, zy, zz = o.z_x, o.z_y, o.z_z
                     started = True
