@@ -20,6 +20,13 @@ with ``initial_state`` and ``step``, a frozen gains dataclass and a factory
 ``simulate`` and the offboard node with :func:`px4_smc.gains.register_controller`
 (``tests/example_law.py`` is a worked example). PSO tuning also needs a scalar
 kernel for the compiled rollout (:data:`px4_smc.tuning.rollout.CONTROLLER_KERNELS`).
+
+A kernel is the law itself, written once over floats: the law's ``step`` calls it and numba
+compiles the same function. What it takes and returns is named with module-level
+``collections.namedtuple`` types (:data:`Kinematics` and :data:`Reference` in, e.g.
+:data:`px4_smc.control.smc.SmcPositionOut` out, :data:`Tau` from a controller kernel): numba
+builds and passes a namedtuple as a plain tuple, at no cost, and a caller reads ``o.des_phi``,
+not ``o[0]``.
 """
 
 from __future__ import annotations
