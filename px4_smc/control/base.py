@@ -20,23 +20,40 @@ with ``initial_state`` and ``step``, a frozen gains dataclass and a factory
 ``simulate`` and the offboard node with :func:`px4_smc.gains.register_controller`
 (``tests/example_law.py`` is a worked example). PSO tuning also needs a scalar
 kernel for the compiled rollout (:data:`px4_smc.tuning.rollout.CONTROLLER_KERNELS`).
+
+A kernel is the law itself, written once over floats: the law's ``step`` calls it and numba
+compiles the same function. What it takes and returns is named with module-level
+``collections.namedtuple`` types (:data:`Kinematics` and :data:`Reference` in, e.g.
+:data:`px4_smc.control.smc.SmcPositionOut` out, :data:`Tau` from a controller kernel): numba
+builds and passes a namedtuple as a plain tuple, at no cost, and a caller reads ``o.des_phi``,
+not ``o[0]``.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 from typing import Any, Generic, Mapping, Protocol, TypeVar
 
 import numpy as np
 
 from ..estimate import StateEstimate
-from ..model.mixer import TAU_MAX, TAU_MIN
+from ..model.mixer import (TAU_MAX, TAU_MIN, TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI,
+                           TAU_Y_LO)
 
 __all__ = [
     "Setpoint",
     "AttitudeTarget",
     "Command",
+    "Tau",
+    "clip_tau",
+    "Kinematics",
+    "Reference",
+    "kinematics_of",
+    "reference_of",
+    "kinematics_from",
+    "reference_from",
     "PositionLaw",
     "AttitudeLaw",
     "CascadeController",
@@ -126,6 +143,51 @@ class Command:
     tau: np.ndarray
     target: AttitudeTarget
     outputs: Mapping[str, float] = field(default_factory=dict)
+
+
+#: The four virtual controls of eq. (4)-(5) in the mixer's order, [tau_T, tau_P, tau_R, tau_Y] (as
+#: :attr:`Command.tau`): what a controller kernel of the compiled rollout returns. A namedtuple, so
+#: numba passes it as a plain tuple of floats and the loops read ``tau.thrust``, not ``tau[0]``.
+Tau = namedtuple("Tau", ("thrust", "pitch", "roll", "yaw"))
+
+
+def clip_tau(tau_t: float, tau_p: float, tau_r: float, tau_y: float) -> Tau:
+    """The clip :class:`CascadeController` applies to the assembled command (the section 2.1 ranges)."""
+    return Tau(min(max(tau_t, TAU_T_LO), TAU_T_HI), min(max(tau_p, TAU_P_LO), TAU_P_HI),
+               min(max(tau_r, TAU_R_LO), TAU_R_HI), min(max(tau_y, TAU_Y_LO), TAU_Y_HI))
+
+
+#: The estimate as an outer-loop kernel takes it: position (m) and velocity (m/s), NED, and the ZYX
+#: Euler angles (rad); the paper's x, y, z, x-dot, ..., phi, theta, psi.
+Kinematics = namedtuple("Kinematics", ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi"))
+
+#: A :class:`Setpoint` as an outer-loop kernel takes it: des_x, des_y, des_z (m), their first (m/s) and
+#: second (m/s^2) derivatives, NED. The kernels compute errors as ``est.x - ref.x`` (eq. 6).
+Reference = namedtuple("Reference", ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"))
+
+
+def kinematics_of(est: StateEstimate) -> Kinematics:
+    """A :class:`StateEstimate` as :data:`Kinematics` of floats."""
+    p, v, e = est.position, est.velocity, est.euler
+    return Kinematics(float(p[0]), float(p[1]), float(p[2]), float(v[0]), float(v[1]), float(v[2]),
+                      float(e[0]), float(e[1]), float(e[2]))
+
+
+def reference_of(sp: Setpoint) -> Reference:
+    """A :class:`Setpoint`'s position, velocity and acceleration as a :data:`Reference` of floats."""
+    p, v, a = sp.position, sp.velocity, sp.acceleration
+    return Reference(float(p[0]), float(p[1]), float(p[2]), float(v[0]), float(v[1]), float(v[2]),
+                     float(a[0]), float(a[1]), float(a[2]))
+
+
+def kinematics_from(s) -> Kinematics:
+    """The :data:`Kinematics` of a state array in the plant's order (x, y, z, vx, vy, vz, phi, theta, psi, ...)."""
+    return Kinematics(s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8])
+
+
+def reference_from(row) -> Reference:
+    """The :data:`Reference` of a reference-table row (x, y, z, vx, vy, vz, ax, ay, az, yaw, ...)."""
+    return Reference(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
 
 
 S = TypeVar("S")
