@@ -44,8 +44,11 @@ def yaw_flight(duration: float = 10.0, t_yaw: float = 4.0):
 
 
 def fly(airframe, loaded, cfg, a4: float, k7: float, sc, feedforward: bool = True,
-        band: float = 0.02) -> tuple[float | None, float | None]:
-    """(Mp %, Ts s) of the yaw step with the yaw reference's a4, k7 (k8 from the equality)."""
+        band: float = 0.02) -> tuple[float | None, float | None, float | None]:
+    """(Mp %, Ts s, excursion) of the yaw step with the yaw reference's a4, k7 (k8 from the equality);
+    the excursion is the largest |error| after the response has first come within half the band, as a share
+    of the band (a response that swings back to graze the band's edge settles late on a vehicle a little
+    different)."""
     from px4_smc.commands.simulate import airframe_controller
     from px4_smc.metrics import axis_metrics
     from px4_smc.simulate import simulate
@@ -55,12 +58,16 @@ def fly(airframe, loaded, cfg, a4: float, k7: float, sc, feedforward: bool = Tru
                                      yaw_feedforward=feedforward)
     res = simulate(sc, ctl, cfg, seed=0, airframe=airframe, thrust_scale=scale)
     if res.diverged:
-        return None, None
+        return None, None, None
     t0 = sc.yaw[0].t0
     y = np.degrees(np.unwrap(res.state[:, 8]))
     r = np.degrees(res.setpoint[:, 3])
     m = axis_metrics(res.t, y, r, t0, settling_band=band)
-    return m.get("overshoot_pct"), m.get("settling_time_s")
+    after = res.t >= t0
+    err = np.abs(y[after] - r[after]) / (band * abs(sc.yaw[0].value))
+    inside = np.flatnonzero(err <= 0.5)
+    excursion = float(err[inside[0]:].max()) if inside.size else None
+    return m.get("overshoot_pct"), m.get("settling_time_s"), excursion
 
 
 def main(argv=None) -> int:
@@ -73,6 +80,9 @@ def main(argv=None) -> int:
     ap.add_argument("--feedforward", action=argparse.BooleanOptionalAction, default=True,
                     help="the node sends the reference's yaw rate as PX4's feed-forward (fly's default)")
     ap.add_argument("--band", type=float, default=0.02, help="settling band (fraction; 0.05 for SIH's targets)")
+    ap.add_argument("--margin", type=float, default=1.0,
+                    help="largest |error| after the response has come within half the band, as a share of it (default 1: "
+                         "any; on jMAVSim the pair reaching 0.93 of it on the fake went 1.0 on PX4 in 4 of 9 flights)")
     ap.add_argument("--out", help="write the gain file here (the --gains file with a4, k7, k8 replaced)")
     args = ap.parse_args(argv)
     from px4_smc.commands.common import UserError, resolve_gains
@@ -95,19 +105,24 @@ def main(argv=None) -> int:
     rows = []
     for a4 in np.linspace(args.a4[0], args.a4[1], int(args.a4[2])):
         for k7 in np.linspace(args.k7[0], args.k7[1], int(args.k7[2])):
-            mp, ts = fly(airframe, loaded, cfg, a4, k7, sc, args.feedforward, args.band)
-            rows.append((float(a4), float(k7), mp, ts))
+            mp, ts, exc = fly(airframe, loaded, cfg, a4, k7, sc, args.feedforward, args.band)
+            rows.append((float(a4), float(k7), mp, ts, exc))
             print(f"a4 {a4:5.2f} k7 {k7:5.2f}: Mp {mp if mp is None else round(mp, 2)} % Ts "
-                  f"{ts if ts is None else round(ts, 3)} s", flush=True)
-    ok = [r for r in rows if r[2] is not None and r[3] is not None and r[2] <= args.mp_max]
+                  f"{ts if ts is None else round(ts, 3)} s, excursion {exc if exc is None else round(exc, 2)}",
+                  flush=True)
+    ok = [r for r in rows if r[2] is not None and r[3] is not None and r[2] <= args.mp_max
+          and r[4] is not None and r[4] <= args.margin]
     if not ok:
-        print(f"no pair overshoots at most {args.mp_max} %", file=sys.stderr)
+        print(f"no pair overshoots at most {args.mp_max} % with an excursion of at most {args.margin}",
+              file=sys.stderr)
         return 1
     best = min(ok, key=lambda r: r[3])
     base = fly(airframe, loaded, cfg, loaded.gains.a4, loaded.gains.k7, sc, args.feedforward, args.band)
-    print(f"gain file's a4 {loaded.gains.a4:.3f} k7 {loaded.gains.k7:.3f}: Mp {base[0]} % Ts {base[1]} s")
-    print(f"chosen a4 {best[0]:.3f} k7 {best[1]:.3f}: Mp {best[2]:.2f} % Ts {best[3]:.3f} s "
-          f"(shortest Ts with Mp <= {args.mp_max} %, {len(rows)} pairs, airframe {airframe.name})")
+    print(f"gain file's a4 {loaded.gains.a4:.3f} k7 {loaded.gains.k7:.3f}: Mp {base[0]} % Ts {base[1]} s, "
+          f"excursion {base[2]}")
+    print(f"chosen a4 {best[0]:.3f} k7 {best[1]:.3f}: Mp {best[2]:.2f} % Ts {best[3]:.3f} s, excursion "
+          f"{best[4]:.2f} (shortest Ts with Mp <= {args.mp_max} % and excursion <= {args.margin}, {len(rows)} pairs, "
+          f"airframe {airframe.name})")
     if args.out:
         import yaml
 
@@ -120,7 +135,8 @@ def main(argv=None) -> int:
         k8 = dependent_gains(g.a1, g.a2, g.a3, best[0], profile_for_airframe(airframe).vehicle)["k8"]
         doc.setdefault("gains", {}).update({"a4": best[0], "k7": best[1], "k8": float(k8)})
         note = (f"yaw reference a4, k7 (k8 from a4) by scripts/tune_yaw_reference.py on {airframe.name}: "
-                f"Mp {best[2]:.2f} % Ts {best[3]:.3f} s on a 90 deg step in simulate --airframe")
+                f"Mp {best[2]:.2f} % Ts {best[3]:.3f} s on a 90 deg step in simulate --airframe, at most "
+                f"{best[4]:.2f} of the band after coming within half of it")
         doc["source"] = f"{doc.get('source', '')}; {note}".lstrip("; ")
         head = [ln for ln in src.read_text().splitlines() if ln.startswith("#")] if src is not None else []
         head = [ln for ln in head if "tune_yaw_reference" not in ln]

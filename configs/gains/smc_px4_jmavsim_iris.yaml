@@ -1,32 +1,36 @@
 # smc gains tuned by PSO (section 2.4); dependent gains derived from section 2.2.
-# eq. (45) score 1734.5083 (xy 591.8152, z 547.7626, yaw 594.9306)
-#   tuning: 863.1041 (xy 293.2842, z 273.3510, yaw 296.4689)
-#   step: 871.4042 (xy 298.5310, z 274.4115, yaw 298.4617)
-# yaw reference a4, k7 (k8 from a4) by scripts/tune_yaw_reference.py on jmavsim_iris: Mp 0.57 % Ts 2.242 s on a 90 deg step in simulate --airframe
+# targets score 2065.3632 (xy 1313.4496, z 751.9137, yaw 0.0000)
+#   step: 1063.3604 (xy 687.6330, z 375.7274, yaw 0.0000)
+# yaw reference a4, k7 (k8 from a4) by scripts/tune_yaw_reference.py on jmavsim_iris: Mp 1.73 % Ts 2.420 s on a 90 deg step in simulate --airframe, at most 0.87 of the band after coming within half of it
 controller: smc
-source: 'PSO (px4-smc tune): 100 iterations x 30 particles, seed 0, on tuning (30.0
-  s) + step (60.0 s), normalized eq. (45) score (sum of the flights) 1734.5083; yaw
+source: 'PSO (px4-smc tune): 100 iterations x 30 particles, seed 0, on step (39.5
+  s) + step (39.5 s, outer loop 0.03 s late), ekf-like noise, PX4 airframe jmavsim_iris
+  with PX4''s inner loop (outer SMC at 100 Hz, as simulate --airframe), targets score
+  (x Mp <= 4.5 %, Ts <= 2.5 s; y Mp <= 4.5 %, Ts <= 2.5 s; z Mp <= 3 %, Ts <= 4 s,
+  2 % band) (sum of the flights) 2065.3632; yaw reference a4, k7 (k8 from a4) by scripts/tune_yaw_reference.py
+  on jmavsim_iris: Mp 0.57 % Ts 2.242 s on a 90 deg step in simulate --airframe; yaw
   reference a4, k7 (k8 from a4) by scripts/tune_yaw_reference.py on jmavsim_iris:
-  Mp 0.57 % Ts 2.242 s on a 90 deg step in simulate --airframe'
+  Mp 1.73 % Ts 2.420 s on a 90 deg step in simulate --airframe, at most 0.87 of the
+  band after coming within half of it'
 gains:
-  a1: 1.175190643028776
-  a2: 6.837214495043334
-  k2: 1.175190643028776
-  b1x: 3.173574820134156
-  b2x: 1.1629800133905215
-  b1y: 4.109182518625834
-  b2y: 0.9867952556223333
-  c_x: 2.439460133073608
-  c_y: 1.891095789104922
-  b3: 3.3667962604956094
-  b4: 3.6553231770285906
+  a1: 1.3247239941523608
+  a2: 6.919390674768408
+  k2: 1.3247239941523608
+  b1x: 3.047159757381532
+  b2x: 1.2634290200140732
+  b1y: 3.8032072451139003
+  b2y: 1.1502517032363127
+  c_x: 2.596852202500518
+  c_y: 1.9004971810058462
+  b3: 4.153679092264579
+  b4: 3.490407054453609
   a3: 9.502946823187566
   k5: 0.09684936270575639
-  k6: 0.02545302325731472
-  a4: 2.5
+  k6: 0.025945997204194413
+  a4: 2.9
   k7: 0.1
-  k8: 0.11249999999999999
-  k4: 0.3418607247521667
+  k8: 0.13049999999999998
+  k4: 0.352670268846504
   epsilon: 0.5
   k1: 0.001
   k3: 0.1

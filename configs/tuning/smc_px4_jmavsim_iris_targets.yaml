@@ -6,6 +6,11 @@
 # targets_score). Ts in a 2 % band, as jMAVSim is judged.
 #   px4-smc tune --controller smc --space configs/tuning/smc_px4_jmavsim_iris_targets.yaml --noise ekf-like \
 #       --iterations 100 --out configs/gains/smc_px4_jmavsim_iris.yaml
+#   python scripts/tune_yaw_reference.py --airframe jmavsim_iris --gains configs/gains/smc_px4_jmavsim_iris.yaml \
+#       --a4 2.4 3.0 7 --k7 0.085 0.115 7 --margin 0.87 --out configs/gains/smc_px4_jmavsim_iris.yaml
+# The shipped jMAVSim set (2026-12-22). It flies on PX4 SITL as on the fake since the node adds EKF2's
+# position error back (the jmavsim_iris profile's ekf_position_error); before that PX4's ground truth
+# overshot 6.5-10 % behind EKF2's lagging estimate (docs/px4-sitl.md).
 controller: smc
 airframe: jmavsim_iris            # configs/px4_airframes/jmavsim_iris.yaml
 outer_rate: 100.0       # Hz: the node's telemetry rate (px4-smc fly --rate, default 100)
