@@ -97,6 +97,26 @@ class SensorParams:
                                      doc="gyro bias random walk")
     accel_bias_walk: float = quantity("m/s^2/sqrt(s)", ge=0.0, default=0.0,
                                       doc="accelerometer bias random walk")
+    # Per-axis shape of the white noise (beyond the paper, whose noise is the same on every axis):
+    # axis i's std is the scalar above times factor i, so scaling the scalar (a campaign's noise
+    # factor, the fake vehicle's SIM_*_N parameters) scales every axis. Body FRD for the IMU and the
+    # magnetometer, NED for the GPS. PX4 SIH's simulators differ per axis (configs/px4_sensors/sih.yaml).
+    accel_noise_axes: tuple[float, float, float] = quantity(
+        "-", ge=0.0, default=(1.0, 1.0, 1.0), doc="accelerometer noise factor per body axis (x, y, z)")
+    gyro_noise_axes: tuple[float, float, float] = quantity(
+        "-", ge=0.0, default=(1.0, 1.0, 1.0), doc="gyro noise factor per body axis (x, y, z)")
+    mag_noise_axes: tuple[float, float, float] = quantity(
+        "-", ge=0.0, default=(1.0, 1.0, 1.0), doc="magnetometer noise factor per body axis (x, y, z)")
+    gps_pos_noise_axes: tuple[float, float, float] = quantity(
+        "-", ge=0.0, default=(1.0, 1.0, 1.0), doc="GPS position noise factor per axis (N, E, D)")
+    gps_vel_noise_axes: tuple[float, float, float] = quantity(
+        "-", ge=0.0, default=(1.0, 1.0, 1.0), doc="GPS velocity noise factor per axis (N, E, D)")
+
+    @property
+    def isotropic(self) -> bool:
+        """True when every noise is the same on each axis (all ``*_axes`` factors 1)."""
+        return all(getattr(self, f"{n}_noise_axes") == (1.0, 1.0, 1.0)
+                   for n in ("accel", "gyro", "mag", "gps_pos", "gps_vel"))
 
 
 @dataclass(frozen=True)

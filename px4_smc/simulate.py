@@ -143,9 +143,8 @@ def simulate(
     wind_model = WindModel(cfg.wind, scenario.wind)
     vehicle, g = (cfg.plant if airframe is None else airframe.vehicle), cfg.home.gravity  # what flies, not the law's model
     if airframe is not None:
-        from dataclasses import replace as _replace
-
-        cfg = _replace(cfg, vehicle=vehicle)  # the estimator's model is the airframe's too
+        # the estimator's model is the airframe's too, and its sensors are the simulator's when it names them
+        cfg = airframe.configure(cfg)
         alpha = airframe.motor_alpha(dt_ctrl)
         drag_f = drag_t = np.zeros(3)
         has_drag = bool(airframe.linear_drag or airframe.linear_rot_drag)
@@ -156,7 +155,8 @@ def simulate(
     if estimator == "ekf":
         if estimation_factory is None:
             from .estimation import make_estimation_chain as estimation_factory  # noqa: N813
-        chain = estimation_factory(cfg, seed=seed, initial_state=state)
+        overrides = airframe.estimator_overrides if airframe is not None else {}
+        chain = estimation_factory(cfg, seed=seed, initial_state=state, **overrides)
     elif estimator != "truth":
         raise ValueError(f"estimator: expected truth or ekf, got {estimator!r}")
 
@@ -216,11 +216,14 @@ def simulate(
                 td = scenario.disturbances.torque.at(t)
         state_prev = state
         if airframe is not None and has_drag:
-            state = apply_ground(plant(state, motors, dt, wind, fd + drag_f, td + drag_t))
+            fd_all, td_all = fd + drag_f, td + drag_t
         else:
-            state = apply_ground(plant(state, motors, dt, wind, fd, td))
+            fd_all, td_all = fd, td
+        state = apply_ground(plant(state, motors, dt, wind, fd_all, td_all))
         if chain is not None:
-            chain.step(t + dt, state_prev, state, motors, (wind, fd, td))
+            # the accelerometer reads what accelerates the vehicle, the airframe's drag included
+            # (as the fake vehicle, which folds the drag into its force disturbance)
+            chain.step(t + dt, state_prev, state, motors, (wind, fd_all, td_all))
         if not (np.isfinite(state).all() and abs(state[0]) + abs(state[1]) + abs(state[2]) < DIVERGENCE_LIMIT):
             diverged = True
             break

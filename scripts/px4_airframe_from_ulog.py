@@ -167,6 +167,8 @@ def main(argv=None) -> int:
                                      "SIH_* parameters (jMAVSim)")
     p.add_argument("--motor-tau", type=float, help="rotor time constant (s) with --vehicle")
     p.add_argument("--description", default="")
+    p.add_argument("--sensors", help="the simulator's sensor file (configs/px4_sensors/NAME.yaml, e.g. sih): "
+                                     "written as the airframe's sensors key (the log holds no noise figures)")
     args = p.parse_args(argv)
     try:
         return _run(args)
@@ -223,14 +225,18 @@ def _run(args) -> int:
         "motor": motor,
         "identified": identify(ulog, px4),
     }
+    if args.sensors:
+        data["sensors"] = args.sensors
     cmd = "python scripts/px4_airframe_from_ulog.py " + " ".join(
         [path.name] + ([f"--vehicle {args.vehicle}"] if args.vehicle else [])
-        + ([f"--motor-tau {args.motor_tau}"] if args.motor_tau is not None else []) + [f"--out {args.out}"])
+        + ([f"--motor-tau {args.motor_tau}"] if args.motor_tau is not None else [])
+        + ([f"--sensors {args.sensors}"] if args.sensors else []) + [f"--out {args.out}"])
     text = (f"# PX4 airframe {name}: written by scripts/px4_airframe_from_ulog.py, do not edit by hand.\n"
             f"#   {cmd}\n"
             "# px4: PX4's parameters as logged; vehicle: the simulator's model in the plant's terms\n"
             "# (arm_length = rotor moment arm * sqrt(2), quad X); motor: rotor lag (s) and linear drag;\n"
-            "# identified: measured on the log, for the record.\n")
+            "# identified: measured on the log, for the record; sensors: the simulator's sensor file\n"
+            "# (configs/px4_sensors/), when given.\n")
     text += yaml.safe_dump(data, sort_keys=False, default_flow_style=False)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text)

@@ -262,7 +262,7 @@ class VehicleCore:
             if inner != "px4":
                 raise ValueError(f"airframe: flies PX4's inner loop only (--inner px4), got inner {inner!r}")
             airframe = airframe if isinstance(airframe, Px4Airframe) else load_airframe(airframe)
-            cfg = replace(cfg, vehicle=airframe.vehicle)
+            cfg = airframe.configure(cfg)  # its vehicle, and its simulator's sensors when it names them
         self.airframe = airframe
         self._att_base = airframe_attitude_params(airframe) if airframe is not None else Px4AttitudeLaw().params
         self.physics = physics
@@ -351,7 +351,8 @@ class VehicleCore:
         self.extra_wind = np.zeros(3)
 
         # sensors and estimator: one sensor suite, the estimator's
-        self.estimator = make_estimator(cfg, self.seed, self.state)
+        self.estimator = make_estimator(cfg, self.seed, self.state,
+                                        airframe.estimator_overrides if airframe is not None else None)
         self._truth = isinstance(self.estimator, TruthEstimator)
         self._work = np.zeros(12)
         self._prev = np.zeros(12)

@@ -105,8 +105,12 @@ class _Never:
 _NEVER = _Never()
 
 
-def make_estimator(cfg, seed: int, initial_state: np.ndarray):
-    """The estimator the configuration asks for (see the module docstring)."""
+def make_estimator(cfg, seed: int, initial_state: np.ndarray, overrides=None):
+    """The estimator the configuration asks for (see the module docstring).
+
+    ``overrides``: :class:`~px4_smc.estimation.params.EstimatorParams` fields for the EKF (an
+    airframe's ``estimator_overrides``: what PX4's EKF2 assumes); ignored by the truth estimator.
+    """
     if cfg.simulation.estimator == "ekf":
-        return make_estimation_chain(cfg, seed=seed, initial_state=initial_state)
+        return make_estimation_chain(cfg, seed=seed, initial_state=initial_state, **(overrides or {}))
     return TruthEstimator(initial_state, seed=seed, cfg=cfg)

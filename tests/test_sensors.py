@@ -277,3 +277,32 @@ def test_standard_atmosphere():
     assert pressure_from_altitude(0.0) == pytest.approx(1013.25)
     assert pressure_from_altitude(1000.0) == pytest.approx(898.75, abs=0.05)  # ISA table
     assert altitude_from_pressure(pressure_from_altitude(155.0)) == pytest.approx(155.0, abs=1e-9)
+
+
+def test_per_axis_noise_of_px4_sih_sensor_file(cfg):
+    """configs/px4_sensors/sih.yaml: each axis's std is the scalar times its factor (SIH's stds)."""
+    from px4_smc.model.px4_airframe import load_airframe, load_px4_sensors
+
+    sih, est = load_px4_sensors("sih")
+    assert load_airframe("sih_quadx").sensors == sih  # the SIH airframe names it
+    assert load_airframe("jmavsim_iris").sensors is None
+    assert est["horizon_delay"] == 0.0 and est["gps_pos_noise"] == pytest.approx(0.9)
+    assert not sih.isotropic and cfg.sensors.isotropic
+    n = 40_000
+    sp = dataclasses.replace(sih, imu_rate=250.0, baro_rate=250.0, gps_interval=0.004)
+    suite = SensorSuite(sp, cfg.magnetic_field, cfg.home, seed=3)
+    state = initial_state((10.0, -5.0, -20.0), yaw=0.5)
+    state[3:6] = (1.0, -2.0, 0.5)
+    sd = np.zeros(12)
+    out = collect(suite, np.arange(n) * 0.004, state, sd)
+    acc = np.array([s.accel for s in out[ImuSample]])
+    gyr = np.array([s.gyro for s in out[ImuSample]])
+    mag = np.array([s.field for s in out[MagSample]])
+    h = cfg.home
+    pos = np.array([geodetic_to_ned(s.lat, s.lon, s.alt, h.lat, h.lon, h.alt) for s in out[GpsSample]])
+    vel = np.array([s.vel_ned for s in out[GpsSample]])
+    for x, want in ((acc, (0.5, 1.7, 1.4)), (gyr, (0.14, 0.07, 0.03)), (mag, (0.02, 0.02, 0.03)),
+                    (pos, (0.2, 0.2, 0.5)), (vel, (0.06, 0.077, 0.158))):
+        assert np.allclose(x.std(axis=0), want, rtol=0.03)
+    alt = np.array([s.altitude for s in out[BaroSample]])
+    assert alt.std() == pytest.approx(0.087, rel=0.03)

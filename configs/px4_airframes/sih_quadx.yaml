@@ -1,8 +1,9 @@
 # PX4 airframe sih_quadx: written by scripts/px4_airframe_from_ulog.py, do not edit by hand.
-#   python scripts/px4_airframe_from_ulog.py sysid_sih_px4.ulg --out configs/px4_airframes/sih_quadx.yaml
+#   python scripts/px4_airframe_from_ulog.py sysid_sih_px4.ulg --sensors sih --out configs/px4_airframes/sih_quadx.yaml
 # px4: PX4's parameters as logged; vehicle: the simulator's model in the plant's terms
 # (arm_length = rotor moment arm * sqrt(2), quad X); motor: rotor lag (s) and linear drag;
-# identified: measured on the log, for the record.
+# identified: measured on the log, for the record; sensors: the simulator's sensor file
+# (configs/px4_sensors/), when given.
 name: sih_quadx
 description: PX4 SIH quadx (airframe 10040), PX4 main f2471861
 source:
@@ -118,3 +119,4 @@ identified:
     min: -0.036
     max: 0.004
     steps: 14
+sensors: sih

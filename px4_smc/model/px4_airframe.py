@@ -9,7 +9,11 @@ SITL log, so every PX4 number is the one PX4 flew with) holds
   jMAVSim: its built-in quadrotor), in the plant's terms (Table 5's fields);
 * ``motor``: the rotor time constant (s) and the linear drag SIH applies (``SIH_KDV``, ``SIH_KDW``);
 * ``identified``: quantities measured on the log (the allocation check, the yaw-torque filter,
-  the setpoint-to-response delay), for the record.
+  the setpoint-to-response delay), for the record;
+* ``sensors`` (optional): the simulator's sensors and what PX4's EKF2 assumes of them, a file of
+  ``configs/px4_sensors/`` (:func:`load_px4_sensors`; SIH: ``sih``). The fake vehicle and
+  ``simulate --airframe`` then sample those sensors, and the EKF (``--estimator ekf``) takes the
+  file's estimator figures; with the truth estimator the sensors feed telemetry only.
 
 :func:`allocation_matrix` is PX4's control allocation for a multirotor
 (``ActuatorEffectivenessRotors`` + ``ControlAllocationPseudoInverse``): the rotor
@@ -28,15 +32,17 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..config import CONFIG_DIR, ConfigError, build, read_yaml
-from ..params import VehicleParams
+from ..params import SensorParams, VehicleParams
 
-__all__ = ["AIRFRAME_DIR", "AIRFRAMES", "Px4Airframe", "allocation_matrix", "load_airframe", "airframe_path",
-           "KERNELS"]
+__all__ = ["AIRFRAME_DIR", "AIRFRAMES", "SENSORS_DIR", "Px4Airframe", "allocation_matrix", "load_airframe",
+           "airframe_path", "load_px4_sensors", "KERNELS"]
 
 #: Where the shipped airframe files live.
 AIRFRAME_DIR = CONFIG_DIR / "px4_airframes"
 #: The shipped airframes (``--airframe`` choices).
 AIRFRAMES = ("jmavsim_iris", "sih_quadx")
+#: Where the shipped sensor files of PX4 simulators live (an airframe's ``sensors`` key names one).
+SENSORS_DIR = CONFIG_DIR / "px4_sensors"
 
 
 def allocation_matrix(px4: Mapping[str, float]) -> np.ndarray:
@@ -142,6 +148,11 @@ class Px4Airframe:
     int_params : frozenset of str
         The ``px4`` names written as integers in the file (PX4's INT32 parameters: ``SYS_AUTOSTART``,
         ``CA_ROTOR_COUNT``, ...), so that a fake vehicle reports them with PX4's type.
+    sensors : SensorParams or None
+        The simulator's sensors (the ``sensors`` file's ``sensors``); None: the configuration's.
+    estimator_overrides : Mapping
+        :class:`~px4_smc.estimation.params.EstimatorParams` fields the EKF takes over
+        ``EstimatorParams.from_sensors`` (the file's ``estimator``: what EKF2 assumes).
     """
 
     name: str
@@ -154,6 +165,15 @@ class Px4Airframe:
     identified: Mapping[str, Any] = field(default_factory=dict)
     source: Mapping[str, Any] = field(default_factory=dict)
     int_params: frozenset = frozenset()
+    sensors: SensorParams | None = None
+    estimator_overrides: Mapping[str, Any] = field(default_factory=dict)
+
+    def configure(self, cfg):
+        """``cfg`` with this airframe's vehicle, and its simulator's sensors when it names them."""
+        from dataclasses import replace
+
+        cfg = replace(cfg, vehicle=self.vehicle)
+        return cfg if self.sensors is None else replace(cfg, sensors=self.sensors)
 
     @property
     def allocation(self) -> np.ndarray:
@@ -213,6 +233,42 @@ def airframe_path(name: str | Path) -> Path:
     return AIRFRAME_DIR / f"{name}.yaml"
 
 
+def load_px4_sensors(name: str | Path) -> tuple[SensorParams, dict]:
+    """A PX4 simulator's sensor file: ``(SensorParams, EstimatorParams overrides)``.
+
+    Parameters
+    ----------
+    name : str or Path
+        A shipped name (``configs/px4_sensors/NAME.yaml``, e.g. ``sih``) or a YAML path. The file
+        holds ``sensors`` (every :class:`~px4_smc.params.SensorParams` field the simulator sets;
+        the rest keep their defaults) and optionally ``estimator`` (fields of
+        :class:`~px4_smc.estimation.params.EstimatorParams`).
+
+    Returns
+    -------
+    tuple
+        The sensors, and the estimator fields given (validated), as a dict.
+    """
+    from ..estimation.params import EstimatorParams  # estimation imports the model: not at module level
+
+    p = Path(name)
+    path = p if p.suffix in (".yaml", ".yml") else SENSORS_DIR / f"{name}.yaml"
+    file = str(path)
+    if not path.exists():
+        shipped = ", ".join(sorted(q.stem for q in SENSORS_DIR.glob("*.yaml")))
+        raise ConfigError(file, "", f"a sensors file (shipped: {shipped})", str(name))
+    data = read_yaml(path)
+    if not isinstance(data, dict) or "sensors" not in data:
+        raise ConfigError(file, "sensors", "this key (a mapping of sensor figures)")
+    for k in data:
+        if k not in ("sensors", "estimator"):
+            raise ConfigError(file, str(k), "a known key (one of: sensors, estimator)", "unknown key")
+    sensors = build(SensorParams, data["sensors"], file, "sensors")
+    est = data.get("estimator") or {}
+    built = build(EstimatorParams, est, file, "estimator")
+    return sensors, {k: getattr(built, k) for k in est}
+
+
 def load_airframe(name: str | Path) -> Px4Airframe:
     """Read an airframe file; any problem is a one-line :class:`~px4_smc.config.ConfigError`."""
     path = airframe_path(name)
@@ -239,12 +295,21 @@ def load_airframe(name: str | Path) -> Px4Airframe:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= lo):
             raise ConfigError(file, f"motor.{key}", "a finite number >= 0", v)
         vals[key] = float(v)
+    sensors, est = None, {}
+    if data.get("sensors") is not None:
+        if not isinstance(data["sensors"], str):
+            raise ConfigError(file, "sensors", "a sensors file name (configs/px4_sensors/) or path", data["sensors"])
+        sp = data["sensors"]
+        if sp.endswith((".yaml", ".yml")) and not Path(sp).is_absolute():
+            sp = str(path.parent / sp)  # a path is relative to the airframe file
+        sensors, est = load_px4_sensors(sp)
     af = Px4Airframe(name=str(data["name"]), description=str(data.get("description", "")),
                      px4={str(k): float(v) for k, v in px4.items()}, vehicle=vehicle,
                      motor_time_constant=vals["time_constant"], linear_drag=vals["linear_drag"],
                      linear_rot_drag=vals["linear_rot_drag"], identified=data.get("identified") or {},
                      source=data.get("source") or {},
-                     int_params=frozenset(str(k) for k, v in px4.items() if isinstance(v, int)))
+                     int_params=frozenset(str(k) for k, v in px4.items() if isinstance(v, int)),
+                     sensors=sensors, estimator_overrides=est)
     try:
         af.allocation
     except KeyError as exc:

@@ -28,7 +28,8 @@ reaches its nominal time, and is stamped with that call's time (the time the
 truth was sampled). With the 1 kHz physics step every nominal time of Table 1
 falls on a step.
 
-Noise: white Gaussian noise with the Table 1 standard deviations on every axis
+Noise: white Gaussian noise with the Table 1 standard deviations on every axis,
+times the per-axis factors ``*_noise_axes`` (1 in Table 1; PX4 SIH's differ per axis)
 (the barometer's on the pressure altitude; the pressure is computed from the
 noisy altitude through the standard atmosphere). Beyond the paper: a constant
 bias drawn at start and a bias random walk for the accelerometer and the gyro,
@@ -458,6 +459,12 @@ class _Schedule:
 StateDot = Union[np.ndarray, Callable[[], np.ndarray]]
 _EMPTY: tuple = ()
 _ZERO3 = (0.0, 0.0, 0.0)
+_ONE3 = (1.0, 1.0, 1.0)
+
+
+def _scaled(n, f) -> tuple[float, float, float]:
+    """Standard normals ``n`` times the per-axis noise factors ``f`` (SensorParams.*_noise_axes)."""
+    return (n[0] * f[0], n[1] * f[1], n[2] * f[2])
 
 
 class SensorSuite:
@@ -504,6 +511,13 @@ class SensorSuite:
         self._w_acc, self._w_gyr = on * p.accel_bias_walk, on * p.gyro_bias_walk
         self._b_acc = tuple(on * p.accel_bias * n for n in self._n_acc.take(3))
         self._b_gyr = tuple(on * p.gyro_bias * n for n in self._n_gyr.take(3))
+        # per-axis noise factors (SensorParams.*_noise_axes); None where all are 1, so the isotropic
+        # sensors of Table 1 draw and add exactly as before
+        def axes(f):
+            f = tuple(float(v) for v in f)
+            return None if f == (1.0, 1.0, 1.0) else f
+        self._x_acc, self._x_gyr, self._x_mag = axes(p.accel_noise_axes), axes(p.gyro_noise_axes), axes(p.mag_noise_axes)
+        self._x_gps_p, self._x_gps_v = axes(p.gps_pos_noise_axes), axes(p.gps_vel_noise_axes)
         self._imu = _Schedule(0.0, 1.0 / p.imu_rate)
         self._baro = _Schedule(0.0, 1.0 / p.baro_rate)
         self._gps = _Schedule(p.gps_start, p.gps_interval)
@@ -607,6 +621,10 @@ class SensorSuite:
         s, w = self._s_acc, self._s_gyr
         na = self._n_acc.take(3) if s > 0.0 else _ZERO3
         ng = self._n_gyr.take(3) if w > 0.0 else _ZERO3
+        if self._x_acc is not None:
+            na = _scaled(na, self._x_acc)
+        if self._x_gyr is not None:
+            ng = _scaled(ng, self._x_gyr)
         f, r = imu_reading(phi, theta, psi, (float(sd[3]), float(sd[4]), float(sd[5])),
                            (float(state[9]), float(state[10]), float(state[11])), self._g, s, w, na, ng,
                            self._b_acc, self._b_gyr)
@@ -614,7 +632,10 @@ class SensorSuite:
 
     def _sample_mag(self, t, phi, theta, psi) -> MagSample:
         s = self._s_mag
-        return MagSample(t, mag_reading(phi, theta, psi, self._m_ned, s, self._n_mag.take(3) if s > 0.0 else _ZERO3))
+        n = self._n_mag.take(3) if s > 0.0 else _ZERO3
+        if self._x_mag is not None:
+            n = _scaled(n, self._x_mag)
+        return MagSample(t, mag_reading(phi, theta, psi, self._m_ned, s, n))
 
     def _sample_baro(self, t, state) -> BaroSample:
         h = -float(state[2])
@@ -629,8 +650,9 @@ class SensorSuite:
         sp, sv = self._s_gps_p, self._s_gps_v
         if sp > 0.0 or sv > 0.0:
             z = self._n_gps.take(6)
-            n, e, d = n + sp * z[0], e + sp * z[1], d + sp * z[2]
-            vn, ve, vd = vn + sv * z[3], ve + sv * z[4], vd + sv * z[5]
+            fp, fv = self._x_gps_p or _ONE3, self._x_gps_v or _ONE3
+            n, e, d = n + sp * fp[0] * z[0], e + sp * fp[1] * z[1], d + sp * fp[2] * z[2]
+            vn, ve, vd = vn + sv * fv[0] * z[3], ve + sv * fv[1] * z[4], vd + sv * fv[2] * z[5]
         h = self.home
         lat, lon, alt = ned_to_geodetic(n, e, d, h.lat, h.lon, h.alt)
         return GpsSample(t, t + self.params.gps_delay, lat, lon, alt, (vn, ve, vd))

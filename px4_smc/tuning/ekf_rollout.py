@@ -54,6 +54,10 @@ def ekf_inputs(prep: Any, cfg: Config, seed: int, params: EstimatorParams | None
     """The arrays of one flight with the sensors of ``cfg`` and noise seed ``seed`` (see the module docstring)."""
     sn, home = cfg.sensors, cfg.home
     on = 1.0 if cfg.simulation.noise else 0.0
+    if on and not sn.isotropic:
+        # the compiled sensor chain draws one std per sensor; flying another noise than asked is worse
+        raise ValueError("sensors: the compiled EKF rollout takes isotropic noise only (*_noise_axes all 1); "
+                         "fly per-axis noise (e.g. configs/px4_sensors/sih.yaml) with simulate or the fake vehicle")
     duration = prep.n_phys * prep.dt
     n_imu = int(duration * sn.imu_rate) + 2
     n_baro = int(duration * sn.baro_rate) + 2

@@ -1,0 +1,57 @@
+# PX4 SIH's sensors and what PX4's EKF2 assumes of them, for the fake vehicle flying the SIH airframe
+# (configs/px4_airframes/sih_quadx.yaml names this file). PX4 main f2471861; files under
+# PX4-Autopilot/src/modules/ unless said otherwise. Numbers only, nothing of PX4's code.
+#
+# sensors: what the simulated sensors read (px4_smc.params.SensorParams). Where PX4's noise differs
+# per axis the scalar is 1 and the *_noise_axes factors are PX4's stds.
+sensors:
+  imu_rate: 250.0       # Hz: simulation/simulator_sih/sih.cpp lockstep_loop, min(IMU_GYRO_RATEMAX 800,
+                        #     IMU_INTEG_RATE 250) of the SIH log's parameters (configs/px4_params/sih_quadx.json)
+  accel_noise: 1.0      # m/s^2, times accel_noise_axes
+  accel_noise_axes: [0.5, 1.7, 1.4]    # m/s^2 std, body x y z: sih.cpp reconstruct_sensors_signals,
+                                       #   noiseGauss3f(0.5f, 1.7f, 1.4f) while thrust is non-zero (armed)
+  gyro_noise: 1.0       # rad/s, times gyro_noise_axes
+  gyro_noise_axes: [0.14, 0.07, 0.03]  # rad/s std: sih.cpp, noiseGauss3f(0.14f, 0.07f, 0.03f) armed
+  mag_noise: 1.0        # Gauss, times mag_noise_axes
+  mag_noise_axes: [0.02, 0.02, 0.03]   # Gauss std: simulation/sensor_mag_sim/SensorMagSim.cpp,
+                                       #   noiseGauss3f(0.02f, 0.02f, 0.03f) (PX4 samples it at 50 Hz,
+                                       #   ScheduleOnInterval(20_ms); here at imu_rate)
+  baro_rate: 20.0       # Hz: simulation/sensor_baro_sim/SensorBaroSim.cpp, ScheduleOnInterval(50_ms)
+  baro_noise: 0.087     # m: SensorBaroSim.cpp "1 Pa RMS noise" (no drift: _baro_drift_pa_per_sec 0),
+                        #   1 Pa / (rho g) with the ISA density at SIH's home altitude (489 m, 1.17 kg/m^3)
+  gps_interval: 0.125   # s: simulation/sensor_gps_sim/SensorGpsSim.cpp, ScheduleOnInterval(125_ms), 8 Hz
+  gps_delay: 0.0        # s: SensorGpsSim.cpp stamps the fix with the ground truth's own timestamp_sample
+  gps_start: 0.0        # s
+  gps_pos_noise: 1.0    # m, times gps_pos_noise_axes
+  gps_pos_noise_axes: [0.2, 0.2, 0.5]  # m std N E D: SensorGpsSim.cpp, generate_wgn() * 0.2 on lat and
+                                       #   lon (as metres on the Earth's radius), * 0.5 on the altitude
+  gps_vel_noise: 1.0    # m/s, times gps_vel_noise_axes
+  gps_vel_noise_axes: [0.06, 0.077, 0.158]  # m/s std N E D: SensorGpsSim.cpp, noiseGauss3f(0.06f, 0.077f, 0.158f)
+  accel_bias: 0.0       # SIH draws no bias and no walk (sih.cpp)
+  gyro_bias: 0.0
+  gyro_bias_walk: 0.0
+  accel_bias_walk: 0.0
+# Not modelled: SIH's lower noise while disarmed (accel 0.1, gyro 0.01 with zero thrust), the Earth's
+# spin in SIH's gyro (7.3e-5 rad/s).
+#
+# estimator: what the project's EKF assumes (px4_smc.estimation.params.EstimatorParams, the fields
+# given here override EstimatorParams.from_sensors): PX4's EKF2 parameters as the SIH airframe
+# (ROMFS/px4fmu_common/init.d-posix/airframes/10040_sihsim_quadx) runs them, read from the SIH log
+# (configs/px4_params/sih_quadx.json), converted where the two filters differ in form.
+estimator:
+  horizon_delay: 0.0    # s: EKF2_GPS_DELAY 0 (10040_sihsim_quadx), EKF2_BARO_DELAY 0, EKF2_MAG_DELAY 0
+  # EKF2 adds (EKF2_ACC_NOISE dt)^2 per prediction at dt = EKF2_PREDICT_US 10 ms
+  # (ekf2/EKF/covariance.cpp predictCovariance); this EKF adds (accel_noise dt)^2 per IMU sample at
+  # 4 ms, so the same variance per second is accel_noise = EKF2_ACC_NOISE sqrt(10 / 4).
+  accel_noise: 0.553    # m/s^2: EKF2_ACC_NOISE 0.35 x sqrt(2.5)
+  gyro_noise: 0.0237    # rad/s: EKF2_GYR_NOISE 0.015 x sqrt(2.5)
+  # EKF2 adds (dt EKF2_GYR_B_NOISE)^2 per 10 ms prediction: a walk of B sqrt(dt) per sqrt(s)
+  gyro_bias_walk: 1.0e-4    # rad/s/sqrt(s): EKF2_GYR_B_NOISE 0.001 rad/s^2 x sqrt(0.01 s)
+  accel_bias_walk: 3.0e-4   # m/s^2/sqrt(s): EKF2_ACC_B_NOISE 0.003 m/s^3 x sqrt(0.01 s)
+  # GNSS: EKF2 takes max(the receiver's accuracy, its parameter) (ekf2/EKF/aid_sources/gnss/
+  # gps_control.cpp); SensorGpsSim.cpp reports eph 0.9 m, epv 1.78 m, s_variance_m_s 0.4 m/s.
+  gps_pos_noise: 0.9    # m: max(eph 0.9, EKF2_GPS_P_NOISE 0.5); one figure on all axes here (EKF2's
+                        #   vertical: max(epv 1.78, 1.5 x 0.5), gnss_height_control.cpp)
+  gps_vel_noise: 0.4    # m/s: max(s_variance_m_s 0.4, EKF2_GPS_V_NOISE 0.3)
+  baro_noise: 3.5       # m: EKF2_BARO_NOISE
+  mag_noise: 0.05       # Gauss: EKF2_MAG_NOISE
