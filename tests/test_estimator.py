@@ -292,3 +292,44 @@ def test_chain_on_the_ground_and_in_the_loops_interface(cfg, vehicle, g):
     e = chain.estimate(3.0)
     assert np.max(np.abs(e.position)) < 0.05 and np.max(np.abs(e.velocity)) < 0.05
     assert set(chain.latest) == {"imu", "mag", "baro", "gps"}
+
+
+class _ScriptedEstimator:
+    """Stands in for the Estimator: reports the position / velocity a test scripts."""
+
+    initialised = True
+
+    def __init__(self):
+        self.t, self.p, self.v = 0.0, np.zeros(3), np.zeros(3)
+
+    def estimate(self, t=None):
+        return StateEstimate(t=self.t, position=self.p.copy(), velocity=self.v.copy(), euler=np.zeros(3),
+                             rates=np.zeros(3))
+
+
+def test_output_position_filter_passes_a_consistent_pair_and_spreads_a_correction_over_tau(cfg):
+    """output_tau_pos (EKF2_TAU_POS): the reported position integrates the velocity and is pulled to the
+    filter's position; a 0.1 m fix correction reaches it as 0.1 (1 - exp(-t / tau))."""
+    from px4_smc.estimation import make_estimation_chain
+
+    tau, dt = 0.25, 0.004
+    chain = make_estimation_chain(cfg, seed=0, output_tau_pos=tau)
+    chain.estimator = src = _ScriptedEstimator()
+    v = np.array([1.0, -2.0, 0.5])
+    src.v = v
+    for k in range(250):  # 1 s at constant velocity: the filter's position is the integral of v
+        src.t, src.p = k * dt, v * k * dt
+        chain._filter_position()
+    assert np.allclose(chain.estimate(src.t).position, src.p, atol=1e-9)
+    jump = np.array([0.1, 0.0, -0.1])
+    t0 = src.t
+    for k in range(1, 63):  # the filter's position jumps by 0.1 m (a GPS correction), then 0.248 s
+        src.t = t0 + k * dt
+        src.p = v * src.t + jump
+        chain._filter_position()
+        out = chain.estimate(src.t).position
+    gone = 1.0 - math.exp(-(src.t - t0) / tau)
+    assert np.allclose(out - v * src.t, jump * gone, atol=1e-9)
+    assert 0.6 < gone < 0.65  # about one time constant
+    # off (the default): the filter's position as it is
+    assert EstimatorParams().output_tau_pos == 0.0

@@ -287,6 +287,7 @@ def test_per_axis_noise_of_px4_sih_sensor_file(cfg):
     assert load_airframe("sih_quadx").sensors == sih  # the SIH airframe names it
     assert load_airframe("jmavsim_iris").sensors is None
     assert est["horizon_delay"] == 0.0 and est["gps_pos_noise"] == pytest.approx(0.9)
+    assert est["output_tau_pos"] == 0.25  # EKF2_TAU_POS
     assert not sih.isotropic and cfg.sensors.isotropic
     n = 40_000
     sp = dataclasses.replace(sih, imu_rate=250.0, baro_rate=250.0, gps_interval=0.004)

@@ -55,3 +55,7 @@ estimator:
   gps_vel_noise: 0.4    # m/s: max(s_variance_m_s 0.4, EKF2_GPS_V_NOISE 0.3)
   baro_noise: 3.5       # m: EKF2_BARO_NOISE
   mag_noise: 0.05       # Gauss: EKF2_MAG_NOISE
+  # EKF2's output predictor pulls its reported position to the filter's with EKF2_TAU_POS 0.25 s
+  # (ekf2/EKF/output_predictor.cpp; its velocity likewise with EKF2_TAU_VEL 0.25 s, not modelled:
+  # the velocity reported is the filter's)
+  output_tau_pos: 0.25  # s: EKF2_TAU_POS

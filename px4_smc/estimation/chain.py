@@ -13,6 +13,9 @@ fake vehicle (``sitl``) call::
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
+
 import numpy as np
 
 from ..estimate import StateEstimate, estimate_from_state
@@ -83,6 +86,10 @@ class EstimationChain:
         if params is None:
             params = EstimatorParams.from_sensors(cfg.sensors, **overrides)
         self.estimator = Estimator(cfg.sensors, cfg.magnetic_field, cfg.home, params, initial_state)
+        self._tau_pos = float(params.output_tau_pos)
+        self._pos_out: np.ndarray | None = None  # the output position filter's state (output_tau_pos)
+        self._pos_out_t = 0.0
+        self._vel_out = np.zeros(3)
         self._initial = None if initial_state is None else np.array(initial_state, dtype=float)
         self._vehicle, self._g = cfg.plant, cfg.home.gravity  # the IMU measures the vehicle that flies
         self._vp = pack_vehicle(cfg.plant, cfg.home.gravity)
@@ -125,9 +132,35 @@ class EstimationChain:
             return d
 
         est, latest = self.estimator, self.latest
+        imu = False
         for smp in suite.update(t, state, state_dot):
             latest[_KIND[type(smp)]] = smp
             est.update(smp)
+            imu = imu or type(smp) is ImuSample
+        if imu and self._tau_pos > 0.0 and est.initialised:
+            self._filter_position()
+
+    def _filter_position(self) -> None:
+        """One step of the output position filter (``output_tau_pos``), at the newest IMU sample.
+
+        EKF2 reports an output state that integrates its own velocity and is pulled towards the
+        filter's with EKF2_TAU_POS, so a GNSS correction reaches the reported position over about
+        that time instead of in one sample. Here: the position integrates the reported velocity
+        (trapezoidal) and is pulled towards the filter's reported position, exactly discretised.
+        A consistent pair (p the integral of v) passes unchanged.
+        """
+        e = self.estimator.estimate()
+        v, p = e.velocity, e.position
+        if self._pos_out is None:
+            self._pos_out, self._pos_out_t, self._vel_out = p.copy(), e.t, v.copy()
+            return
+        dt = e.t - self._pos_out_t
+        if dt <= 0.0:
+            return
+        pred = self._pos_out + 0.5 * (self._vel_out + v) * dt
+        a = 1.0 - math.exp(-dt / self._tau_pos)
+        self._pos_out = pred + a * (p - pred)
+        self._pos_out_t, self._vel_out = e.t, v.copy()
 
     def estimate(self, t: float) -> StateEstimate:
         """What the controller sees at ``t`` (s).
@@ -137,7 +170,11 @@ class EstimationChain:
         """
         est = self.estimator
         if est.initialised:
-            return est.estimate(t)
+            out = est.estimate(t)
+            if self._pos_out is not None:
+                # the filtered position, brought to the reported time with the reported velocity
+                out = replace(out, position=self._pos_out + out.velocity * (out.t - self._pos_out_t))
+            return out
         if self._initial is not None:
             return estimate_from_state(t, self._initial)
         h = self.cfg.home

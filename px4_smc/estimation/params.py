@@ -50,6 +50,11 @@ class EstimatorParams:
                                   doc="first-order low-pass on the output rates (0: off)")
     innovation_gate: float = quantity("-", ge=0.0, default=0.0,
                                       doc="reject innovations beyond this many sigma (0: off)")
+    output_tau_pos: float = quantity(
+        "s", ge=0.0, default=0.0,
+        doc="the reported position integrates the reported velocity and is pulled to the filter's "
+            "position with this time constant, as EKF2's output predictor (EKF2_TAU_POS); 0: the "
+            "filter's position as it is (each fix's correction at once)")
 
     @classmethod
     def from_sensors(cls, sensors: SensorParams, **overrides) -> "EstimatorParams":

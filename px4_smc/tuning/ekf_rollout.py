@@ -85,6 +85,8 @@ def ekf_inputs(prep: Any, cfg: Config, seed: int, params: EstimatorParams | None
     est = _est.Estimator(sn, cfg.magnetic_field, home,
                          params if params is not None else EstimatorParams.from_sensors(sn), prep.x0)
     sc[C_DC] = 1.0 if est.params.delay_compensation else 0.0
+    if est.params.output_tau_pos > 0.0:
+        raise ValueError("estimator: the compiled EKF rollout has no output position filter (output_tau_pos 0 only)")
     # the rings cannot grow inside the loop: room for a horizon of samples and more
     h = est.horizon
     est._out.B = np.zeros((int(math.ceil(h * sn.imu_rate)) + 16, est._out.B.shape[1]))
