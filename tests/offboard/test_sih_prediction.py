@@ -3,7 +3,9 @@ and EKF2's figures (configs/px4_sensors/sih.yaml, the project's EKF) against the
 
 The SITL figures are measured data (docs/px4-sitl.md, "Measured on PX4 SITL"): PX4 f2471861 SIH quadx,
 ``scripts/px4_sitl_campaign.py --flights 5 --band 0.05``, every ``fly`` default, fresh boot per flight,
-flown 2026-12-18 02:36 - 03:05; medians of 5, Mp % / Ts s in a 5 % band, scored on the node's log.
+flown 2026-12-18 02:36 - 03:05 and again 2026-12-22 01:15 - 01:27 (after the typed kernels, the
+jMAVSim correction and the SIH sensors landed; SIH's node path unchanged); medians of 5, Mp % / Ts s in
+a 5 % band, scored on the node's log. Between the two campaigns the SITL's own x Ts moved 7 %.
 """
 
 from __future__ import annotations
@@ -20,11 +22,14 @@ from px4_smc.model.px4_airframe import load_airframe
 
 #: PX4 SIH SITL, 2026-12-18, medians of 5 fresh-boot node flights: (Mp %, Ts s in a 5 % band).
 SITL_SIH_2026_12_18 = {"x": (1.25, 2.57), "y": (2.17, 2.10), "z": (0.24, 3.58), "yaw": (2.21, 1.85)}
-#: The margins this test holds the prediction to. Ts: 20 % per axis (issue 13 asks 15 %; x is the axis
-#: that misses it: seed 1 gives -14 %, the median of 10 seeds -17 %, the truth estimator -17 % too).
-#: Mp: 1 percentage point (the values are 0.2-2.2 %, where 15 % of the value is below the flight-to-flight
-#: spread of either side; the truth estimator's x 0.00 % and y 0.13 % are 1.25 / 2.04 points off).
-TS_REL, MP_ABS = 0.20, 1.0
+#: The same, 2026-12-22 (per flight x Ts 2.12-2.80 s, Mp 1.04-1.65 %).
+SITL_SIH_2026_12_22 = {"x": (1.28, 2.40), "y": (2.28, 2.11), "z": (0.34, 3.73), "yaw": (1.47, 1.85)}
+#: The margins this test holds the prediction to, per campaign. Ts: issue 13's 15 % against the later
+#: campaign (seed 1: x -8 %, z -9 %), 20 % against the earlier (x -14 %). Mp: 1 percentage point (the values
+#: are 0.2-2.3 %, where 15 % of the value is below the flight-to-flight spread of either side: SITL x 1.04-1.65 %
+#: in one campaign; the truth estimator's x 0.00 % and y 0.13 % are 1.25 / 2.04 points off).
+CAMPAIGNS = ((SITL_SIH_2026_12_18, 0.20), (SITL_SIH_2026_12_22, 0.15))
+MP_ABS = 1.0
 
 
 def test_fake_sih_with_sih_sensors_and_ekf_predicts_the_sitl_step(tmp_path):
@@ -36,8 +41,9 @@ def test_fake_sih_with_sih_sensors_and_ekf_predicts_the_sitl_step(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     assert json.loads(r.stdout)["extras"]["reason"] == "completed"
     got = load_campaign_script().rescore(next(tmp_path.glob("*node*.ulg")), 0.05)
-    for ax, (mp_sitl, ts_sitl) in SITL_SIH_2026_12_18.items():
-        mp, ts = got[ax]["overshoot_pct"], got[ax]["settling_time_s"]
-        assert ts is not None, f"{ax}: never settles in 5 %"
-        assert ts == pytest.approx(ts_sitl, rel=TS_REL), (ax, ts, ts_sitl)
-        assert mp == pytest.approx(mp_sitl, abs=MP_ABS), (ax, mp, mp_sitl)
+    for sitl, ts_rel in CAMPAIGNS:
+        for ax, (mp_sitl, ts_sitl) in sitl.items():
+            mp, ts = got[ax]["overshoot_pct"], got[ax]["settling_time_s"]
+            assert ts is not None, f"{ax}: never settles in 5 %"
+            assert ts == pytest.approx(ts_sitl, rel=ts_rel), (ax, ts, ts_sitl)
+            assert mp == pytest.approx(mp_sitl, abs=MP_ABS), (ax, mp, mp_sitl)
