@@ -26,7 +26,9 @@ Trust: no prediction until the fit spans ``min_span_s`` of wall time with ``min_
 off the fitted line by more than ``jump_tol_s`` (plus its round trip) restarts the window (a clock
 jump, a reboot) and the prediction stays off until the fit is trustworthy again. The horizon is
 bounded by what the link can have: the window's largest round trip (in vehicle time) plus two
-telemetry periods (PX4 stamps a sample before its stream sends it). A horizon that the fit puts
+telemetry periods (PX4 stamps a sample before its stream sends it); a window whose round trips put that
+bound beyond ``max_horizon_s`` turns the prediction off (a starved machine's TIMESYNC round trips of
+0.3-0.6 s on loopback: a clipped horizon predicts a state that is neither). A horizon that the fit puts
 beyond that bound for ``untrust_after`` samples in a row means the clock model is wrong: the
 window is restarted and the prediction is off until it is rebuilt. Each change of trust is an
 event (:attr:`DelayCompensator.events`) the node logs.
@@ -309,6 +311,18 @@ class DelayCompensator:
             if self._trusted:
                 self.events.append(f"delay compensation off: {why}")
             self._trusted = False
+            self.stats["untrusted_steps"] += 1
+            return 0.0
+        _, rtt_max = cm.round_trip()
+        if math.isfinite(rtt_max) and cm.rate * rtt_max + 2.0 * self.sample_period_s > self.max_horizon_s:
+            # a link slower than the prediction may cover: a clipped horizon would predict a state that is
+            # neither the one the command acts on nor the one measured (on jMAVSim with its CPU starved,
+            # round trips of 0.3-0.6 s on loopback and the vehicle swinging by metres)
+            if self._trusted:
+                self.events.append(f"delay compensation off: round trip {rtt_max * 1e3:.0f} ms in the window, beyond "
+                                   f"the {self.max_horizon_s:.3f} s the prediction covers")
+            self._trusted = False
+            self._excess = 0
             self.stats["untrusted_steps"] += 1
             return 0.0
         if not self._trusted:

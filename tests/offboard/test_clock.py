@@ -128,3 +128,35 @@ def test_time_boot_ms_wrapped_against_a_full_timesync_clock():
     dc.on_command(int((w + 0.28) * 1e9), (1.0, 0.0, 0.0, 0.0), 1.0 * 9.81 / 20.0)
     pos, vel, h = dc.predict(stamp + 0.3, int((w + 0.3) * 1e9), int((w + 0.3) * 1e9), (0.0, 0.0, 0.0), (1.0, 0, 0))
     assert abs(h - 0.0032) < 1e-4 and abs(pos[0] - h) < 1e-6
+
+
+def test_a_round_trip_beyond_what_the_prediction_covers_turns_it_off():
+    """jMAVSim with its machine's CPU starved (2026-12-22): TIMESYNC round trips of 0.3-0.6 s on loopback.
+    The horizon's bound then exceeds the 0.25 s the prediction covers; predicting over the clip is neither
+    the state the command acts on nor the one measured, so the prediction is off, and says why."""
+    v_of_w = lambda w: w - 100.0  # noqa: E731
+    dc = DelayCompensator(1.0, 20.0, sample_period_s=0.01)
+    w = 100.0
+    for k in range(300):  # 3 s of a healthy 1 ms link: prediction on
+        w = 100.0 + 0.01 * k
+        if k % 10 == 0:
+            _sync(dc, w, v_of_w, 0.0005, 0.0005)
+        h = dc.horizon(v_of_w(w - 0.001), int(w * 1e9), int(w * 1e9))
+    assert 0.0 < h < 0.01 and any("delay compensation on" in e for e in dc.events)
+    _sync(dc, w + 0.01, v_of_w, 0.2, 0.2)  # one reply after a 0.4 s round trip
+    w += 0.5
+    h = dc.horizon(v_of_w(w - 0.3), int(w * 1e9), int(w * 1e9))
+    assert h == 0.0
+    assert "round trip 400 ms" in dc.events[-1] and "beyond the 0.250 s" in dc.events[-1]
+    # the slow reply stays in the 10 s window: no prediction until it has left it
+    for k in range(1, 900):
+        w2 = w + 0.01 * k
+        if k % 10 == 0:
+            _sync(dc, w2, v_of_w, 0.0005, 0.0005)
+        assert dc.horizon(v_of_w(w2 - 0.001), int(w2 * 1e9), int(w2 * 1e9)) == 0.0
+    for k in range(900, 1300):
+        w2 = w + 0.01 * k
+        if k % 10 == 0:
+            _sync(dc, w2, v_of_w, 0.0005, 0.0005)
+        h = dc.horizon(v_of_w(w2 - 0.001), int(w2 * 1e9), int(w2 * 1e9))
+    assert 0.0 < h < 0.01 and "delay compensation on" in dc.events[-1]
