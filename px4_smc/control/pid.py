@@ -660,6 +660,8 @@ PP_CS_SIZE = 20
 PR_CS_X, PR_CS_Y, PR_CS_Z, PR_CS_VX, PR_CS_VY, PR_CS_VZ, PR_CS_OUTER_STARTED = 0, 3, 6, 9, 12, 15, 18
 PR_CS_ROLL, PR_CS_PITCH, PR_CS_YAW, PR_CS_INNER_STARTED = 19, 22, 25, 28
 PR_CS_SIZE = 29
+assert (PP_CS_PITCH, PP_CS_YAW, PP_CS_INNER_STARTED) == (PP_CS_ROLL + 3, PP_CS_ROLL + 6, PP_CS_ROLL + 9)
+assert (PR_CS_PITCH, PR_CS_YAW, PR_CS_INNER_STARTED) == (PR_CS_ROLL + 3, PR_CS_ROLL + 6, PR_CS_ROLL + 9)
 
 
 def _load_axis(cs, at, started):
@@ -670,6 +672,26 @@ def _load_axis(cs, at, started):
 def _store_axis(cs, at, a):
     """Store a :data:`PidAxis` at ``cs[at:at + 3]`` (its started flag is the loop's)."""
     cs[at], cs[at + 1], cs[at + 2] = a.integral, a.last, a.d
+
+
+def _pid_attitude_step(gk, att, cs, at, est, des_phi, des_theta, sp, dt):
+    """The attitude PIDs of a compiled PID cascade (both figures' inner loop), state in place.
+
+    ``att``: the roll, pitch, yaw gains' indices in ``gk`` (``PP_ATT`` / ``PR_ATT``); ``cs[at:at + 10]``:
+    the roll, pitch, yaw PIDs and the inner loop's started flag (``P*_CS_ROLL`` .. ``P*_CS_INNER_STARTED``);
+    ``est`` the 12-state, ``sp`` the reference row (its yaw, yaw rate). Returns the
+    :data:`PidAttitudeOut`.
+    """
+    si = cs[at + 9] != 0.0
+    a = _pid_attitude_kernel(_attitude_params(gk, att[0], att[1], att[2]),
+                             _load_axis(cs, at, si), _load_axis(cs, at + 3, si),
+                             _load_axis(cs, at + 6, si), est[6], est[7], est[8], est[9], est[10], est[11],
+                             des_phi, des_theta, sp[9], 0.0, 0.0, sp[10], dt)
+    _store_axis(cs, at, a.roll)
+    _store_axis(cs, at + 3, a.pitch)
+    _store_axis(cs, at + 6, a.yaw)
+    cs[at + 9] = 1.0
+    return a
 
 
 def _pid_position_controller_kernel(gk, vp, cs, eo, sp, est, dt):
@@ -684,19 +706,11 @@ def _pid_position_controller_kernel(gk, vp, cs, eo, sp, est, dt):
     so = cs[PP_CS_OUTER_STARTED] != 0.0
     o = _pid_position_kernel(gk, vp, _load_axis(cs, PP_CS_X, so), _load_axis(cs, PP_CS_Y, so),
                              _load_axis(cs, PP_CS_Z, so), kinematics_from(eo), reference_from(sp), dt)
-    si = cs[PP_CS_INNER_STARTED] != 0.0
-    a = _pid_attitude_kernel(_attitude_params(gk, PP_ATT[0], PP_ATT[1], PP_ATT[2]),
-                             _load_axis(cs, PP_CS_ROLL, si), _load_axis(cs, PP_CS_PITCH, si),
-                             _load_axis(cs, PP_CS_YAW, si), est[6], est[7], est[8], est[9], est[10], est[11],
-                             o.des_phi, o.des_theta, sp[9], 0.0, 0.0, sp[10], dt)
+    a = _pid_attitude_step(gk, PP_ATT, cs, PP_CS_ROLL, est, o.des_phi, o.des_theta, sp, dt)
     _store_axis(cs, PP_CS_X, o.x)
     _store_axis(cs, PP_CS_Y, o.y)
     _store_axis(cs, PP_CS_Z, o.z)
-    _store_axis(cs, PP_CS_ROLL, a.roll)
-    _store_axis(cs, PP_CS_PITCH, a.pitch)
-    _store_axis(cs, PP_CS_YAW, a.yaw)
     cs[PP_CS_OUTER_STARTED] = 1.0
-    cs[PP_CS_INNER_STARTED] = 1.0
     return clip_tau(o.tau_thrust, a.tau_pitch, a.tau_roll, a.tau_yaw)
 
 
@@ -710,22 +724,14 @@ def _pid_rate_controller_kernel(gk, vp, cs, eo, sp, est, dt):
     o = _pid_rate_kernel(gk, vp, _load_axis(cs, PR_CS_X, so), _load_axis(cs, PR_CS_Y, so),
                          _load_axis(cs, PR_CS_Z, so), _load_axis(cs, PR_CS_VX, so), _load_axis(cs, PR_CS_VY, so),
                          _load_axis(cs, PR_CS_VZ, so), kinematics_from(eo), reference_from(sp), dt)
-    si = cs[PR_CS_INNER_STARTED] != 0.0
-    a = _pid_attitude_kernel(_attitude_params(gk, PR_ATT[0], PR_ATT[1], PR_ATT[2]),
-                             _load_axis(cs, PR_CS_ROLL, si), _load_axis(cs, PR_CS_PITCH, si),
-                             _load_axis(cs, PR_CS_YAW, si), est[6], est[7], est[8], est[9], est[10], est[11],
-                             o.des_phi, o.des_theta, sp[9], 0.0, 0.0, sp[10], dt)
+    a = _pid_attitude_step(gk, PR_ATT, cs, PR_CS_ROLL, est, o.des_phi, o.des_theta, sp, dt)
     _store_axis(cs, PR_CS_X, o.x)
     _store_axis(cs, PR_CS_Y, o.y)
     _store_axis(cs, PR_CS_Z, o.z)
     _store_axis(cs, PR_CS_VX, o.vx)
     _store_axis(cs, PR_CS_VY, o.vy)
     _store_axis(cs, PR_CS_VZ, o.vz)
-    _store_axis(cs, PR_CS_ROLL, a.roll)
-    _store_axis(cs, PR_CS_PITCH, a.pitch)
-    _store_axis(cs, PR_CS_YAW, a.yaw)
     cs[PR_CS_OUTER_STARTED] = 1.0
-    cs[PR_CS_INNER_STARTED] = 1.0
     return clip_tau(o.tau_thrust, a.tau_pitch, a.tau_roll, a.tau_yaw)
 
 

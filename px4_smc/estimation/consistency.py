@@ -28,7 +28,7 @@ its EKF), the bias stays at the discretisation error of dp/dt.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -137,11 +137,10 @@ class PositionErrorModel:
     slow_zeta: float = quantity("-", ge=0.05, le=5.0, default=0.3, doc="its damping ratio")
 
     def __post_init__(self):
-        for name, lo, hi in (("gain_s", 0.0, 1.0), ("wn_rad_s", 0.1, 100.0), ("zeta", 0.05, 5.0),
-                             ("slow_gain_s", -1.0, 1.0), ("slow_wn_rad_s", 0.1, 100.0), ("slow_zeta", 0.05, 5.0)):
-            v = getattr(self, name)
+        for f in fields(self):  # the bounds the YAML loader checks, for models built in code too
+            v, lo, hi = getattr(self, f.name), f.metadata["ge"], f.metadata["le"]
             if not (np.isfinite(v) and lo <= v <= hi):
-                raise ValueError(f"{name} must be {lo} to {hi} (is {v})")
+                raise ValueError(f"{f.name} must be {lo} to {hi} (is {v})")
 
     @property
     def terms(self) -> tuple[tuple[float, float, float], ...]:

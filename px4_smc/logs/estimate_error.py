@@ -82,27 +82,26 @@ def position_error_window(log: str | Path | ULog, axis: str) -> _Window:
     return _Window(te[w], est_p[w], est_v[w], pt[w])
 
 
-def model_rms(win: _Window, axis: str, model: PositionErrorModel) -> float:
-    """RMS (m) of the true position less EKF2's corrected by ``model`` over the window."""
+def _correction(win: _Window, axis: str, model: PositionErrorModel) -> np.ndarray:
+    """What ``model`` adds to EKF2's position on ``axis`` over the window (m), as the node adds it."""
     i = "xyz".index(axis)
-    st = PositionErrorState()
-    d = np.empty(win.t.size)
-    for k in range(win.t.size):
-        p, st = correct_position(model, st, float(win.t[k]), win.est_p[k], win.est_v[k])
-        d[k] = win.true_p[k] - p[i]
-    return float(np.sqrt(np.mean(d * d)))
-
-
-def _unit_response(win: _Window, axis: str, wn: float, zeta: float) -> np.ndarray:
-    """The correction of a one-term model of unit gain over the window (m per s of gain)."""
-    i = "xyz".index(axis)
-    model = PositionErrorModel(1.0, wn, zeta)
     st = PositionErrorState()
     y = np.empty(win.t.size)
     for k in range(win.t.size):
         p, st = correct_position(model, st, float(win.t[k]), win.est_p[k], win.est_v[k])
         y[k] = p[i] - win.est_p[k, i]
     return y
+
+
+def model_rms(win: _Window, axis: str, model: PositionErrorModel) -> float:
+    """RMS (m) of the true position less EKF2's corrected by ``model`` over the window."""
+    d = win.true_p - win.est_p[:, "xyz".index(axis)] - _correction(win, axis, model)
+    return float(np.sqrt(np.mean(d * d)))
+
+
+def _unit_response(win: _Window, axis: str, wn: float, zeta: float) -> np.ndarray:
+    """The correction of a one-term model of unit gain over the window (m per s of gain)."""
+    return _correction(win, axis, PositionErrorModel(1.0, wn, zeta))
 
 
 def fit_position_error(logs, axes: tuple[str, ...] = ("x", "y"), terms: int = 1,

@@ -307,22 +307,18 @@ class DelayCompensator:
         cm = self.clock_model
         cm.add_telemetry(arrival_ns * 1e-9, stamp_s)
         ok, why = cm.trusted()
+        _, rtt_max = cm.round_trip()
+        if ok and math.isfinite(rtt_max) and cm.rate * rtt_max + 2.0 * self.sample_period_s > self.max_horizon_s:
+            # a link slower than the prediction may cover: a clipped horizon would predict a state that is
+            # neither the one the command acts on nor the one measured (on jMAVSim with its CPU starved,
+            # round trips of 0.3-0.6 s on loopback and the vehicle swinging by metres)
+            ok, why = False, (f"round trip {rtt_max * 1e3:.0f} ms in the window, beyond the "
+                              f"{self.max_horizon_s:.3f} s the prediction covers")
+            self._excess = 0
         if not ok:
             if self._trusted:
                 self.events.append(f"delay compensation off: {why}")
             self._trusted = False
-            self.stats["untrusted_steps"] += 1
-            return 0.0
-        _, rtt_max = cm.round_trip()
-        if math.isfinite(rtt_max) and cm.rate * rtt_max + 2.0 * self.sample_period_s > self.max_horizon_s:
-            # a link slower than the prediction may cover: a clipped horizon would predict a state that is
-            # neither the one the command acts on nor the one measured (on jMAVSim with its CPU starved,
-            # round trips of 0.3-0.6 s on loopback and the vehicle swinging by metres)
-            if self._trusted:
-                self.events.append(f"delay compensation off: round trip {rtt_max * 1e3:.0f} ms in the window, beyond "
-                                   f"the {self.max_horizon_s:.3f} s the prediction covers")
-            self._trusted = False
-            self._excess = 0
             self.stats["untrusted_steps"] += 1
             return 0.0
         if not self._trusted:

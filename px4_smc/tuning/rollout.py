@@ -138,6 +138,7 @@ _SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _base.reference_from,
     _pid._load_axis,
     _pid._store_axis,
+    _pid._pid_attitude_step,
     _pid._pid_position_controller_kernel,
     _pid._pid_rate_controller_kernel,
     euler_to_quat,
