@@ -32,7 +32,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..config import CONFIG_DIR, ConfigError, build, read_yaml
-from ..params import SensorParams, VehicleParams
+from ..params import EstimatorParams, SensorParams, VehicleParams
 
 __all__ = ["AIRFRAME_DIR", "AIRFRAMES", "SENSORS_DIR", "Px4Airframe", "allocation_matrix", "load_airframe",
            "airframe_path", "load_px4_sensors", "KERNELS"]
@@ -249,8 +249,6 @@ def load_px4_sensors(name: str | Path) -> tuple[SensorParams, dict]:
     tuple
         The sensors, and the estimator fields given (validated), as a dict.
     """
-    from ..estimation.params import EstimatorParams  # estimation imports the model: not at module level
-
     p = Path(name)
     path = p if p.suffix in (".yaml", ".yml") else SENSORS_DIR / f"{name}.yaml"
     file = str(path)
