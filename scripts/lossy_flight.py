@@ -62,12 +62,13 @@ class FlightOutcome:
 async def fly_through_proxy(scenario=None, *, proxy_kw: dict | None = None, lockstep: bool = False, seed: int = 0,
                             node_kw: dict | None = None, limits=None, during=None, cfg=None,
                             vehicle_kw: dict | None = None, gains: str = "paper",
-                            speed: float | None = None) -> FlightOutcome:
+                            speed: float | None = None, profile: str = "paper") -> FlightOutcome:
     """One flight; ``proxy_kw=None`` flies without the proxy.
 
     ``during(node, vehicle, proxy)`` (a coroutine function), if given, runs beside the flight.
     ``gains``: ``paper`` (Table 7, the default the robustness figures were measured with), ``tuned`` or a file.
     ``speed``: the fake vehicle's clock in real time (e.g. 0.7: slower than the node's), instead of 1 or lockstep.
+    ``profile``: the node's vehicle profile (``paper``; ``jmavsim_iris`` with ``vehicle_kw={"airframe": "jmavsim_iris"}``).
     """
     from px4_smc.config import load_config
     from px4_smc.commands.common import resolve_gains
@@ -78,7 +79,7 @@ async def fly_through_proxy(scenario=None, *, proxy_kw: dict | None = None, lock
 
     cfg = cfg or load_config()
     sc = scenario or short_step()
-    prof = load_profile("paper")
+    prof = load_profile(profile)
     gains = resolve_gains("smc", gains)
     limits = limits or SafetyLimits()
     v = FakeVehicle(cfg, urls=["udpin://127.0.0.1:0"], speed="lockstep" if lockstep else (speed or 1.0), inner="px4",

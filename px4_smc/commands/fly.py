@@ -96,6 +96,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="add EKF2's modelled position error back before the law (jMAVSim's GPS is later than "
                         "EKF2_GPS_DELAY). Default: with --connect, on where the vehicle profile models it "
                         "(jmavsim_iris); on the fake vehicle, off (it reports its state without that error)")
+    p.add_argument("--gap-fallback", action=argparse.BooleanOptionalAction, default=True,
+                   help="when the telemetry comes with long gaps (over 30 %% of the last second in gaps over "
+                        "50 ms: a starved PX4), PX4's position controller flies the reference until it recovers "
+                        "(default on; attitude laws only)")
     p.add_argument("--origin", choices=("takeoff", "local"), default="takeoff",
                    help="takeoff (default): the scenario relative to where the vehicle rests before take-off; "
                         "local: in the vehicle's local frame as it is")
@@ -274,6 +278,7 @@ def _cmd(args: argparse.Namespace) -> int:
     from ..offboard import flight
     from ..offboard.flight import FlightRequest
     from ..offboard.node import NodeConfig
+    from ..offboard.telemetry_gaps import GapWatch
     from ..offboard.profile import load_profile
     from ..offboard.supervisor import SafetyLimits
 
@@ -325,7 +330,8 @@ def _cmd(args: argparse.Namespace) -> int:
                       log_path=log_path, land=not args.no_land, signing=signing,
                       delay_compensation=delay_compensation_for(args), yaw_law=args.yaw, origin=args.origin,
                       yaw_feedforward=args.yaw_feedforward, velocity_blend_s=args.velocity_blend,
-                      position_correction=args.position_correction)
+                      position_correction=args.position_correction,
+                      gap_watch=GapWatch() if args.gap_fallback else None)
     req = FlightRequest(scenario=sc, controller=args.controller, gains=gains, profile=profile, node=node,
                         limits=limits, seed=seed, allow_unstable=args.allow_unstable_gains)
     if args.sched_fifo:
@@ -360,6 +366,9 @@ def _cmd(args: argparse.Namespace) -> int:
         print(json.dumps(scored, indent=2, allow_nan=False))
     else:
         print(format_table([scored]))
+    if result.stats.get("fallbacks", 0):
+        print(f"px4-smc: telemetry thin: PX4's position controller flew {result.stats['fallback_s']:.1f} s of the "
+              f"scenario in {result.stats['fallbacks']} fall-back(s) (the metrics are partly PX4's)", file=sys.stderr)
     if not result.completed:
         print(f"px4-smc: flight not completed: {result.reason}", file=sys.stderr)
         return 1

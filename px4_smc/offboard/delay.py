@@ -301,6 +301,10 @@ class DelayCompensator:
         if all(math.isfinite(v) for v in a):
             self._cmds.append((wall_ns * 1e-9, a))
 
+    def forget_commands(self) -> None:
+        """Drop the remembered setpoints (the law resumes after others flew: theirs are not known)."""
+        self._cmds.clear()
+
     # ----------------------------------------------------------- predict
     def horizon(self, stamp_s: float, arrival_ns: int, now_ns: int) -> float:
         """The prediction horizon for a sample (s of vehicle time); 0 while the clock is not trusted."""

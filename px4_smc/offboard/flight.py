@@ -120,6 +120,9 @@ def score_result(req: FlightRequest, result: FlightResult) -> dict[str, Any]:
     ex["setpoints"] = len(a["t"])
     ex["telemetry_dropped"] = result.stats.get("telemetry_dropped", 0)
     ex["supervisor_corrections"] = result.stats.get("supervisor_flags", 0)
+    # thin telemetry: PX4's position controller flew this long (NodeConfig.gap_watch); not the law's metrics then
+    ex["fallbacks"] = result.stats.get("fallbacks", 0)
+    ex["fallback_s"] = result.stats.get("fallback_s", 0.0)
     for k, v in result.params.items():
         ex[f"param_{k}"] = v if math.isfinite(v) else None
     if req.gains is not None and req.controller != "px4-position":

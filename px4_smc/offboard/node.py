@@ -65,6 +65,7 @@ from .delay import DELAY_COMPENSATION_MODES, DelayCompensator
 from .laws import control_step
 from .profile import VehicleProfile
 from .supervisor import FLAG_ON_GROUND, SafetyLimits, inside_geofence, supervise_attitude, supervise_position
+from .telemetry_gaps import GapMonitor, GapWatch
 
 __all__ = ["NodeConfig", "FlightRecord", "FlightResult", "OffboardNode", "fly", "UNUSED_STREAMS"]
 
@@ -185,6 +186,15 @@ class NodeConfig:
         On jMAVSim EKF2 puts the vehicle 0.5 m short at the end of the paper's 4 m dash (its GPS is
         200 ms late where EKF2_GPS_DELAY says 110 ms); the law brakes on that and the vehicle wanders
         where the estimate does not show it (docs/px4-sitl.md). Off: as reported.
+    gap_watch : GapWatch or None
+        When the position samples come with long gaps (:mod:`px4_smc.offboard.telemetry_gaps`:
+        more than 30 % of the last second of vehicle time in gaps over 50 ms), the law's held commands
+        are no longer what it was tuned for (the fake vehicle's jMAVSim airframe swings out at 6 Hz):
+        the node sends the scenario's reference as position setpoints, which PX4's own position
+        controller flies on its onboard estimate at full rate, and hands back to the law, re-started
+        from its initial state (a logged ``dt`` of 0), after a second without such a gap. Both
+        switches are events; ``stats["fallback_s"]`` is the vehicle time PX4 flew. None: never
+        (attitude mode only).
     """
 
     url: str = "udpin://127.0.0.1:14540"
@@ -212,6 +222,7 @@ class NodeConfig:
     yaw_feedforward: bool = True
     velocity_blend_s: float | None = None
     position_correction: bool | None = None
+    gap_watch: GapWatch | None = GapWatch()
 
     def __post_init__(self):
         if self.delay_compensation not in DELAY_COMPENSATION_MODES:
@@ -342,7 +353,7 @@ class OffboardNode:
         self.events: list[tuple[float, str]] = []
         self.params: dict[str, float] = {}
         self.stats = {"telemetry_dropped": 0, "steps": 0, "supervisor_flags": 0, "preflight_sent": 0,
-                      "time_jumps": 0}
+                      "time_jumps": 0, "fallbacks": 0, "fallback_s": 0.0}
         self._conn = None
         self._target = config.target
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -385,6 +396,8 @@ class OffboardNode:
         self._pos_state = PositionErrorState()
         self._yaw_ref = yaw_reference if (config.yaw_law == "controller" and mode == "attitude") else None
         self._yaw_state = None
+        self._gaps = GapMonitor(config.gap_watch) if (config.gap_watch is not None and mode == "attitude") else None
+        self._fallback_since: float | None = None  # scenario time PX4's position controller took over
 
     # ------------------------------------------------------------------ public
     async def run(self) -> FlightResult:
@@ -499,6 +512,8 @@ class OffboardNode:
     def result(self) -> FlightResult:
         """The flight so far as a :class:`FlightResult`."""
         stats = dict(self.stats)
+        if self._fallback_since is not None and self.record.t:  # still on PX4's position controller
+            stats["fallback_s"] += self.record.t[-1] - self._fallback_since
         if self._conn is not None:
             stats["link"] = self._conn.stats.as_dict()
         return FlightResult(
@@ -906,10 +921,40 @@ class OffboardNode:
         if not self._airborne and o[2] - float(est.position[2]) >= self.config.liftoff_height_m:
             self._airborne = True
             self._event(f"liftoff at {ts:.2f} s ({o[2] - float(est.position[2]):.2f} m above the take-off point)")
+        if self._gaps is not None:
+            verdict = self._gaps.update(t)
+            if verdict == "thin":
+                self._enter_fallback(ts, t)
+            elif verdict == "recovered":
+                self._leave_fallback(ts)
+                dt = 0.0  # the law starts again from its initial state, as at the first step
         if self.mode == "position":
+            self._step_position(est, sp, t, ts, t_arrival_ns)
+        elif self._fallback_since is not None:
+            self._condition(est, t)  # keep the estimate's filters on every sample
             self._step_position(est, sp, t, ts, t_arrival_ns)
         else:
             self._step_attitude(est, sp, t, ts, dt, t_arrival_ns)
+
+    def _enter_fallback(self, ts: float, t: float) -> None:
+        """Thin telemetry: PX4's position controller flies the reference (``NodeConfig.gap_watch``)."""
+        self._fallback_since = ts
+        self.stats["fallbacks"] += 1
+        w = self._gaps.watch
+        self._event(f"telemetry thin at {ts:.2f} s: {100 * self._gaps.share(t):.0f} % of the last "
+                    f"{w.window_s:g} s in gaps over {1e3 * w.gap_s:.0f} ms; PX4's position controller flies the "
+                    f"reference until it recovers")
+
+    def _leave_fallback(self, ts: float) -> None:
+        """Telemetry back: the law resumes from its initial state (a stale observer state would kick)."""
+        self.stats["fallback_s"] += ts - self._fallback_since
+        self._fallback_since = None
+        self._law_state = self.law.initial_state()
+        self._yaw_state = None
+        if self._delay is not None:
+            self._delay.forget_commands()
+        self._event(f"telemetry recovered at {ts:.2f} s ({self._gaps.watch.recover_s:g} s without a long gap): "
+                    f"the {self.controller_name} law resumes from its initial state")
 
     def _set_origin(self, est: StateEstimate) -> None:
         """The take-off point (``NodeConfig.origin``): the mean of the last pre-flight estimates."""
@@ -939,16 +984,21 @@ class OffboardNode:
                 and self.stats["preflight_sent"] >= 10):
             self._preflight_ready.set()
 
-    def _step_attitude(self, est: StateEstimate, sp: Setpoint, t: float, ts: float, dt: float, t_arr: int) -> None:
-        measured = est
-        scenario_sp = sp
-        yaw_rate_ff = None
+    def _condition(self, est: StateEstimate, t: float) -> StateEstimate:
+        """The estimate as the law sees it: EKF2's position error added back, then the velocity blend."""
         if self._pos_model is not None:  # EKF2's position error on a late GNSS, added back
             pos, self._pos_state = correct_position(self._pos_model, self._pos_state, t, est.position, est.velocity)
             est = StateEstimate(t=t, position=pos, velocity=est.velocity, euler=est.euler, rates=est.rates)
         if self._vblend is not None:
             vel, self._vblend_state = blend_velocity(self._vblend, self._vblend_state, t, est.position, est.velocity)
             est = StateEstimate(t=t, position=est.position, velocity=vel, euler=est.euler, rates=est.rates)
+        return est
+
+    def _step_attitude(self, est: StateEstimate, sp: Setpoint, t: float, ts: float, dt: float, t_arr: int) -> None:
+        measured = est
+        scenario_sp = sp
+        yaw_rate_ff = None
+        est = self._condition(est, t)
         if self._yaw_ref is not None:
             sp, self._yaw_state = shaped_setpoint(self._yaw_ref, self._yaw_state, sp, float(est.euler[2]), dt)
             yaw_rate_ff = sp.yaw_rate if self.config.yaw_feedforward else None

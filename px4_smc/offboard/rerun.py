@@ -409,6 +409,8 @@ def rerun(inputs: RerunInputs, setup: RerunSetup) -> RerunResult:
     node = len(inputs.channels) == len(NODE_CHANNELS)
     obs = np.full((n, len(OBSERVER_KEYS)), np.nan)
     for i in range(n):
+        if i > 0 and inputs.dt[i] == 0.0:  # the node re-started the law (telemetry back after a fall-back)
+            state = law.initial_state()
         e, s = inputs.est[i], inputs.sp[i]
         est = StateEstimate(t=float(inputs.t[i]), position=np.array(e[0:3]), velocity=np.array(e[3:6]),
                             euler=np.array(e[6:9]), rates=np.array(e[9:12]))

@@ -177,3 +177,73 @@ def test_velocity_blend_leaves_a_consistent_vehicle_as_it_flies():
     for ax in ("x", "y", "z"):
         (mp1, ts1), (mp2, ts2) = _metrics(a, ax), _metrics(b, ax)
         assert abs(ts2 - ts1) < 0.05 and abs(mp2 - mp1) < 0.2, (ax, ts1, ts2, mp1, mp2)
+
+
+def _starve_during(t_start: float, t_len: float, *, delay: float = 0.5, gap: float = 0.15, period: float = 0.25):
+    """What a starved PX4 did to its stream (jMAVSim, 2026-12-22): the samples 0.5-0.9 s of vehicle time late at
+    the node and arriving with gaps of 136-184 ms four times a second. Reproduced on the link: the telemetry's
+    delay ramped to ``delay`` (a step would be a silence, which the telemetry watchdog takes for a lost link)
+    and ``gap`` s blackouts every ``period`` s, from ``t_start`` s of the scenario for ``t_len`` s."""
+    from sitl.faultproxy import DOWN, Impairment
+
+    async def during(node, vehicle, proxy):
+        while node._t0 is None:
+            await asyncio.sleep(0.01)
+        await asyncio.sleep(t_start)
+        for k in range(int(t_len / period)):
+            proxy.blackout(k * period, gap, directions=(DOWN,))
+        for i in range(1, 11):
+            proxy.set_impairment(DOWN, Impairment(delay=delay * i / 10))
+            await asyncio.sleep(0.1)
+        await asyncio.sleep(t_len - 1.0)
+        proxy.set_impairment(DOWN, Impairment())
+
+    return during
+
+
+def test_late_bursty_telemetry_hands_the_vehicle_to_px4_and_back(tmp_path, capsys):
+    """A starved PX4's stream (late, in bursts) while the jMAVSim airframe hovers after the step: without the
+    fall-back the SMC, holding each command through the gaps on a state half a second old, throws the vehicle
+    about (z overshoots by tens of per cent); with it, PX4's position controller holds the reference, the law
+    resumes from its initial state once the stream is clean for a second, and the flight is as if nothing
+    happened. The node's log re-runs bit for bit across the hand-back (its ``dt`` of 0)."""
+    import json
+
+    from px4_smc.cli import main
+    from px4_smc.offboard.telemetry_gaps import GapWatch
+
+    sc = lf.short_step(16.0, t_xy=6.0)
+    kw = dict(proxy_kw={}, seed=1, gains="configs/gains/smc_px4_jmavsim_iris.yaml", profile="jmavsim_iris",
+              vehicle_kw={"airframe": "jmavsim_iris"}, during=_starve_during(9.0, 4.0))
+    log = tmp_path / "node.ulg"
+
+    async def both():
+        on = await lf.fly_through_proxy(sc, node_kw={"delay_compensation": "auto", "log_path": str(log)}, **kw)
+        off = await lf.fly_through_proxy(sc, node_kw={"delay_compensation": "auto", "gap_watch": None}, **kw)
+        return on, off
+
+    on, off = run_async(both(), timeout=150)
+    assert on.result.completed and off.result.completed, (on.result.reason, off.result.reason)
+    st = on.result.stats
+    assert st["fallbacks"] == 1 and 3.5 <= st["fallback_s"] <= 6.5, st
+    texts = [t for _, t in on.result.events]
+    thin = [i for i, t in enumerate(texts) if t.startswith("telemetry thin at")]
+    back = [i for i, t in enumerate(texts) if t.startswith("telemetry recovered at")]
+    assert len(thin) == 1 and len(back) == 1 and thin[0] < back[0], texts
+    t_thin = float(texts[thin[0]].split(" at ")[1].split(" s")[0])
+    assert 9.0 <= t_thin <= 11.0, texts[thin[0]]
+    rec = on.result.record.arrays()
+    by_px4 = np.isnan(rec["sent"][:, 0])  # position setpoints: no attitude from the node
+    # one per sample: the stream is thinned to about half its 100 Hz for part of that time
+    assert 0.3 * st["fallback_s"] * 100 <= by_px4.sum() <= st["fallback_s"] * 100 + 5, by_px4.sum()
+    assert not by_px4[rec["t"] < 9.0].any() and not by_px4[rec["t"] > 15.5].any()
+    assert on.scored["extras"]["fallback_s"] == st["fallback_s"]
+    for ax in ("x", "y", "z"):
+        assert (on.scored["axes"][ax]["overshoot_pct"] or 0.0) < 3.0, (ax, on.scored["axes"][ax])
+    assert (off.scored["axes"]["z"]["overshoot_pct"] or 0.0) > 20.0, off.scored["axes"]["z"]  # the harm it averts
+    assert off.result.stats["fallbacks"] == 0
+
+    assert main(["replay", str(log), "--rerun", "--json"]) == 0
+    rr = json.loads(capsys.readouterr().out)["extras"]["rerun"]
+    assert rr["bit_exact"] is True, rr
+    assert rr["refused_steps"] == 2  # the first step and the hand-back (dt = 0), refused by node and re-run alike
