@@ -260,6 +260,7 @@ def main(argv=None) -> int:
             res = {}
         rec["reason"] = res.get("extras", {}).get("reason", "no result")
         rec["completed"] = rec["reason"] == "completed"
+        rec["fallback_s"] = res.get("extras", {}).get("fallback_s", 0.0)  # flown by PX4's position controller
         rec["flipped"] = "attitude failure" in rec["reason"].lower() or "disarmed" in rec["reason"].lower()
         if logs:
             try:
@@ -284,12 +285,14 @@ def main(argv=None) -> int:
                          for m in ("overshoot_pct", "settling_time_s")}
     clipped = _median([f.get("clipped_share") for f in flights])
     summary = {"flights": len(flights), "completed": sum(f["completed"] for f in flights),
+               "fell_back": sum(bool(f["fallback_s"]) for f in flights),
                "flipped": sum(f["flipped"] for f in flights), "band": args.band, "median": table,
                "clipped_share_median": clipped, **({"truth_median": truth} if truth else {})}
     if args.json:
         print(json.dumps({"summary": summary, "flights": flights}, indent=1, default=str))
         return 0
     print(f"{len(flights)} flights, {summary['completed']} completed, {summary['flipped']} flipped or disarmed; "
+          f"{summary['fell_back']} handed to PX4's position controller for a while (thin telemetry); "
           f"Ts in a {args.band * 100:g} % band; medians")
     print("| axis | Mp % | Ts s | target Mp / Ts | met |")
     print("|---|---|---|---|---|")
@@ -306,7 +309,8 @@ def main(argv=None) -> int:
               "step): medians " + "; ".join(
                   f"{ax} {_fmt(truth[ax]['overshoot_pct'])} % / {_fmt(truth[ax]['settling_time_s'])} s" for ax in AXES))
     for f in flights:
-        print(f"  flight {f['flight']}: {f['reason']}" + "".join(
+        fell = f" (PX4 flew {f['fallback_s']:.1f} s)" if f["fallback_s"] else ""
+        print(f"  flight {f['flight']}: {f['reason']}{fell}" + "".join(
             f"; {ax} {_fmt(f.get(ax, {}).get('overshoot_pct'))} % / {_fmt(f.get(ax, {}).get('settling_time_s'))} s"
             for ax in AXES) + ("" if "truth" not in f else "; truth " + ", ".join(
                 f"{ax} {_fmt(f['truth'].get(ax, {}).get('overshoot_pct'))} % / "

@@ -58,7 +58,7 @@ from px4_smc.model.sensors import TIME_TOL, SensorSuite, ned_to_geodetic
 from px4_smc.model.wind import WindModel, gust_step
 
 from . import modes
-from .estimation import TruthEstimator, make_estimator
+from .estimation import Ekf2PositionError, TruthEstimator, make_estimator
 from .params import INT32, REAL32, ParamSpec, ParamTable, decode_value, encode_value
 from .px4_defaults import BOUNDS, load_px4_params
 
@@ -250,11 +250,16 @@ class VehicleCore:
         and linear drag. Default: the paper's plant and mixer.
     local_offset : sequence of 3 float
         The local frame's position of the vehicle at rest (NED, m), added to the reported position.
+    ekf_position_error : PositionErrorModel, optional
+        PX4 EKF2's horizontal position error to put into the estimate the vehicle reports and its
+        PX4-like position controller flies on (:class:`sitl.estimation.Ekf2PositionError`; the
+        jmavsim_iris profile's, fitted on jMAVSim SITL). Default: none.
     """
 
     def __init__(self, cfg=None, *, inner: str = "px4", scenario=None, seed: int | None = None,
                  smc_gains=None, log_dir=None, links: dict[str, dict[str, float]] | None = None,
-                 log_rate: float = 50.0, physics: str = "compiled", airframe=None, local_offset=(0.0, 0.0, 0.0)):
+                 log_rate: float = 50.0, physics: str = "compiled", airframe=None, local_offset=(0.0, 0.0, 0.0),
+                 ekf_position_error=None):
         if physics not in ("compiled", "reference"):
             raise ValueError(f"physics: expected compiled or reference, got {physics!r}")
         cfg = cfg if cfg is not None else load_config()
@@ -354,6 +359,9 @@ class VehicleCore:
         self.estimator = make_estimator(cfg, self.seed, self.state,
                                         airframe.estimator_overrides if airframe is not None else None)
         self._truth = isinstance(self.estimator, TruthEstimator)
+        # PX4 EKF2's position error (a PositionErrorModel, e.g. jMAVSim's): what this vehicle reports and flies on
+        self._ekf2_error = (Ekf2PositionError(ekf_position_error)
+                            if ekf_position_error is not None and ekf_position_error.gain_s != 0.0 else None)
         self._work = np.zeros(12)
         self._prev = np.zeros(12)
         self._vp_src = None
@@ -677,7 +685,10 @@ class VehicleCore:
                 self._hold_idle = False
 
     def _control(self, t: float) -> None:
-        est = self.est = self.estimator.estimate(t)
+        est = self.estimator.estimate(t)
+        if self._ekf2_error is not None:
+            est = self._ekf2_error.apply(est)
+        self.est = est
         if not self.armed:
             self.tau = np.array([1.0, 0.0, 0.0, 0.0])
             self.motors = np.zeros(4)

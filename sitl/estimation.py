@@ -21,8 +21,9 @@ import numpy as np
 
 from px4_smc.estimate import StateEstimate, estimate_from_state
 from px4_smc.estimation import EstimationChain, make_estimation_chain
+from px4_smc.estimation.consistency import PositionErrorModel, PositionErrorState, correct_position
 
-__all__ = ["TruthEstimator", "SensorsOnly", "make_estimator"]
+__all__ = ["TruthEstimator", "SensorsOnly", "Ekf2PositionError", "make_estimator"]
 
 
 class _NoFusion:
@@ -96,6 +97,34 @@ class TruthEstimator:
         for i, std in enumerate(self._std):
             s[3 * i:3 * i + 3] += std * n[3 * i:3 * i + 3]
         return estimate_from_state(t, s)
+
+
+class Ekf2PositionError:
+    """PX4 EKF2's horizontal position error on jMAVSim, put into an estimate (what PX4 would report).
+
+    PX4's ground truth showed EKF2's position trailing the vehicle through a manoeuvre (jMAVSim's GPS
+    is 200 ms late where EKF2_GPS_DELAY says 110 ms): true = EKF2 + sum of gain x L(v), fitted on
+    nine SITL flights (:func:`px4_smc.logs.estimate_error.fit_position_error`, the jmavsim_iris vehicle
+    profile's ``ekf_position_error``). This takes the same model the other way: the reported north
+    and east are the estimate's less the modelled error, computed by the node's own
+    :func:`~px4_smc.estimation.consistency.correct_position` on the reported velocity, so a node that
+    adds the model back sees the estimate as it was.
+
+    Parameters
+    ----------
+    model : PositionErrorModel
+    """
+
+    def __init__(self, model: PositionErrorModel):
+        self.model = model
+        self._state = PositionErrorState()
+
+    def apply(self, est: StateEstimate) -> StateEstimate:
+        """``est`` with the modelled error taken off north and east (m); the state steps at ``est.t``."""
+        p = np.asarray(est.position, dtype=float)
+        corrected, self._state = correct_position(self.model, self._state, est.t, p, est.velocity)
+        return StateEstimate(t=est.t, position=p - (corrected - p), velocity=est.velocity, euler=est.euler,
+                             rates=est.rates)
 
 
 class _Never:

@@ -195,14 +195,16 @@ def delay_compensation_for(args: argparse.Namespace) -> str:
 
 async def start_fake_vehicle(cfg, scenario, *, seed: int, lockstep: bool, inner: str | None,
                              lockstep_period: float = 0.01, signing: Any = None,
-                             smc_gains: Any = None, airframe: Any = None) -> tuple[Any, str]:
+                             smc_gains: Any = None, airframe: Any = None,
+                             ekf_position_error: Any = None) -> tuple[Any, str]:
     """Start ``sitl.FakeVehicle`` on a free loopback UDP port (it listens, the node sends first).
 
     ``lockstep_period`` (s) is the vehicle's frame: one frame per telemetry period
     (100 Hz) keeps one control step per frame. ``signing`` (a SigningConfig) signs
     the vehicle's link with the node's key. ``smc_gains`` (SmcGains): the attitude
     law's gains with ``inner="smc"`` (None: Table 7's). ``airframe``: a PX4 airframe to fly
-    instead of the paper's plant (name, file or Px4Airframe).
+    instead of the paper's plant (name, file or Px4Airframe). ``ekf_position_error``: PX4 EKF2's
+    position error the vehicle puts into what it reports (a PositionErrorModel; None: none).
 
     Returns
     -------
@@ -221,7 +223,8 @@ async def start_fake_vehicle(cfg, scenario, *, seed: int, lockstep: bool, inner:
                            f"{exc}; pass --connect URL to fly a running PX4 SITL") from None
     vehicle = FakeVehicle(cfg, urls=["udpin://127.0.0.1:0"], speed="lockstep" if lockstep else 1.0,
                           inner=inner or "px4", scenario=scenario, seed=seed, lockstep_period=lockstep_period,
-                          signing=signing, smc_gains=smc_gains, airframe=airframe)
+                          signing=signing, smc_gains=smc_gains, airframe=airframe,
+                          ekf_position_error=ekf_position_error)
     await vehicle.start()
     port = vehicle.local_addresses[0][1]
     return vehicle, f"udpout://127.0.0.1:{port}"
@@ -243,26 +246,38 @@ async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None
         Its inner loop (``px4`` by default, ``smc``: the SMC's attitude law, with the gain
         file's own gains when ``req.controller`` is ``smc``, as ``simulate --inner smc``).
     airframe : str, Px4Airframe, optional
-        A PX4 airframe to fly instead of the paper's plant.
+        A PX4 airframe to fly instead of the paper's plant. A shipped airframe whose profile models
+        EKF2's position error (jmavsim_iris) reports its estimate with that error in it, as PX4 SITL
+        does (:class:`sitl.estimation.Ekf2PositionError`), and the node's correction follows
+        ``req.node.position_correction`` as on PX4; otherwise the vehicle reports its state without
+        that error and the correction is off unless asked for.
 
     Returns
     -------
     (FlightResult, dict)
         As :func:`~px4_smc.offboard.flight.run_flight`.
     """
+    from ..model.px4_airframe import Px4Airframe, load_airframe
     from ..offboard import flight
     from ..offboard.node import UNUSED_STREAMS
-    from ..offboard.profile import smc_gains_for
+    from ..offboard.profile import AIRFRAME_PROFILES, load_profile, smc_gains_for
 
     inner_gains = None
     if inner == "smc" and req.controller == "smc":
         inner_gains = smc_gains_for(req.gains.gains, cfg.vehicle)
     node = req.node
+    ekf_error = None
+    if airframe is not None:
+        af = airframe if isinstance(airframe, Px4Airframe) else load_airframe(airframe)
+        airframe = af
+        if af.name in AIRFRAME_PROFILES:
+            model = load_profile(AIRFRAME_PROFILES[af.name]).ekf_position_error
+            ekf_error = model if model.gain_s != 0.0 else None
     vehicle, url = await start_fake_vehicle(cfg, req.scenario, seed=req.seed, lockstep=lockstep, inner=inner,
                                             lockstep_period=1.0 / node.telemetry_rate_hz, signing=node.signing,
-                                            smc_gains=inner_gains, airframe=airframe)
+                                            smc_gains=inner_gains, airframe=airframe, ekf_position_error=ekf_error)
     node = replace(node, url=url, lockstep_answer=lockstep)
-    if node.position_correction is None:  # the fake reports its state without EKF2's error: nothing to add back
+    if node.position_correction is None and ekf_error is None:  # no EKF2 error in what it reports: nothing to add
         node = replace(node, position_correction=False)
     if lockstep and not node.stop_streams:
         # nothing reads them: they would only cost the vehicle and the node time per frame

@@ -130,18 +130,19 @@ def _law_vs_estimate(tmp_path, correction):
     return io["t"], raw_p, raw_v, law_p
 
 
-def test_position_correction_is_off_on_the_fake_vehicle_unless_asked(tmp_path):
-    """The fake reports its own state, without EKF2's error on a late GNSS: the law sees it as it is."""
-    _, raw_p, _, law_p = _law_vs_estimate(tmp_path, None)
+def test_position_correction_off_the_law_sees_the_estimate_as_reported(tmp_path):
+    _, raw_p, _, law_p = _law_vs_estimate(tmp_path, False)
     assert np.allclose(law_p, raw_p, atol=1e-5)  # float32 log of the raw estimate
 
 
-def test_position_correction_adds_the_profiles_model_back(tmp_path):
-    """Asked for, the law's north and east are the estimate's plus the profile's model of EKF2's error
-    (correct_position over the same samples), down as reported."""
+def test_fake_jmavsim_reports_ekf2s_error_and_the_node_adds_the_profiles_model_back(tmp_path):
+    """The fake jMAVSim reports its state with EKF2's modelled error in it, as PX4 SITL does
+    (sitl.estimation.Ekf2PositionError); by default the node then adds the model back, as against PX4:
+    the law's north and east are the estimate's plus the profile's model (correct_position over the
+    same samples), down as reported."""
     from px4_smc.estimation.consistency import PositionErrorState, correct_position
 
-    t, raw_p, raw_v, law_p = _law_vs_estimate(tmp_path, True)
+    t, raw_p, raw_v, law_p = _law_vs_estimate(tmp_path, None)
     model = profile_for_airframe(load_airframe("jmavsim_iris")).ekf_position_error
     st = PositionErrorState()
     want = np.empty_like(raw_p)

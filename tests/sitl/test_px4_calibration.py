@@ -114,3 +114,31 @@ def test_bad_airframe_is_one_line(tmp_path):
     bad.write_text(src.replace("time_constant: 0.05", "time_constant: -1"))
     with pytest.raises(ConfigError, match=r"motor\.time_constant"):
         load_airframe(bad)
+
+
+def test_ekf2_position_error_is_the_node_models_inverse():
+    """sitl.estimation.Ekf2PositionError takes off what correct_position adds back: over the same samples
+    the node's correction of the vehicle's report returns the vehicle's estimate exactly (to rounding),
+    and through a 4 m/s dash the report trails the estimate by the model's gain x the low-passed speed."""
+    from px4_smc.estimate import StateEstimate
+    from px4_smc.estimation.consistency import PositionErrorState, correct_position
+    from px4_smc.offboard.profile import load_profile
+    from sitl.estimation import Ekf2PositionError
+
+    model = load_profile("jmavsim_iris").ekf_position_error
+    emu, st = Ekf2PositionError(model), PositionErrorState()
+    worst, lag = 0.0, []
+    for k in range(400):  # 4 s at 100 Hz: 1 s at rest, a 1 s ramp to 4 m/s north, 2 s at 4 m/s
+        t = 0.01 * k
+        v = 4.0 * min(max(t - 1.0, 0.0), 1.0)
+        p = 2.0 * min(max(t - 1.0, 0.0), 1.0) ** 2 + 4.0 * max(t - 2.0, 0.0)
+        est = StateEstimate(t=t, position=np.array([p, 0.0, -5.0]), velocity=np.array([v, 0.0, 0.0]),
+                            euler=np.zeros(3), rates=np.zeros(3))
+        rep = emu.apply(est)
+        back, st = correct_position(model, st, t, rep.position, rep.velocity)
+        worst = max(worst, float(np.max(np.abs(back - est.position))))
+        lag.append(est.position[0] - rep.position[0])
+        assert rep.position[1] == 0.0 and rep.position[2] == -5.0
+    assert worst < 1e-12
+    # 2 s into a constant 4 m/s both low-passes have followed most of the way: about (0.135 - 0.036 x 0.7) x 4
+    assert 0.40 < lag[-1] < 0.52 and lag[99] == 0.0  # 0.464 m
