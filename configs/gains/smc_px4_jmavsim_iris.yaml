@@ -2,6 +2,11 @@
 # targets score 2065.3632 (xy 1313.4496, z 751.9137, yaw 0.0000)
 #   step: 1063.3604 (xy 687.6330, z 375.7274, yaw 0.0000)
 # yaw reference a4, k7 (k8 from a4) by scripts/tune_yaw_reference.py on jmavsim_iris: Mp 1.73 % Ts 2.420 s on a 90 deg step in simulate --airframe, at most 0.87 of the band after coming within half of it
+# a1 (= k2, eq. 12) raised from the PSO's 1.3247 to 1.4 by hand (2026-12-22): x and y end the step creeping into the 2 %
+# band along s = a1 e + e_dot = 0 (e ~ exp(-a1 t)); on the fake vehicle with EKF2's error emulated
+# (fly --airframe jmavsim_iris) a1 1.3247 / 1.37 / 1.40 / 1.42 / 1.45 / 1.6 gave x Ts 2.57 / 2.41 / 2.36 / 2.29 / 2.15 / 3.68 s
+# at Mp 0.77 / 0.88 / 0.93 / 1.02 / 1.54 / 3.76 % (y alike, 0.2 s slower); the PSO's loop has no EKF2 error and
+# could not buy that margin (targets at 2.3 s: score 1988 against 2065, the same a1). On PX4 SITL y Ts 3.03 -> 2.55 s.
 controller: smc
 source: 'PSO (px4-smc tune): 100 iterations x 30 particles, seed 0, on step (39.5
   s) + step (39.5 s, outer loop 0.03 s late), ekf-like noise, PX4 airframe jmavsim_iris
@@ -11,11 +16,12 @@ source: 'PSO (px4-smc tune): 100 iterations x 30 particles, seed 0, on step (39.
   on jmavsim_iris: Mp 0.57 % Ts 2.242 s on a 90 deg step in simulate --airframe; yaw
   reference a4, k7 (k8 from a4) by scripts/tune_yaw_reference.py on jmavsim_iris:
   Mp 1.73 % Ts 2.420 s on a 90 deg step in simulate --airframe, at most 0.87 of the
-  band after coming within half of it'
+  band after coming within half of it; a1 = k2 = 1.4 by hand on the fake vehicle with EKF2''s
+  error (see the comment above)'
 gains:
-  a1: 1.3247239941523608
+  a1: 1.4
   a2: 6.919390674768408
-  k2: 1.3247239941523608
+  k2: 1.4
   b1x: 3.047159757381532
   b2x: 1.2634290200140732
   b1y: 3.8032072451139003
