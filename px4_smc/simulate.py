@@ -22,12 +22,14 @@ from typing import Any, Callable
 import numpy as np
 
 from .estimate import StateEstimate, estimate_from_state
-from .model.dynamics import DIVERGENCE_LIMIT, _env, initial_state, pack_vehicle, rk4_step
-from .model.ground import apply_ground
+from .model.dynamics import DIVERGENCE_LIMIT, initial_state
 from .model.mixer import motors_from_virtual
-from .model.wind import WindModel, gust_table
 from .params import Config
 from .scenarios import Scenario, reference
+from .sim.env import environment_table
+from .sim.loop import run
+from .sim.step import Plant
+from .sim.timing import Timing
 
 __all__ = ["SimResult", "simulate", "DIVERGENCE_LIMIT"]
 
@@ -111,11 +113,11 @@ def simulate(
     duration : float, optional
         Overrides the scenario's duration (s).
     compiled_plant : bool, optional
-        Step the plant with the numba-compiled :func:`px4_smc.model.dynamics._rk4_kernel`
-        (the very function :func:`~px4_smc.model.dynamics.rk4_step` runs, bit for bit the
+        Step the plant with the numba-compiled :func:`px4_smc.sim.step.plant_step`
+        (the very kernels :func:`~px4_smc.model.dynamics.rk4_step` runs, bit for bit the
         same numbers, about a quarter of the loop's time saved). None (default): when numba
-        is available (see :func:`px4_smc.tuning.rollout.numba_available`); False: plain Python,
-        the readable reference the fast-rollout tests compare with.
+        is available (:func:`px4_smc.sim.kernels.available`); False: plain Python,
+        the readable reference the fast-rollout tests compare with (:class:`px4_smc.sim.step.Plant`).
     airframe : Px4Airframe, optional
         Fly this PX4 airframe (see the module docstring); ``controller`` must be a cascade whose
         inner law is PX4's (:class:`~px4_smc.control.px4_attitude.Px4AttitudeLaw`, e.g. with
@@ -133,20 +135,14 @@ def simulate(
     estimator = estimator or sim.estimator
     seed = sim.seed if seed is None else seed
     duration = scenario.duration if duration is None else duration
-    dt = 1.0 / sim.physics_rate
-    ratio = max(1, int(round(sim.physics_rate / sim.control_rate)))
-    dt_ctrl = ratio * dt
-    n_phys = int(round(duration / dt))
-    n_ctrl = (n_phys + ratio - 1) // ratio
+    timing = Timing.from_config(sim, duration)
+    n_ctrl, dt_ctrl = timing.n_ctrl, timing.dt_ctrl
 
-    rng = np.random.default_rng(seed)
-    wind_model = WindModel(cfg.wind, scenario.wind)
     vehicle, g = (cfg.plant if airframe is None else airframe.vehicle), cfg.home.gravity  # what flies, not the law's model
     if airframe is not None:
         # the estimator's model is the airframe's too, and its sensors are the simulator's when it names them
         cfg = airframe.configure(cfg)
         alpha = airframe.motor_alpha(dt_ctrl)
-        drag_f = drag_t = np.zeros(3)
         has_drag = bool(airframe.linear_drag or airframe.linear_rot_drag)
     home = (cfg.home.init_north, cfg.home.init_east, cfg.home.init_down)
     state = initial_state(tuple(a + b for a, b in zip(home, scenario.start)))
@@ -171,62 +167,42 @@ def simulate(
     W = np.empty((n_ctrl, 3))
     outputs: dict[str, np.ndarray] = {}
 
-    plant = _plant_step(vehicle, g, compiled_plant)
-    has_gust = wind_model.has_gust  # loop invariants, hoisted
-    gusts = gust_table(wind_model, n_phys, dt, rng) if has_gust else None
-    disturbed = not scenario.disturbances.force.is_zero or not scenario.disturbances.torque.is_zero
+    # the environment at every physics step (the gusts drawn from the seed), as the rollouts fly it
+    env_tab = environment_table(scenario, cfg.wind, timing.n_phys, timing.dt, np.random.default_rng(seed))
     cstate = controller.initial_state()
     motors = np.zeros(4)
-    fd = td = wind = np.zeros(3)
-    j = 0
-    diverged = False
-    for k in range(n_phys):
-        t = k * dt
-        if k % ratio == 0:
-            est = estimate_from_state(t, state) if chain is None else chain.estimate(t)
-            sp = reference(scenario, t)
-            cmd, cstate = controller.step(cstate, est, sp, dt_ctrl)
-            wind = wind_model.at(t, gusts[k] if has_gust else None)
-            if disturbed:
-                fd = scenario.disturbances.force.at(t)
-                td = scenario.disturbances.torque.at(t)
-            if airframe is None:
-                motors = motors_from_virtual(cmd.tau, vehicle)
-            else:
-                motors, cstate = _airframe_motors(airframe, cmd, cstate, motors, alpha, thrust_scale)
-                if has_drag:  # held over the control period, as the fake vehicle holds it
-                    drag_f, drag_t = airframe.drag(state, wind)
-            T[j] = t
-            S[j] = state
-            E[j] = _estimate_row(est)
-            SP[j] = (*sp.position, sp.yaw)
-            TAU[j] = cmd.tau
-            TGT[j] = cmd.target.euler
-            FD[j], TD[j], W[j] = fd, td, wind
-            for name, val in cmd.outputs.items():
-                arr = outputs.get(name)
-                if arr is None:
-                    arr = outputs[name] = np.full(n_ctrl, np.nan)
-                arr[j] = val
-            j += 1
+
+    def control(j: int, t: float, state: np.ndarray, env: np.ndarray):
+        nonlocal cstate, motors
+        est = estimate_from_state(t, state) if chain is None else chain.estimate(t)
+        sp = reference(scenario, t)
+        cmd, cstate = controller.step(cstate, est, sp, dt_ctrl)
+        wind = env[0:3]
+        held = None
+        if airframe is None:
+            motors = motors_from_virtual(cmd.tau, vehicle)
         else:
-            wind = wind_model.at(t, gusts[k] if has_gust else None)
-            if disturbed:
-                fd = scenario.disturbances.force.at(t)
-                td = scenario.disturbances.torque.at(t)
-        state_prev = state
-        if airframe is not None and has_drag:
-            fd_all, td_all = fd + drag_f, td + drag_t
-        else:
-            fd_all, td_all = fd, td
-        state = apply_ground(plant(state, motors, dt, wind, fd_all, td_all))
-        if chain is not None:
-            # the accelerometer reads what accelerates the vehicle, the airframe's drag included
-            # (as the fake vehicle, which folds the drag into its force disturbance)
-            chain.step(t + dt, state_prev, state, motors, (wind, fd_all, td_all))
-        if not (np.isfinite(state).all() and abs(state[0]) + abs(state[1]) + abs(state[2]) < DIVERGENCE_LIMIT):
-            diverged = True
-            break
+            motors, cstate = _airframe_motors(airframe, cmd, cstate, motors, alpha, thrust_scale)
+            if has_drag:  # held over the control period, as the fake vehicle holds it
+                held = airframe.drag(state, wind)
+        T[j] = t
+        S[j] = state
+        E[j] = _estimate_row(est)
+        SP[j] = (*sp.position, sp.yaw)
+        TAU[j] = cmd.tau
+        TGT[j] = cmd.target.euler
+        W[j], FD[j], TD[j] = wind, env[3:6], env[6:9]
+        for name, val in cmd.outputs.items():
+            arr = outputs.get(name)
+            if arr is None:
+                arr = outputs[name] = np.full(n_ctrl, np.nan)
+            arr[j] = val
+        return motors, held
+
+    # the accelerometer reads what accelerates the vehicle, the airframe's drag included
+    # (as the fake vehicle, which folds the drag into its force disturbance)
+    j, diverged = run(timing, state, Plant(vehicle, g, compiled_plant), env_tab, control,
+                      None if chain is None else chain.step)
 
     def cut(a: np.ndarray) -> np.ndarray:
         return a[:j]
@@ -256,40 +232,6 @@ def _airframe_motors(airframe: Any, cmd: Any, cstate: Any, motors: np.ndarray, a
 
         cstate = _replace(cstate, inner=_replace(inner, saturation=sat))
     return motors + alpha * (m_cmd - motors), cstate
-
-
-_COMPILED_RK4: list[Callable[..., Any]] = []
-
-
-def _plant_step(vehicle: Any, g: float, compiled: bool | None) -> Callable[..., np.ndarray]:
-    """``step(state, motors, dt, wind, fd, td) -> next state``: :func:`rk4_step`, or the same kernel compiled."""
-    if compiled is not False:
-        from .tuning.rollout import numba_available
-
-        if numba_available():
-            if not _COMPILED_RK4:
-                import numba
-
-                from .model.dynamics import _rk4_kernel  # registered jit-able by px4_smc.tuning.rollout
-
-                _COMPILED_RK4.append(numba.njit(nogil=True)(lambda s, m, h, vp, env: _rk4_kernel(s, m, h, vp, env)))
-            kernel = _COMPILED_RK4[0]
-            vp = pack_vehicle(vehicle, g)
-
-            def step(state, motors, dt, wind, fd, td):
-                # float64 arrays in, as rk4_step's float() lists hold the same values
-                s = np.ascontiguousarray(state, dtype=np.float64)
-                v = np.ascontiguousarray(motors, dtype=np.float64)
-                return np.array(kernel(s, v, float(dt), vp, _env(wind, fd, td)))
-
-            return step
-        if compiled:
-            raise ValueError("compiled_plant: numba is not available")
-
-    def step_py(state, motors, dt, wind, fd, td):
-        return rk4_step(state, motors, dt, vehicle, g, wind, fd, td)
-
-    return step_py
 
 
 def finite_or(x: float, default: float) -> float:
