@@ -25,12 +25,12 @@ import numpy as np
 
 from ..estimation import estimator as _est
 from ..estimation.params import EstimatorParams
-from ..jit import compiled, source_key
 from ..model import dynamics as _dyn
-from ..model import ground as _ground
 from ..model import mixer as _mixer
 from ..model import sensors as _sens
 from ..params import Config
+from ..sim import kernels as _kernels
+from ..sim import step as _step
 from . import rollout as _ro
 
 __all__ = ["fly_ekf", "ekf_inputs"]
@@ -104,9 +104,10 @@ _MAG, _BARO, _GPS = 2 * 0, 2 * 1, 2 * 2  # the queues' places in L (mag, baro, g
 def _make_ekf_loop(ctrl: Callable[..., Any], src_key: str) -> Callable[..., Any]:
     """The loop of :func:`px4_smc.simulate.simulate` with ``estimator="ekf"`` around one controller kernel
     (``src_key``: the kernels' sources, in the closure so that numba's cache index changes with them)."""
-    rk4, mix, ground, eq1 = _dyn._rk4_kernel, _mixer._mixer_kernel, _ground.apply_ground, _dyn._eq1_kernel
+    plant_step, has_diverged = _step.plant_step, _step.diverged
+    mix, eq1 = _mixer._mixer_kernel, _dyn._eq1_kernel
     pmin, pmax = _dyn.VP_PMIN, _dyn.VP_PMAX
-    limit = _dyn.DIVERGENCE_LIMIT
+    limit = _step.DIVERGENCE_LIMIT
     tol = _sens.TIME_TOL
     adv, imu_reading, mag_reading, walk = (_sens.schedule_advance, _sens.imu_reading, _sens.mag_reading,
                                            _sens.bias_walk)
@@ -160,10 +161,7 @@ def _make_ekf_loop(ctrl: Callable[..., Any], src_key: str) -> Callable[..., Any]
                 TAU[j, 0], TAU[j, 1], TAU[j, 2], TAU[j, 3] = tau.thrust, tau.pitch, tau.roll, tau.yaw
                 j += 1
             env = env_tab[0] if env_const else env_tab[kk]
-            nx = rk4(state, motors, dt, vp, env)
-            for i in range(12):
-                state[i] = nx[i]
-            state = ground(state, 0.0)
+            plant_step(state, motors, dt, vp, env)
             # EstimationChain.step(t + dt, ...): SensorSuite.update, then the estimator, in its order
             tc = t + dt
             if tc + tol >= nxt:
@@ -246,11 +244,7 @@ def _make_ekf_loop(ctrl: Callable[..., Any], src_key: str) -> Callable[..., Any]
                     nxt = min(nxt, GP[gp_head, 1])
                 if overflow:
                     break
-            finite = True
-            for i in range(12):
-                if not math.isfinite(state[i]):
-                    finite = False
-            if not (finite and abs(state[0]) + abs(state[1]) + abs(state[2]) < limit):
+            if has_diverged(state, limit):
                 diverged = True
                 break
         return j, diverged, overflow
@@ -261,30 +255,17 @@ def _make_ekf_loop(ctrl: Callable[..., Any], src_key: str) -> Callable[..., Any]
 _LOOPS: dict[str, Callable[..., Any]] = {}
 
 
-def _key() -> str:
-    """The sources of every module whose kernels the loop reaches (numba's cache tracks only this file)."""
-    from .. import frames, jit
-    from ..control import asmc, base, observer, pid, px4_attitude, smc
-    from ..estimation import ekf, estimator, output
-    from ..model import dynamics, ground, mixer, sensors
-
-    return source_key(frames, jit, ekf, estimator, output, dynamics, ground, mixer, sensors, asmc, base,
-                      observer, pid, px4_attitude, smc, _ro, sys.modules[__name__])
-
-
 def ekf_loop(controller: str) -> Callable[..., Any]:
-    """The loop for ``controller``, compiled (once per process; kept on disk)."""
+    """The loop for ``controller``, compiled (once per process; kept on disk, keyed on the sources of every
+    module whose kernels it reaches: :func:`px4_smc.sim.kernels.entry`)."""
     f = _LOOPS.get(controller)
     if f is None:
-        kern = _ro.controller_kernel(controller)  # registers the law's kernels
+        _ro.controller_kernel(controller)  # registers the law's kernels
         ctrl = _ro.CONTROLLER_KERNELS[controller][0]
-        try:
-            key = _key()
-        except (OSError, TypeError):  # no sources to key the cache with: compile, keep nothing on disk
-            f = _LOOPS[controller] = compiled(_make_ekf_loop(ctrl, ""))
-        else:
-            f = _LOOPS[controller] = compiled(_make_ekf_loop(ctrl, key), cache=True)
-        del kern
+        from ..estimation import ekf, estimator, output
+
+        f = _LOOPS[controller] = _kernels.entry(lambda key: _make_ekf_loop(ctrl, key), ekf, estimator, output,
+                                                _sens, _ro, sys.modules[__name__])
     return f
 
 

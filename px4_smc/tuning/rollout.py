@@ -44,21 +44,23 @@ import numpy as np
 
 from ..control import asmc as _asmc
 from ..control import base as _base
-from ..control import observer as _observer
 from ..control import pid as _pid
 from ..control import px4_attitude as _att
 from ..control import smc as _smc
-from ..frames import euler_to_quat, wrap_pi
-from ..jit import numba as _numba  # numba is optional (PX4_SMC_NO_NUMBA=1 forces plain Python): px4_smc.jit decides
-from ..jit import register_jitable as _register_jitable
+from ..frames import euler_to_quat
 from ..model import dynamics as _dyn
-from ..model import ground as _ground
 from ..model import mixer as _mixer
 from ..model import px4_airframe as _airframe
-from ..model import wind as _wind
 from ..model.wind import WindModel
 from ..params import Config
 from ..scenarios import Scenario, reference
+from ..sim import env as _env
+from ..sim import kernels as _kernels  # registers every kernel the loops reach (numba optional: px4_smc.jit)
+from ..sim import step as _step
+from ..sim.timing import Timing
+
+_numba = _kernels.numba
+_register_jitable = _kernels.register
 
 __all__ = [
     "NoiseSpec",
@@ -80,8 +82,8 @@ __all__ = [
 
 
 def numba_available() -> bool:
-    """True when the loop is compiled (numba importable and not disabled)."""
-    return _numba is not None
+    """True when the loop is compiled (numba importable and not disabled): :func:`px4_smc.sim.kernels.available`."""
+    return _kernels.available()
 
 
 def batch_available() -> bool:
@@ -98,60 +100,8 @@ def batch_threads(threads: int | None = None) -> int:
     return max(1, min(n, _numba.config.NUMBA_NUM_THREADS))
 
 
-#: Every scalar function the loop reaches, in the modules that own them.
-_SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
-    _base.sat,
-    wrap_pi,
-    _observer.dob_step,
-    _mixer._forces_kernel,
-    _mixer._mixer_kernel,
-    _dyn._eq1_kernel,
-    _dyn._axpy12,
-    _dyn._rk4_kernel,
-    _ground.apply_ground,
-    _smc._adaptive_gain,
-    _smc._smc_position_core,
-    _smc._smc_attitude_core,
-    _smc._smc_position_kernel,
-    _smc._smc_attitude_kernel,
-    _smc._smc_kernel,
-    _asmc.adapt_gain,
-    _asmc._asmc_position_kernel,
-    _asmc._asmc_attitude_kernel,
-    _asmc._asmc_kernel,
-    _base.limit_tilt,
-    _base.attitude_from_u,
-    _pid.pid_update,
-    _pid.lowpass_alpha,
-    _pid._pid_axis,
-    _pid.euler_rates,
-    _pid._pid_params,
-    _pid._pid_run,
-    _pid._attitude_params,
-    _pid._pid_attitude_kernel,
-    _pid._acc_limits_f,
-    _pid.thrust_and_attitude,
-    _pid._pid_position_kernel,
-    _pid._pid_rate_kernel,
-    _base.clip_tau,
-    _base.kinematics_from,
-    _base.reference_from,
-    _pid._load_axis,
-    _pid._store_axis,
-    _pid._pid_attitude_step,
-    _pid._pid_position_controller_kernel,
-    _pid._pid_rate_controller_kernel,
-    euler_to_quat,
-    *_att.KERNELS,
-    *_airframe.KERNELS,
-)
-
-if _numba is not None:
-    for _fn in _SHARED_KERNELS:
-        _register_jitable(_fn)  # returns _fn itself: the Python API keeps calling the same object
-    _GUST_RECURSION = _numba.njit(cache=False)(_wind._gust_recursion)
-else:  # pragma: no cover - exercised when numba is absent
-    _GUST_RECURSION = _wind._gust_recursion
+#: The gust recursion, compiled (registered and compiled where every kernel is: px4_smc.sim.kernels).
+_GUST_RECURSION = _kernels.GUST_RECURSION
 
 
 @dataclass(frozen=True)
@@ -299,8 +249,7 @@ def px4_inner(airframe: Any, cfg: Config, outer_rate: float = 100.0) -> Px4Inner
     if not (math.isfinite(outer_rate) and outer_rate > 0):
         raise ValueError(f"outer_rate: expected a rate > 0 (Hz), got {outer_rate!r}")
     profile = profile_for_airframe(af)
-    sim = cfg.simulation
-    dt_ctrl = max(1, int(round(sim.physics_rate / sim.control_rate))) / sim.physics_rate
+    dt_ctrl = Timing.from_config(cfg.simulation).dt_ctrl  # the control period simulate() holds the lag over
     hover = af.px4.get(profile.hover_param) if profile.hover_param else None
     return Px4Inner(af.name, _att.pack_px4_attitude_params(_att.airframe_attitude_params(af)),
                     np.ascontiguousarray(af.allocation, dtype=float),
@@ -330,29 +279,19 @@ def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = Non
         af = airframe if isinstance(airframe, _airframe.Px4Airframe) else _airframe.load_airframe(airframe)
         from dataclasses import replace as _replace
         cfg = _replace(cfg, vehicle=af.vehicle)
-    sim = cfg.simulation
     duration = scenario.duration if duration is None else float(duration)
-    dt = 1.0 / sim.physics_rate
-    ratio = max(1, int(round(sim.physics_rate / sim.control_rate)))
-    n_phys = int(round(duration / dt))
-    n_ctrl = (n_phys + ratio - 1) // ratio
+    timing = Timing.from_config(cfg.simulation, duration)
+    n_phys, ratio, dt, n_ctrl = timing.n_phys, timing.ratio, timing.dt, timing.n_ctrl
     home = (cfg.home.init_north, cfg.home.init_east, cfg.home.init_down)
     x0 = _dyn.initial_state(tuple(a + b for a, b in zip(home, scenario.start)))
-    t = np.arange(n_ctrl) * (ratio * dt)
+    t = np.arange(n_ctrl) * timing.dt_ctrl
     sp_tab = _reference_table(scenario, n_ctrl, ratio, dt)
-    wind_model = WindModel(cfg.wind, scenario.wind)
-    if wind_model.has_gust and seed is None:
+    if WindModel(cfg.wind, scenario.wind).has_gust and seed is None:
         raise ValueError("fast rollout: stochastic wind gusts (Table 3 deviation) need a seed; "
                          "pass prepare_flight(..., seed=...) or use px4_smc.simulate")
-    env_tab = _scenario_env_table(scenario, n_phys, dt)  # the scenario's own wind profile and disturbances
-    steady = wind_model.steady
-    if np.any(steady) or wind_model.has_gust:
-        env_tab = env_tab.copy()
-        env_tab[:, 0:3] += steady
-        if wind_model.has_gust:
-            gust = _wind.gust_table(wind_model, n_phys, dt, np.random.default_rng(seed), _GUST_RECURSION)
-            env_tab = np.repeat(env_tab, n_phys, axis=0) if env_tab.shape[0] == 1 else env_tab
-            env_tab[:, 0:3] += gust
+    # the environment at every physics step, as simulate() flies it (the gust as simulate(seed=seed) draws it)
+    env_tab = _env.environment_table(scenario, cfg.wind, n_phys, dt,
+                                     None if seed is None else np.random.default_rng(seed))
     # the RK4 plant flies cfg.plant; the law keeps its model (with an airframe, the PX4 loop's vp_outer)
     vp_law = (_dyn.pack_vehicle(cfg.vehicle, cfg.home.gravity) if cfg.plant_overrides and px4 is None else None)
     return PreparedFlight(scenario, x0, n_phys, ratio, dt, _dyn.pack_vehicle(cfg.plant, cfg.home.gravity),
@@ -370,40 +309,14 @@ def _reference_table(scenario: Scenario, n_ctrl: int, ratio: int, dt: float) -> 
     return sp_tab
 
 
-@functools.lru_cache(maxsize=16)
-def _scenario_env_table(scenario: Scenario, n_phys: int, dt: float) -> np.ndarray:
-    """The scenario's wind profile and force / torque disturbances per physics step, (n_phys, 9),
-    or (1, 9) zeros when it has none (read-only); the config's steady wind and gust come on top."""
-    disturbed = not scenario.disturbances.force.is_zero or not scenario.disturbances.torque.is_zero
-    if _profile_is_zero(scenario.wind) and not disturbed:
-        env_tab = np.zeros((1, 9))
-    else:
-        env_tab = np.zeros((n_phys, 9))
-        for k in range(n_phys):
-            tk = k * dt
-            env_tab[k, 0:3] = scenario.wind.at(tk)
-            if disturbed:
-                env_tab[k, 3:6] = scenario.disturbances.force.at(tk)
-                env_tab[k, 6:9] = scenario.disturbances.torque.at(tk)
-    env_tab.flags.writeable = False
-    return env_tab
-
-
-def _profile_is_zero(profile: Any) -> bool:
-    z = getattr(profile, "is_zero", None)
-    if z is not None:
-        return bool(z)
-    return not np.any(profile.at(0.0))
-
-
 # --------------------------------------------------------------------------- the loop
 
 
 def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
     """The closed loop of :func:`px4_smc.simulate.simulate` around one controller kernel."""
-    rk4, mix, ground = _dyn._rk4_kernel, _mixer._mixer_kernel, _ground.apply_ground
+    plant_step, has_diverged, mix = _step.plant_step, _step.diverged, _mixer._mixer_kernel
     pmin, pmax = _dyn.VP_PMIN, _dyn.VP_PMAX
-    limit = _dyn.DIVERGENCE_LIMIT
+    limit = _step.DIVERGENCE_LIMIT
 
     def loop(x0, n_phys, ratio, dt, gk, vp, vpl, sp_tab, env_tab, noise, n_cstate, S, TAU, delay):
         # vp: the plant (RK4, the mixer's PWM range); vpl: the law's model of it
@@ -434,16 +347,8 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
                     S[j, i] = state[i]
                 TAU[j, 0], TAU[j, 1], TAU[j, 2], TAU[j, 3] = tau.thrust, tau.pitch, tau.roll, tau.yaw
                 j += 1
-            env = env_tab[0] if env_const else env_tab[k]
-            nxt = rk4(state, motors, dt, vp, env)
-            for i in range(12):
-                state[i] = nxt[i]
-            state = ground(state, 0.0)
-            finite = True
-            for i in range(12):
-                if not math.isfinite(state[i]):
-                    finite = False
-            if not (finite and abs(state[0]) + abs(state[1]) + abs(state[2]) < limit):
+            plant_step(state, motors, dt, vp, env_tab[0] if env_const else env_tab[k])
+            if has_diverged(state, limit):
                 diverged = True
                 break
         return j, diverged
@@ -453,12 +358,12 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
 
 def _make_px4_loop() -> Callable[..., Any]:
     """The closed loop of :func:`px4_smc.simulate.simulate` with an airframe, around the outer SMC."""
-    rk4, ground = _dyn._rk4_kernel, _ground.apply_ground
+    plant_step, has_diverged = _step.plant_step, _step.diverged
     outer_law, inner_law = _smc._smc_position_kernel, _att._px4_attitude_kernel
     kinematics, reference = _base.kinematics_from, _base.reference_from
     allocate, drag = _airframe._allocate_kernel, _airframe._drag_kernel
     e2q = euler_to_quat
-    limit = _dyn.DIVERGENCE_LIMIT
+    limit = _step.DIVERGENCE_LIMIT
     vm, vjx, vjy, vjz = _dyn.VP_M, _dyn.VP_JX, _dyn.VP_JY, _dyn.VP_JZ
 
     def loop(x0, n_phys, ratio, dt, gk, vp, sp_tab, env_tab, noise, S, TAU, pk, A, P, fac, alpha, kdv, kdw,
@@ -546,15 +451,8 @@ def _make_px4_loop() -> Callable[..., Any]:
             env[6] += t0
             env[7] += t1
             env[8] += t2
-            nxt = rk4(state, motors, dt, vp, env)
-            for i in range(12):
-                state[i] = nxt[i]
-            state = ground(state, 0.0)
-            finite = True
-            for i in range(12):
-                if not math.isfinite(state[i]):
-                    finite = False
-            if not (finite and abs(state[0]) + abs(state[1]) + abs(state[2]) < limit):
+            plant_step(state, motors, dt, vp, env)
+            if has_diverged(state, limit):
                 diverged = True
                 break
         return j, diverged
