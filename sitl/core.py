@@ -50,12 +50,14 @@ from px4_smc.control.px4_position import Px4PositionLaw, Px4PositionParams, Px4T
 from px4_smc.control.smc import SmcAttitudeLaw, SmcGains
 from px4_smc.frames import euler_to_quat, quat_to_euler
 from px4_smc.gains import gain_path
-from px4_smc.model.dynamics import initial_state, pack_vehicle, rk4_step
+from px4_smc.model.dynamics import initial_state, pack_vehicle
 from px4_smc.model.ground import apply_ground
 from px4_smc.model.mixer import hover_tau_thrust, motors_from_virtual, pwm_from_virtual
 from px4_smc.model.px4_airframe import Px4Airframe, load_airframe
 from px4_smc.model.sensors import TIME_TOL, SensorSuite, ned_to_geodetic
 from px4_smc.model.wind import WindModel, gust_step
+from px4_smc.sim.step import advance_held, is_diverged, reference_step
+from px4_smc.sim.timing import Timing
 
 from . import modes
 from .estimation import Ekf2PositionError, TruthEstimator, make_estimator
@@ -280,10 +282,9 @@ class VehicleCore:
         self.cfg = cfg = cfg if cfg is not None else load_config()
         sim = cfg.simulation
         self.seed = sim.seed if seed is None else int(seed)
-        self.dt_us = int(round(1e6 / sim.physics_rate))
-        self.dt = self.dt_us * 1e-6
-        self.ratio = max(1, int(round(sim.physics_rate / sim.control_rate)))
-        self.dt_ctrl = self.ratio * self.dt
+        self.timing = Timing.microseconds(sim)  # the stepping core's clock, in whole microseconds
+        self.dt_us, self.dt, self.ratio, self.dt_ctrl = (self.timing.dt_us, self.timing.dt, self.timing.ratio,
+                                                         self.timing.dt_ctrl)
         self.k = 0
         self.vehicle = cfg.plant  # what flies; an inner SMC law keeps the model (cfg.vehicle)
         self.g = cfg.home.gravity
@@ -375,6 +376,7 @@ class VehicleCore:
         self.params_rejected = 0  # PARAM_SET / NAMED_VALUE_FLOAT outside a parameter's range
         self.log_errors = 0  # log writes that failed (logging then stops; the vehicle flies on)
         self.statustexts: list[tuple[int, int, str]] = []
+        self.divergences = 0  # physics steps that diverged (the plant restarted at rest, see _on_diverged)
 
         # log
         self.log_dir = Path(log_dir) if log_dir is not None else None
@@ -507,12 +509,27 @@ class VehicleCore:
             self._log_sample(t_us)
 
     def _reset_nonfinite(self, state) -> np.ndarray:
-        """A non-finite step: restart at rest where the vehicle was (or at the origin)."""
+        """The state at rest where ``state`` was (or at the origin when its position is not finite)."""
         return apply_ground(initial_state(tuple(state[0:3]) if np.all(np.isfinite(state[0:3]))
                                           else tuple(self.origin)))
 
+    def _on_diverged(self, last, t: float) -> np.ndarray:
+        """The stepping core's divergence policy (:func:`px4_smc.sim.step.diverged`) for a run with no end.
+
+        The physics step ending at ``t`` (s) left a state that is not finite or beyond the divergence
+        limit. ``simulate`` ends the flight there; the fake vehicle cannot end, so it restarts the plant
+        at rest where ``last`` (the state before the step) was, stops the motors, disarms and says so
+        (STATUSTEXT CRITICAL), as PX4 disarms on a detected crash. Returns the state to go on from.
+        """
+        self.divergences += 1
+        self.motors = np.zeros(4)
+        self.say(2, f"Simulator: plant diverged at t={t:.3f} s, reset to rest")
+        if self.armed:
+            self._disarm("Disarmed: simulation diverged")
+        return self._reset_nonfinite(last)
+
     def _advance_reference(self, n: int) -> None:
-        """The readable path: one rk4_step of eq. (1) per physics step."""
+        """The readable path: one step of the stepping core's readable plant per physics step."""
         v, g, dt, ratio = self.vehicle, self.g, self.dt, self.ratio
         estimator = self.estimator
         for _ in range(n):
@@ -523,9 +540,9 @@ class VehicleCore:
                 self._supervise()
                 self._control(t)
             state = self.state
-            new = apply_ground(rk4_step(state, self.motors, dt, v, g, self.wind, self.force_dist, self.torque_dist))
-            if k % ratio == 0 and not math.isfinite(float(new.sum())):
-                new = self._reset_nonfinite(state)
+            new = reference_step(state, self.motors, dt, v, g, self.wind, self.force_dist, self.torque_dist)
+            if is_diverged(new):
+                new = self._on_diverged(state, t + dt)
             if self._has_gust:
                 self.gust = gust_step(self.gust, dt, self.wind_model, self._rng)
             self.state = new
@@ -546,10 +563,10 @@ class VehicleCore:
         return kd
 
     def _advance_compiled(self, n: int) -> None:
-        """The compiled path: the plant in chunks of held motors between events (same flight)."""
+        """The compiled path: the plant in chunks of held motors between events (same flight), each
+        chunk one call of the stepping core (:func:`px4_smc.sim.step.advance_held`)."""
         dt, ratio, dt_us = self.dt, self.ratio, self.dt_us
         estimator = self.estimator
-        advance_physics = self._phys.advance_physics
         work, prev = self._work, self._prev
         end = self.k + n
         while self.k < end:
@@ -575,14 +592,12 @@ class VehicleCore:
             k_end = min(end, (k // ratio + 1) * ratio, self._steps_until(next_sample))
             if self._log is not None:
                 k_end = min(k_end, max(k + 1, -(-self._next_log_us // dt_us)))
-            m = k_end - k
             work[:] = self.state
-            took = advance_physics(work, prev, motors, dt, self._vp, self._env, m, at_control)
-            if took < m or (at_control and m == 1 and not math.isfinite(float(work.sum()))):
-                work[:] = self._reset_nonfinite(self.state)
-                prev[:] = self.state
-                if m > 1:
-                    advance_physics(work, prev, motors, dt, self._vp, self._env, m - 1, False)
+            took, diverged = advance_held(work, prev, motors, dt, self._vp, self._env, k_end - k)
+            if diverged:  # the chunk ends at the diverged step (the reference path's step for step)
+                k_end = k + took
+                work[:] = self._on_diverged(prev, k_end * dt)
+            m = k_end - k
             if self._has_gust:
                 for _ in range(m):
                     self.gust = gust_step(self.gust, dt, self.wind_model, self._rng)
@@ -595,7 +610,7 @@ class VehicleCore:
                     break
                 self._streams(k_due * dt_us)
             self.k = k_end
-            estimator.step(k_end * dt, prev, self.state, motors, (self.wind, self.force_dist, self.torque_dist))
+            estimator.step(k_end * dt, prev, self.state, self.motors, (self.wind, self.force_dist, self.torque_dist))
             self._after_step()
 
     def _update_env(self, t: float) -> None:

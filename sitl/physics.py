@@ -1,176 +1,107 @@
-"""The fake vehicle's compiled path: the plant and the inner loops, from the shared scalar kernels.
+"""The fake vehicle's compiled inner loops and mixer, from the shared scalar kernels.
 
-Nothing here re-states the plant or a law. :func:`advance_physics` runs ``n`` RK4
-steps of eq. (1) with the motors and the environment held, calling
-:func:`px4_smc.model.dynamics._rk4_kernel` and :func:`px4_smc.model.ground.apply_ground`
-(the functions :func:`~px4_smc.model.dynamics.rk4_step` itself runs);
+Nothing here re-states the plant or a law. The plant is stepped by the stepping core
+(:func:`px4_smc.sim.step.advance_held`, :func:`~px4_smc.sim.step.reference_step`);
 :func:`px4_inner` and :func:`smc_inner` call the inner-loop kernels of
 :mod:`px4_smc.control.px4_attitude` and :mod:`px4_smc.control.smc` (what
 :class:`~px4_smc.control.px4_attitude.Px4AttitudeLaw` and
 :class:`~px4_smc.control.smc.SmcAttitudeLaw` run), and :func:`mix` the mixer
 kernel of :mod:`px4_smc.model.mixer`.
 
-With numba (see :func:`px4_smc.tuning.rollout.numba_available`; ``PX4_SMC_NO_NUMBA=1``
-turns it off) the very same function objects are registered as jit-able
-(:mod:`px4_smc.tuning.rollout` registers the plant's and the SMC's) and the four
-entry points are compiled once per process (``cache=True``: on disk); without it
-they run as plain Python with the same numbers. Compiled code is cached on disk
-(``$PX4_SMC_NUMBA_CACHE``, default ``~/.cache/px4-smc/numba``) under a fingerprint of
-the source of every module whose kernels it inlines, so an edited kernel is never
-served from a stale cache (numba itself only watches this file). ``tests/sitl/test_physics.py``
-holds a vehicle flown on this path to one flown on the readable reference path.
+With numba (:func:`px4_smc.sim.kernels.available`; ``PX4_SMC_NO_NUMBA=1`` turns it off) the very
+same function objects are registered as jit-able (:mod:`px4_smc.sim.kernels`) and the three entry
+points are compiled once per process and kept on disk (:func:`px4_smc.sim.kernels.entry`: keyed on
+the source of every module whose kernels they inline, so an edited kernel is never served from a
+stale cache); without it they run as plain Python with the same numbers.
+``tests/sitl/test_physics.py`` holds a vehicle flown on this path to one flown on the readable
+reference path.
 """
 
 from __future__ import annotations
 
-import hashlib
-import math
-import os
-from pathlib import Path
+import sys
 
 import numpy as np
 
-from px4_smc import frames as _frames
-from px4_smc.control import base as _base
-from px4_smc.control import observer as _observer
 from px4_smc.control import px4_attitude as _att
 from px4_smc.control import smc as _smc
 from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeOut
 from px4_smc.control.smc import SmcAttitudeLaw, SmcAttitudeOut
 from px4_smc.frames import euler_to_quat
 from px4_smc.model import dynamics as _dyn
-from px4_smc.model import ground as _ground
 from px4_smc.model import mixer as _mixer
-from px4_smc.tuning import rollout as _rollout  # registers the plant's and the SMC's kernels with numba
+from px4_smc.sim import kernels as _kernels
+from px4_smc.sim import step as _step
 
-__all__ = ["COMPILED", "advance_physics", "px4_inner", "smc_inner", "mix", "warm_up", "CompiledPx4Attitude",
+__all__ = ["COMPILED", "px4_inner", "smc_inner", "mix", "warm_up", "CompiledPx4Attitude",
            "CompiledSmcAttitude", "compiled_inner"]
 
 #: True when the entry points below are numba-compiled.
-COMPILED = _rollout.numba_available()
+COMPILED = _kernels.available()
 
-if COMPILED:
-    import numba as _numba
-
-    # PX4's attitude kernels and euler_to_quat are registered jit-able by px4_smc.tuning.rollout (imported
-    # above), whose PX4 rollout compiles the same functions: registered once, one copy of each law
-
-    def _cache_dir() -> str:
-        h = hashlib.sha256(_numba.__version__.encode())
-        for mod in (_dyn, _ground, _mixer, _att, _smc, _observer, _base, _frames):
-            h.update(Path(mod.__file__).read_bytes())
-        h.update(Path(__file__).read_bytes())
-        base = os.environ.get("PX4_SMC_NUMBA_CACHE") or os.path.join(
-            os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "px4-smc", "numba")
-        return os.path.join(base, h.hexdigest()[:16])
-
-    _saved_cache_dir = _numba.config.CACHE_DIR
-    _numba.config.CACHE_DIR = _cache_dir()  # read when each entry point below is decorated
-
-    def _jit(fn):
-        return _numba.njit(cache=True, nogil=True)(fn)
-else:  # pragma: no cover - exercised with PX4_SMC_NO_NUMBA=1
-    def _jit(fn):
-        return fn
-
-_rk4 = _dyn._rk4_kernel
-_ground_fn = _ground.apply_ground
 _mixer_kernel = _mixer._mixer_kernel
 _px4_kernel = _att._px4_attitude_kernel
 _smc_att_kernel = _smc._smc_attitude_kernel
 
 
-@_jit
-def advance_physics(state, prev, motors, dt, vp, env, n, check_first):
-    """``n`` physics steps: ``state`` <- apply_ground(rk4(state)), motors and environment held.
+def _make_px4_inner(key):
+    def px4_inner(pk, euler, rates, qsp, yaw_ff, cs, dt, out):
+        """PX4's attitude P + rate PID (``_px4_attitude_kernel``) on a StateEstimate's euler / rates.
 
-    Parameters
-    ----------
-    state : numpy.ndarray, shape (12,)
-        Updated in place.
-    prev : numpy.ndarray, shape (12,)
-        Receives the state before the last step taken.
-    motors : numpy.ndarray, shape (4,)
-    dt : float
-    vp : numpy.ndarray, shape (12,)
-        :func:`px4_smc.model.dynamics.pack_vehicle`.
-    env : numpy.ndarray, shape (9,)
-        Wind, force and torque disturbance (the ``env`` of ``_eq1_kernel``).
-    n : int
-    check_first : bool
-        Stop after the first step when its result is not finite (the caller resets).
+        ``cs`` = (integral roll, pitch, yaw, previous p, q, r, has previous, yaw-torque filter, allocator
+        saturation roll, pitch, yaw), updated in place (the saturation is the caller's to set); ``out``
+        receives the kernel's :class:`~px4_smc.control.px4_attitude.Px4AttitudeOut`, field by field.
+        """
+        key  # noqa: B018 - the kernels' sources, for numba's cache index (px4_smc.sim.kernels.entry)
+        q = euler_to_quat(euler[0], euler[1], euler[2])
+        has_prev = cs[6] != 0.0
+        a = _px4_kernel(pk, q[0], q[1], q[2], q[3], rates[0], rates[1], rates[2], qsp[0], qsp[1], qsp[2], qsp[3],
+                        yaw_ff, cs[0], cs[1], cs[2], cs[3] if has_prev else rates[0],
+                        cs[4] if has_prev else rates[1], cs[5] if has_prev else rates[2], cs[7], cs[8], cs[9],
+                        cs[10], dt)
+        cs[0], cs[1], cs[2] = a.i_roll, a.i_pitch, a.i_yaw
+        cs[3], cs[4], cs[5], cs[6], cs[7] = rates[0], rates[1], rates[2], 1.0, a.yaw_torque
+        for i in range(len(a)):  # a tuple of floats to numba: the fields in order
+            out[i] = a[i]
 
-    Returns
-    -------
-    int
-        Steps taken: ``n``, or 1 when ``check_first`` stopped it (``state`` then holds
-        the non-finite result).
-    """
-    for i in range(n):
-        for j in range(12):
-            prev[j] = state[j]
-        nxt = _rk4(state, motors, dt, vp, env)
-        for j in range(12):
-            state[j] = nxt[j]
-        g = _ground_fn(state, 0.0)
-        for j in range(12):
-            state[j] = g[j]
-        if i == 0 and check_first:
-            total = 0.0
-            for j in range(12):
-                total += state[j]
-            if not math.isfinite(total):
-                return 1
-    return n
+    return px4_inner
 
 
-@_jit
-def px4_inner(pk, euler, rates, qsp, yaw_ff, cs, dt, out):
-    """PX4's attitude P + rate PID (``_px4_attitude_kernel``) on a StateEstimate's euler / rates.
+def _make_smc_inner(key):
+    def smc_inner(gk, vp, euler, rates, des, rate, acc, cs, dt, out):
+        """The paper's SMC attitude law (``_smc_attitude_kernel``); ``cs`` = (z_in p, q, r, started); ``out``
+        receives the kernel's :class:`~px4_smc.control.smc.SmcAttitudeOut`, field by field."""
+        key  # noqa: B018 - see _make_px4_inner
+        a = _smc_att_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0, rates[0], rates[1], rates[2],
+                            euler[0], euler[1], euler[2], des[0], des[1], des[2], rate[0], rate[1], rate[2],
+                            acc[0], acc[1], acc[2], dt)
+        cs[0], cs[1], cs[2], cs[3] = a.z_p, a.z_q, a.z_r, 1.0
+        for i in range(len(a)):
+            out[i] = a[i]
 
-    ``cs`` = (integral roll, pitch, yaw, previous p, q, r, has previous, yaw-torque filter, allocator
-    saturation roll, pitch, yaw), updated in place (the saturation is the caller's to set); ``out``
-    receives the kernel's :class:`~px4_smc.control.px4_attitude.Px4AttitudeOut`, field by field.
-    """
-    q = euler_to_quat(euler[0], euler[1], euler[2])
-    has_prev = cs[6] != 0.0
-    a = _px4_kernel(pk, q[0], q[1], q[2], q[3], rates[0], rates[1], rates[2], qsp[0], qsp[1], qsp[2], qsp[3],
-                    yaw_ff, cs[0], cs[1], cs[2], cs[3] if has_prev else rates[0],
-                    cs[4] if has_prev else rates[1], cs[5] if has_prev else rates[2], cs[7], cs[8], cs[9], cs[10], dt)
-    cs[0], cs[1], cs[2] = a.i_roll, a.i_pitch, a.i_yaw
-    cs[3], cs[4], cs[5], cs[6], cs[7] = rates[0], rates[1], rates[2], 1.0, a.yaw_torque
-    for i in range(len(a)):  # a tuple of floats to numba: the fields in order
-        out[i] = a[i]
+    return smc_inner
 
 
-@_jit
-def smc_inner(gk, vp, euler, rates, des, rate, acc, cs, dt, out):
-    """The paper's SMC attitude law (``_smc_attitude_kernel``); ``cs`` = (z_in p, q, r, started); ``out``
-    receives the kernel's :class:`~px4_smc.control.smc.SmcAttitudeOut`, field by field."""
-    a = _smc_att_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0, rates[0], rates[1], rates[2],
-                        euler[0], euler[1], euler[2], des[0], des[1], des[2], rate[0], rate[1], rate[2],
-                        acc[0], acc[1], acc[2], dt)
-    cs[0], cs[1], cs[2], cs[3] = a.z_p, a.z_q, a.z_r, 1.0
-    for i in range(len(a)):
-        out[i] = a[i]
+def _make_mix(key):
+    def mix(tau, pwm_min, pwm_max, motors):
+        """Eq. (4) with the clip (``_mixer_kernel``) into ``motors``."""
+        key  # noqa: B018 - see _make_px4_inner
+        v = _mixer_kernel(tau[0], tau[1], tau[2], tau[3], pwm_min, pwm_max, True)
+        motors[0], motors[1], motors[2], motors[3] = v[0], v[1], v[2], v[3]
+
+    return mix
 
 
-@_jit
-def mix(tau, pwm_min, pwm_max, motors):
-    """Eq. (4) with the clip (``_mixer_kernel``) into ``motors``."""
-    v = _mixer_kernel(tau[0], tau[1], tau[2], tau[3], pwm_min, pwm_max, True)
-    motors[0], motors[1], motors[2], motors[3] = v[0], v[1], v[2], v[3]
-
-
-if COMPILED:
-    _numba.config.CACHE_DIR = _saved_cache_dir
+px4_inner = _kernels.entry(_make_px4_inner, sys.modules[__name__])
+smc_inner = _kernels.entry(_make_smc_inner, sys.modules[__name__])
+mix = _kernels.entry(_make_mix, sys.modules[__name__])
 
 
 def warm_up() -> None:
     """Compile (or load from the cache) every entry point now, not in the first control step."""
     s, p, m = np.zeros(12), np.zeros(12), np.zeros(4)
     vp = np.array([1.0] * 12)
-    advance_physics(s, p, m, 1e-3, vp, np.zeros(9), 1, True)
+    _step.advance_held(s, p, m, 1e-3, vp, np.zeros(9), 1)
     px4_inner(np.array(_att.pack_px4_attitude_params(_att.Px4AttitudeParams())), np.zeros(3), np.zeros(3),
               np.array([1.0, 0.0, 0.0, 0.0]), 0.0, np.zeros(11), 4e-3, np.zeros(len(Px4AttitudeOut._fields)))
     smc_inner(np.ones(len(_smc.SMC_GAIN_NAMES)), vp, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),

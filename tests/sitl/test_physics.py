@@ -80,7 +80,47 @@ def test_compiled_path_resets_a_non_finite_state_like_the_reference():
         core.advance(9)
         out[physics] = core.state.copy()
         assert np.all(np.isfinite(core.state))
+        # the stepping core's divergence policy, said out loud: once, CRITICAL, at the first step
+        assert core.divergences == 1
+        assert [(sev, text) for _, sev, text in core.statustexts] == [
+            (2, "Simulator: plant diverged at t=0.005 s, reset to rest")]
     np.testing.assert_array_equal(out["compiled"], out["reference"])
+
+
+@pytest.mark.parametrize("physics", ["reference", "compiled"])
+def test_a_flight_that_diverges_in_the_air_is_disarmed_at_rest_where_it_was(physics):
+    """Beyond the divergence limit (not only a non-finite state): the plant restarts at rest at the last
+    state inside it, the motors stop, the vehicle disarms and says why."""
+    core = VehicleCore(load_config(sets=["simulation.noise=false"]), physics=physics)
+    mav = M.MAVLink(None, srcSystem=255, srcComponent=190)
+    dec = M.MAVLink(None)
+
+    def send(msg):
+        core.handle(dec.decode(bytearray(msg.pack(mav))), "onboard")
+
+    q = [float(c) for c in euler_to_quat(0.0, 0.0, 0.0)]
+    send(mav.command_long_encode(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0))
+    send(mav.set_attitude_target_encode(core.time_boot_ms, 1, 1, 7, q, 0, 0, 0, 0.9))
+    core.advance(20)
+    send(mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
+    assert core.armed
+    for _ in range(50):
+        send(mav.set_attitude_target_encode(core.time_boot_ms, 1, 1, 7, q, 0, 0, 0, 0.9))
+        core.advance(10)
+    assert core.state[2] < -0.5 and core.armed  # climbing
+    core.state = core.state.copy()
+    core.state[0] = 999.9 - abs(core.state[2])  # the next steps carry it past |x| + |y| + |z| = 1000 m
+    core.state[3] = 50.0
+    z_before = core.state[2]
+    send(mav.set_attitude_target_encode(core.time_boot_ms, 1, 1, 7, q, 0, 0, 0, 0.9))
+    core.advance(10)
+    assert core.divergences == 1 and not core.armed
+    assert np.all(core.motors == 0.0)
+    texts = [text for _, _, text in core.statustexts]
+    assert any(t.startswith("Simulator: plant diverged") for t in texts)
+    assert "Disarmed: simulation diverged" in texts
+    assert abs(core.state[0]) + abs(core.state[1]) + abs(core.state[2]) < 1000.0
+    assert core.state[2] == pytest.approx(z_before, abs=0.2)  # restarted near where it was, then falling
 
 
 def test_compiled_path_sends_the_reference_telemetry():
