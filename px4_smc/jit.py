@@ -30,10 +30,20 @@ def available() -> bool:
     return numba is not None
 
 
-def kernel(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """Register ``fn`` as callable from compiled code; returns ``fn`` itself (a decorator)."""
+def kernel(fn: Callable[..., Any] | None = None, *, inline: bool = False) -> Any:
+    """Register ``fn`` as callable from compiled code; returns ``fn`` itself (a decorator).
+
+    ``inline=True`` (``@kernel(inline=True)``): numba inlines its body into every compiled caller
+    (numba's ``inline="always"``), for a small kernel called once per physics step whose array
+    arguments would otherwise cost a call and reference counts each time (the same arithmetic).
+    """
+    if fn is None:
+        return lambda f: kernel(f, inline=inline)
     if numba is not None:
-        register_jitable(fn)
+        if inline:
+            register_jitable(inline="always")(fn)
+        else:
+            register_jitable(fn)
     return fn
 
 

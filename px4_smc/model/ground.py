@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["apply_ground", "on_ground"]
+__all__ = ["apply_ground", "on_ground", "in_contact", "settle"]
 
 
 def on_ground(state: np.ndarray, ground_z: float = 0.0, tol: float = 1e-6) -> bool:
@@ -37,11 +37,22 @@ def apply_ground(state: np.ndarray, ground_z: float = 0.0) -> np.ndarray:
     numpy.ndarray
         ``state`` itself when airborne, a corrected copy otherwise.
     """
-    if state[2] < ground_z or state[5] < 0.0:
+    if not in_contact(state, ground_z):
         return state
     s = state.copy()
-    s[2] = ground_z
-    s[3:6] = 0.0
-    s[6:8] = 0.0
-    s[9:12] = 0.0
+    settle(s, ground_z)
     return s
+
+
+def in_contact(state: np.ndarray, ground_z: float = 0.0) -> bool:
+    """True when the vehicle is at or below ``ground_z`` (m, NED) and not moving up: it rests there."""
+    return not (state[2] < ground_z or state[5] < 0.0)
+
+
+def settle(state: np.ndarray, ground_z: float = 0.0) -> None:
+    """Put a vehicle in contact on the ground, in place: on ``ground_z``, at rest, level, no body rates
+    (:func:`apply_ground`'s correction; the compiled plant step applies it without a copy)."""
+    state[2] = ground_z
+    state[3:6] = 0.0
+    state[6:8] = 0.0
+    state[9:12] = 0.0

@@ -52,6 +52,8 @@ SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _dyn._eq1_kernel,
     _dyn._axpy12,
     _dyn._rk4_kernel,
+    _ground.in_contact,
+    _ground.settle,
     _ground.apply_ground,
     _smc._adaptive_gain,
     _smc._smc_position_core,
@@ -107,12 +109,11 @@ GUST_RECURSION = _jit.compiled(_wind._gust_recursion)
 
 
 def source_key(*modules: Any) -> str:
-    """A hash of the sources of :data:`KERNEL_MODULES`, this package's stepping kernels and ``modules``
-    ("" when a source cannot be read: the entry is then compiled and not kept on disk)."""
-    from . import step as _step
-
+    """A hash of the sources of :data:`KERNEL_MODULES`, of this module and of ``modules`` (the caller's,
+    e.g. :mod:`px4_smc.sim.step` for its stepping kernels); "" when a source cannot be read (the entry is
+    then compiled and not kept on disk)."""
     try:
-        return _jit.source_key(*KERNEL_MODULES, _step, sys.modules[__name__], *modules)
+        return _jit.source_key(*KERNEL_MODULES, sys.modules[__name__], *modules)
     except (OSError, TypeError):
         return ""
 

@@ -17,6 +17,7 @@ end, resets the plant to rest where it was last finite, disarms and says so (``s
 from __future__ import annotations
 
 import math
+import sys
 from typing import Any, Callable
 
 import numpy as np
@@ -32,9 +33,10 @@ DIVERGENCE_LIMIT = _dyn.DIVERGENCE_LIMIT
 
 _rk4 = _dyn._rk4_kernel
 _ground_fn = _ground.apply_ground
+_in_contact, _settle = _ground.in_contact, _ground.settle
 
 
-@kernel
+@kernel(inline=True)
 def plant_step(state, motors, dt, vp, env):
     """One physics step in place: ``state`` <- apply_ground(RK4 of eq. (1) over ``dt`` s).
 
@@ -54,12 +56,11 @@ def plant_step(state, motors, dt, vp, env):
     nxt = _rk4(state, motors, dt, vp, env)
     for i in range(12):
         state[i] = nxt[i]
-    g = _ground_fn(state, 0.0)
-    for i in range(12):
-        state[i] = g[i]
+    if _in_contact(state, 0.0):  # apply_ground, in place (no copy in the air)
+        _settle(state, 0.0)
 
 
-@kernel
+@kernel(inline=True)
 def diverged(state, limit):
     """The divergence policy: True when ``state`` is not finite or ``|x| + |y| + |z| >= limit`` (m)."""
     for i in range(12):
@@ -103,7 +104,8 @@ _ENTRIES: dict[str, Callable[..., Any]] = {}
 def _entry(name: str) -> Callable[..., Any]:
     f = _ENTRIES.get(name)
     if f is None:
-        f = _ENTRIES[name] = _kernels.entry({"advance": _make_advance, "step": _make_step}[name])
+        f = _ENTRIES[name] = _kernels.entry({"advance": _make_advance, "step": _make_step}[name],
+                                            sys.modules[__name__])
     return f
 
 
