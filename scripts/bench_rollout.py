@@ -162,7 +162,9 @@ def _arithmetic(prep, R, gains, kernel_s: float, repeat: int) -> None:
     fc, lc = sum(a for a, _ in ctl), sum(b for _, b in ctl)
     fp += 12 + 6  # the loop's finiteness test of the 12 states and the divergence test, per physics step
 
-    rk4, ground, ctrl = _dyn._rk4_kernel, _ground.apply_ground, _smc._smc_kernel
+    from px4_smc.sim.step import plant_step
+
+    ctrl = _smc._smc_kernel
 
     @numba.njit
     def sines(n, x):  # independent sin calls: the libm cost
@@ -175,10 +177,7 @@ def _arithmetic(prep, R, gains, kernel_s: float, repeat: int) -> None:
     def plant(x0, n, dt, vp, env, motors):
         s = x0.copy()
         for _ in range(n):
-            nxt = rk4(s, motors, dt, vp, env)
-            for i in range(12):
-                s[i] = nxt[i]
-            s = ground(s, 0.0)
+            plant_step(s, motors, dt, vp, env)  # the rollout's physics step (RK4 + the ground)
         return s
 
     @numba.njit

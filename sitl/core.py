@@ -377,6 +377,9 @@ class VehicleCore:
         self.log_errors = 0  # log writes that failed (logging then stops; the vehicle flies on)
         self.statustexts: list[tuple[int, int, str]] = []
         self.divergences = 0  # physics steps that diverged (the plant restarted at rest, see _on_diverged)
+        #: The stepping core's divergence limit (m from the origin): none, a fake vehicle may fly far (a
+        #: mission, a replay 1 km up); a state that is not finite has diverged all the same.
+        self.divergence_limit = math.inf
 
         # log
         self.log_dir = Path(log_dir) if log_dir is not None else None
@@ -516,8 +519,8 @@ class VehicleCore:
     def _on_diverged(self, last, t: float) -> np.ndarray:
         """The stepping core's divergence policy (:func:`px4_smc.sim.step.diverged`) for a run with no end.
 
-        The physics step ending at ``t`` (s) left a state that is not finite or beyond the divergence
-        limit. ``simulate`` ends the flight there; the fake vehicle cannot end, so it restarts the plant
+        The physics step ending at ``t`` (s) left a state that is not finite (or beyond
+        :attr:`divergence_limit`, none by default). ``simulate`` ends the flight there; the fake vehicle cannot end, so it restarts the plant
         at rest where ``last`` (the state before the step) was, stops the motors, disarms and says so
         (STATUSTEXT CRITICAL), as PX4 disarms on a detected crash. Returns the state to go on from.
         """
@@ -541,7 +544,7 @@ class VehicleCore:
                 self._control(t)
             state = self.state
             new = reference_step(state, self.motors, dt, v, g, self.wind, self.force_dist, self.torque_dist)
-            if is_diverged(new):
+            if is_diverged(new, self.divergence_limit):
                 new = self._on_diverged(state, t + dt)
             if self._has_gust:
                 self.gust = gust_step(self.gust, dt, self.wind_model, self._rng)
@@ -593,7 +596,8 @@ class VehicleCore:
             if self._log is not None:
                 k_end = min(k_end, max(k + 1, -(-self._next_log_us // dt_us)))
             work[:] = self.state
-            took, diverged = advance_held(work, prev, motors, dt, self._vp, self._env, k_end - k)
+            took, diverged = advance_held(work, prev, motors, dt, self._vp, self._env, k_end - k,
+                                          self.divergence_limit)
             if diverged:  # the chunk ends at the diverged step (the reference path's step for step)
                 k_end = k + took
                 work[:] = self._on_diverged(prev, k_end * dt)

@@ -15,8 +15,9 @@ It owns:
   ``simulate`` and the rollouts; the fake vehicle holds them over a control period (see
   :data:`~px4_smc.sim.env.ENV_HOLD`);
 * the divergence policy (:mod:`px4_smc.sim.step`): a flight has diverged when its state stops
-  being finite or the vehicle is farther than :data:`~px4_smc.model.dynamics.DIVERGENCE_LIMIT`
-  from the origin, checked after every physics step;
+  being finite or the vehicle is farther than a limit from the origin
+  (:data:`~px4_smc.model.dynamics.DIVERGENCE_LIMIT` for a flight of known length, none for the fake
+  vehicle), checked after every physics step;
 * where the scalar kernels are registered with numba and the stepping entry points compiled
   (:mod:`px4_smc.sim.kernels`).
 

@@ -9,9 +9,12 @@ flight. Both are registered jit-able (:mod:`px4_smc.sim.kernels`) and called by 
 :class:`Plant`, :func:`advance_held` and :func:`reference_step` are the entry points of the Python loops
 (``simulate`` and the fake vehicle).
 
-What a loop does when :func:`diverged` says so is the loop's: ``simulate`` and the rollouts stop the
-flight (``diverged=True``, the rows up to the last control step kept); the fake vehicle, which has no
-end, resets the plant to rest where it was last finite, disarms and says so (``sitl.core``).
+The limit is the policy's parameter: a flight of known length (``simulate``, the rollouts) that has
+gone 1 km from where it started has failed, and is stopped there (``diverged=True``, the rows up to
+the last control step kept). The fake vehicle, a run of open length that may fly a mission or start
+1 km up (``sitl.calibration``), uses no distance limit (``math.inf``): only a state that is not finite
+has diverged; it then resets the plant to rest where it was last finite, disarms and says so
+(``sitl.core``).
 """
 
 from __future__ import annotations
@@ -69,9 +72,9 @@ def diverged(state, limit):
     return not (abs(state[0]) + abs(state[1]) + abs(state[2]) < limit)
 
 
-def is_diverged(state: np.ndarray) -> bool:
-    """:func:`diverged` at :data:`DIVERGENCE_LIMIT` (for the Python loops)."""
-    return bool(diverged(state, DIVERGENCE_LIMIT))
+def is_diverged(state: np.ndarray, limit: float = DIVERGENCE_LIMIT) -> bool:
+    """:func:`diverged` (for the Python loops), at :data:`DIVERGENCE_LIMIT` unless told."""
+    return bool(diverged(state, limit))
 
 
 def _make_advance(key: str) -> Callable[..., Any]:

@@ -1,16 +1,18 @@
 """The fast rollout: one closed-loop flight (plant at 1 kHz + controller + six DOB), compiled.
 
-Nothing here re-states a law or the plant. The loop below calls the scalar
-kernels that the readable API itself runs (:func:`px4_smc.model.dynamics._rk4_kernel`,
-:func:`px4_smc.model.mixer._mixer_kernel`, :func:`px4_smc.model.ground.apply_ground`,
-:func:`px4_smc.control.smc._smc_kernel`, the adaptive SMC's :func:`px4_smc.control.asmc._asmc_kernel`
-(the SMC's cores on adapted gains), the PID baselines'
-:func:`px4_smc.control.pid._pid_position_controller_kernel` and
+Nothing here re-states a law, the plant or the loop's rules. The loop below steps on the stepping
+core (:mod:`px4_smc.sim`: its :class:`~px4_smc.sim.timing.Timing`, the plant step
+:func:`~px4_smc.sim.step.plant_step`, the divergence policy :func:`~px4_smc.sim.step.diverged`, the
+environment of :func:`~px4_smc.sim.env.environment_table` at every physics step, the motors held
+between control steps) and calls the scalar kernels that the readable API itself runs
+(:func:`px4_smc.model.mixer._mixer_kernel`, :func:`px4_smc.control.smc._smc_kernel`, the adaptive
+SMC's :func:`px4_smc.control.asmc._asmc_kernel` (the SMC's cores on adapted gains), the PID
+baselines' :func:`px4_smc.control.pid._pid_position_controller_kernel` and
 :func:`~px4_smc.control.pid._pid_rate_controller_kernel`, and what they call); with numba
-installed those very function objects are registered as jit-able and the loop
-is compiled with ``numba.njit``; without numba the same loop runs as plain
+installed those very function objects are registered as jit-able (:mod:`px4_smc.sim.kernels`) and
+the loop is compiled with ``numba.njit``; without numba the same loop runs as plain
 Python (slow, but the same numbers). ``tests/test_fast_rollout.py`` holds the
-loop to :func:`px4_smc.simulate.simulate`.
+loop to :func:`px4_smc.simulate.simulate`, which runs :func:`px4_smc.sim.loop.run`.
 
 Differences from :func:`~px4_smc.simulate.simulate`, on purpose:
 

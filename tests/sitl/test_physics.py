@@ -89,8 +89,9 @@ def test_compiled_path_resets_a_non_finite_state_like_the_reference():
 
 @pytest.mark.parametrize("physics", ["reference", "compiled"])
 def test_a_flight_that_diverges_in_the_air_is_disarmed_at_rest_where_it_was(physics):
-    """Beyond the divergence limit (not only a non-finite state): the plant restarts at rest at the last
-    state inside it, the motors stop, the vehicle disarms and says why."""
+    """A state that stops being finite mid-air (between control steps): the plant restarts at rest at the
+    last finite state, the motors stop, the vehicle disarms and says why; a vehicle far away (1 km up, as
+    sitl.calibration replays PX4's flights) has not diverged."""
     core = VehicleCore(load_config(sets=["simulation.noise=false"]), physics=physics)
     mav = M.MAVLink(None, srcSystem=255, srcComponent=190)
     dec = M.MAVLink(None)
@@ -109,18 +110,22 @@ def test_a_flight_that_diverges_in_the_air_is_disarmed_at_rest_where_it_was(phys
         core.advance(10)
     assert core.state[2] < -0.5 and core.armed  # climbing
     core.state = core.state.copy()
-    core.state[0] = 999.9 - abs(core.state[2])  # the next steps carry it past |x| + |y| + |z| = 1000 m
-    core.state[3] = 50.0
-    z_before = core.state[2]
-    send(mav.set_attitude_target_encode(core.time_boot_ms, 1, 1, 7, q, 0, 0, 0, 0.9))
+    core.state[0] = 1500.0  # far away: flies on
+    core.advance(10)
+    assert core.divergences == 0 and core.armed
+    core.advance(1 + (-core.k) % core.ratio)  # one step past a control step
+    core.state = core.state.copy()
+    last = core.state.copy()
+    core.state[4] = math.inf  # the next step's state is not finite
     core.advance(10)
     assert core.divergences == 1 and not core.armed
     assert np.all(core.motors == 0.0)
     texts = [text for _, _, text in core.statustexts]
     assert any(t.startswith("Simulator: plant diverged") for t in texts)
     assert "Disarmed: simulation diverged" in texts
-    assert abs(core.state[0]) + abs(core.state[1]) + abs(core.state[2]) < 1000.0
-    assert core.state[2] == pytest.approx(z_before, abs=0.2)  # restarted near where it was, then falling
+    assert np.all(np.isfinite(core.state))
+    assert core.state[0] == pytest.approx(last[0], abs=1e-6)  # at rest where it was, now falling
+    assert core.state[2] == pytest.approx(last[2], abs=0.05) and core.state[5] > 0.0
 
 
 def test_compiled_path_sends_the_reference_telemetry():
