@@ -222,7 +222,8 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
         "vehicle: setpoints and commands in": [(veh_mod.FakeVehicle, "_on_message"), (core_mod.VehicleCore, "handle")],
         "vehicle: frame (advance loop, chunking)": [(veh_mod.FakeVehicle, "_lockstep_frame"),
                                                     (core_mod.VehicleCore, "_advance_compiled")],
-        "vehicle: plant RK4 1 kHz (numba)": [(phys_mod, "advance_physics")],
+        # advance_physics: the name in checkouts before the stepping core (px4_smc.sim)
+        "vehicle: plant RK4 1 kHz (numba)": [(phys_mod, "advance_physics"), (core_mod, "advance_held")],
         "vehicle: PX4 emulation 250 Hz (modes, env, inner loop, mixer)": [
             (core_mod.VehicleCore, "_control"), (core_mod.VehicleCore, "_update_env"),
             (core_mod.VehicleCore, "_supervise"), (core_mod.VehicleCore, "service")],
