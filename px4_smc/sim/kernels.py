@@ -32,7 +32,8 @@ from ..model import mixer as _mixer
 from ..model import px4_airframe as _airframe
 from ..model import wind as _wind
 
-__all__ = ["available", "SHARED_KERNELS", "KERNEL_MODULES", "register", "entry", "source_key", "GUST_RECURSION"]
+__all__ = ["available", "SHARED_KERNELS", "KERNEL_MODULES", "register", "compiled", "entry", "source_key",
+           "GUST_RECURSION"]
 
 numba = _jit.numba
 
@@ -116,6 +117,11 @@ def source_key(*modules: Any) -> str:
         return _jit.source_key(*KERNEL_MODULES, sys.modules[__name__], *modules)
     except (OSError, TypeError):
         return ""
+
+
+def compiled(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """The compiled entry point of ``fn`` (compiled on first call, not kept on disk), or ``fn`` without numba."""
+    return _jit.compiled(fn)
 
 
 def entry(make: Callable[[str], Callable[..., Any]], *modules: Any) -> Callable[..., Any]:

@@ -63,6 +63,7 @@ from ..sim.timing import Timing
 
 _numba = _kernels.numba
 _register_jitable = _kernels.register
+_compiled = _kernels.compiled
 
 __all__ = [
     "NoiseSpec",
@@ -175,7 +176,7 @@ def _ar1_columns(a: np.ndarray, kick: np.ndarray, out: np.ndarray) -> None:
                 out[k, i] = a[i] * out[k - 1, i] + kick[k - 1, i]
 
 
-_AR1 = _numba.njit(_ar1_columns) if _numba is not None else _ar1_columns  # compiled on first use
+_AR1 = _compiled(_ar1_columns)  # compiled on first use
 
 @dataclass(frozen=True)
 class Px4Inner:
@@ -469,7 +470,7 @@ def px4_loop() -> Callable[..., Any]:
     """The (compiled when possible) loop of the PX4 inner loop on an airframe; compiled once per process."""
     if not _PX4_LOOP:
         loop = _make_px4_loop()
-        _PX4_LOOP.append(_numba.njit(nogil=True)(loop) if _numba is not None else loop)
+        _PX4_LOOP.append(_compiled(loop))
     return _PX4_LOOP[0]
 
 
@@ -499,11 +500,8 @@ def controller_kernel(controller: str) -> _Kernel:
             raise ValueError(f"fast rollout: no scalar kernel for controller {controller!r} "
                              f"(have: {', '.join(CONTROLLER_KERNELS)})")
         ctrl, n_state, pack = CONTROLLER_KERNELS[controller]
-        if _numba is not None:
-            _register_jitable(ctrl)
-            loop = _numba.njit(nogil=True)(_make_loop(ctrl))
-        else:
-            loop = _make_loop(ctrl)
+        _register_jitable(ctrl)  # a law registered after px4_smc.sim.kernels was imported
+        loop = _compiled(_make_loop(ctrl))
         k = _COMPILED[controller] = _Kernel(loop, n_state, pack)
     return k
 
