@@ -14,12 +14,13 @@ fake vehicle (``sitl``) call::
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import replace
 
 import numpy as np
 
 from ..estimate import StateEstimate, estimate_from_state
-from ..jit import available, compiled, kernel
+from ..jit import available, compiled, kernel, source_key
 from ..model.dynamics import _env, _eq1_kernel, pack_vehicle, state_derivative
 from ..model.mixer import _forces_kernel
 from ..model.sensors import TIME_TOL, BaroSample, GpsSample, ImuSample, MagSample, SensorSuite
@@ -30,16 +31,39 @@ from .params import EstimatorParams
 __all__ = ["EstimationChain", "make_estimation_chain"]
 
 _ZERO3 = (0.0, 0.0, 0.0)
-_EQ1: list = []  # eq. (1) compiled, for the accelerometer (made on first use: about 1 s)
+_EQ1: list = []  # eq. (1) compiled, for the accelerometer (made on first use: about 1 s, then from numba's cache)
+
+
+def _eq1_entry(key: str):
+    def accel_eq1_cached(s, m, vp, env):
+        key  # noqa: B018 - the kernels' sources in the cache index: edit one, compile anew
+        return _eq1_kernel(s, m, vp, env)
+
+    return accel_eq1_cached
 
 
 def _accel_kernel():
     """Eq. (1) (:func:`~px4_smc.model.dynamics._eq1_kernel`) compiled; the same numbers as
-    :func:`~px4_smc.model.dynamics.state_derivative`, at a seventh of its cost."""
+    :func:`~px4_smc.model.dynamics.state_derivative`, at a seventh of its cost.
+
+    Kept on disk (numba's ``cache``) under a key of the kernels' sources, as the estimator's
+    entry (:mod:`px4_smc.estimation.estimator`): compiled anew in every process it cost about
+    1.2 s of each ``fly --estimator ekf`` (a fifth of the lockstep flight's wall time).
+    """
     if not _EQ1:
         kernel(_forces_kernel)
         kernel(_eq1_kernel)
-        _EQ1.append(compiled(lambda s, m, vp, env: _eq1_kernel(s, m, vp, env)))
+        from .. import jit
+        from ..model import dynamics, mixer
+
+        try:
+            key = source_key(dynamics, mixer, jit, sys.modules[__name__])
+        except (OSError, TypeError):  # no sources to key the cache on: compile, do not cache
+            key = None
+        if key is None:
+            _EQ1.append(compiled(lambda s, m, vp, env: _eq1_kernel(s, m, vp, env)))
+        else:
+            _EQ1.append(compiled(_eq1_entry(key), cache=True))
     return _EQ1[0]
 _KIND = {ImuSample: "imu", MagSample: "mag", BaroSample: "baro", GpsSample: "gps"}
 
