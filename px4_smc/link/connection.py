@@ -73,6 +73,8 @@ logger = logging.getLogger(__name__)
 WRITE_BUFFER_LIMIT = 64 * 1024
 #: At most this many udpin peers are remembered (oldest forgotten first).
 MAX_UDP_PEERS = 16
+#: Receive buffer of a UDP link (bytes): the largest UDP datagram (65535 bytes with its header) fits.
+UDP_RECV_MAX = 64 * 1024
 
 _MARKER = re.compile(rb"[\xfd\xfe]")
 _STX_V2 = 0xFD
@@ -574,6 +576,11 @@ class _UdpProtocol(asyncio.DatagramProtocol, _Transport):
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self._transport = transport  # type: ignore[assignment]
+        if getattr(transport, "max_size", 0) > UDP_RECV_MAX:
+            # asyncio's selector transport receives into a 256 KiB buffer: a buffer above glibc's mmap
+            # threshold is an mmap + munmap per datagram, about 25 us of a lockstep frame's two receives
+            # (issue 17); a UDP datagram never exceeds 65535 bytes, so no datagram is cut
+            transport.max_size = UDP_RECV_MAX  # type: ignore[attr-defined]
 
     def datagram_received(self, data: bytes, addr: tuple[Any, ...]) -> None:
         conn = self._conn
