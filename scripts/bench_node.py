@@ -14,9 +14,13 @@ Runs (all loopback, free ports):
 
 3. ``--profile``: the main job (``px4-smc fly --scenario step --controller smc``, in this process)
    with every hot function wrapped in a ``time.perf_counter`` timer: exclusive seconds per region
-   (MAVLink encode/decode, link framing, UDP, the fake vehicle's physics / PX4 emulation /
-   telemetry, the node's law / yaw reference / bookkeeping, scoring) and the rest (the asyncio
-   loop, socket receives, the clock). The wrappers cost a little; the shares are what to read.
+   (MAVLink encode/decode, link framing, UDP sendto and receive, the event loop's epoll wait, the
+   fake vehicle's physics / PX4 emulation / telemetry / sensor models / EKF, the node's law / yaw
+   reference / bookkeeping, the ULog writer (``--log``: the node writes its ULog as ``fly --out``
+   does; the main job as shipped writes none), scoring) and the rest (the event loop's own turns,
+   the clock). Per region: seconds, share, calls, microseconds per lockstep frame and "alone", the
+   real-time factor the flight would have if that region were all it cost; then the per-frame
+   budget of issue 17's 50x. The wrappers cost a little; the shares are what to read.
 4. ``--before REV``: (with ``--profile``, section 3 first on REV's code, then on this checkout's;)
    the main job itself (``python -m px4_smc.cli fly --json``, a subprocess each)
    from this checkout and from git revision REV (``git archive`` into a temporary directory),
@@ -31,7 +35,7 @@ measurement. Lockstep sections also print the speed per CPU second (simulated se
 second of the node and the vehicle together), which does not depend on the load.
 
 Usage: ``python scripts/bench_node.py [--duration 10] [--rate 100] [--sched-fifo 10]``
-``python scripts/bench_node.py --only-main-job --profile --before HEAD~5 [--repeat 3]``
+``python scripts/bench_node.py --only-main-job --profile [--log] --before HEAD~5 [--repeat 3]``
 """
 
 from __future__ import annotations
@@ -190,8 +194,16 @@ class _Timers:
         self._undo.clear()
 
 
-def _profile_main_job(estimator: str | None, duration: float | None) -> None:
-    """The main job in this process, its time split by region (see the module docstring, 3)."""
+def _profile_main_job(estimator: str | None, duration: float | None, log: bool = False) -> None:
+    """The main job in this process, its time split by region (see the module docstring, 3).
+
+    ``log``: the node also writes its ULog (into a temporary directory), as ``fly --out DIR`` does;
+    the main job as shipped writes none.
+    """
+    import selectors
+    import tempfile
+    from asyncio import selector_events
+
     from pymavlink.dialects.v20 import common as M
 
     import sitl.core as core_mod
@@ -208,6 +220,17 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
         codec_mod = None
     from px4_smc.offboard import node as node_mod
 
+    try:
+        from px4_smc.estimation import chain as chain_mod
+        from px4_smc.estimation import estimator as ekf_mod
+        from px4_smc.model import sensors as sensors_mod
+    except ImportError:  # an older tree
+        chain_mod = ekf_mod = sensors_mod = None
+    try:
+        from px4_smc.logs import ulog_writer as ulog_mod
+    except ImportError:
+        ulog_mod = None
+
     tm = _Timers()
     regions = {
         "MAVLink decode (pymavlink / px4_smc.link.codec)": [(M.MAVLink, "decode"),
@@ -218,6 +241,10 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
             (conn_mod.MavlinkConnection, "_feed"), (conn_mod.MavlinkConnection, "_handle_frame"),
             (conn_mod._UdpProtocol, "datagram_received"), (conn_mod.MavlinkConnection, "send")],
         "UDP sendto": [(conn_mod._UdpProtocol, "write")],
+        "UDP receive (recvfrom in asyncio's datagram transport)": [
+            (getattr(selector_events, "_SelectorDatagramTransport", None), "_read_ready")],
+        "epoll wait (the event loop's selector)": [(getattr(selectors, "EpollSelector", None), "select")],
+        "ULog writing (node's topics; only with --log)": [(getattr(ulog_mod, "ULogTopic", None), "write")],
         "vehicle: telemetry out (outbox, datagrams)": [(veh_mod, "_send_packed"), (veh_mod.FakeVehicle, "_flush")],
         "vehicle: setpoints and commands in": [(veh_mod.FakeVehicle, "_on_message"), (core_mod.VehicleCore, "handle")],
         "vehicle: frame (advance loop, chunking)": [(veh_mod.FakeVehicle, "_lockstep_frame"),
@@ -228,8 +255,13 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
             (core_mod.VehicleCore, "_supervise"), (core_mod.VehicleCore, "service")],
         "vehicle: telemetry build (pymavlink messages)": [(core_mod.VehicleCore, "_streams"),
                                                           (core_mod.VehicleCore, "_after_step")],
-        "vehicle: sensors + estimator": [(est_mod.TruthEstimator, "step"), (est_mod.TruthEstimator, "estimate"),
-                                         (est_mod.EstimationChain, "step"), (est_mod.EstimationChain, "estimate")],
+        "vehicle: estimator glue (truth estimate / EstimationChain.step, estimate)": [
+            (est_mod.TruthEstimator, "step"), (est_mod.TruthEstimator, "estimate"),
+            (est_mod.EstimationChain, "step"), (est_mod.EstimationChain, "estimate")],
+        "vehicle: sensor models (model/sensors.py, Python; + eq. (1) for the IMU)": [
+            (getattr(sensors_mod, "SensorSuite", None), "update")],
+        "vehicle: EKF (estimation/estimator.py: Python wrapper + numba kernels)": [
+            (getattr(ekf_mod, "Estimator", None), "update"), (getattr(ekf_mod, "Estimator", None), "estimate")],
         "node: yaw reference (control/, Python RK4)": [(node_mod, "shaped_setpoint")],
         "node: SMC position law + supervisor": [(node_mod, "control_step")],
         "node: step bookkeeping (checks, estimate, record, log)": [
@@ -257,8 +289,10 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
     sc = load_scenario("step")
     if duration is not None:
         sc = dataclasses.replace(sc, duration=duration)
+    tmp = tempfile.TemporaryDirectory(prefix="bench_node_log_") if log else None
+    node_cfg = NodeConfig(log_path=os.path.join(tmp.name, "node.ulg")) if tmp is not None else NodeConfig()
     req = FlightRequest(scenario=sc, controller="smc", gains=resolve_gains("smc", "tuned"),
-                        profile=load_profile("paper"), node=NodeConfig(), limits=SafetyLimits())
+                        profile=load_profile("paper"), node=node_cfg, limits=SafetyLimits())
     l0 = _load()
     t0 = time.perf_counter()
     try:
@@ -266,23 +300,32 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
     finally:
         tm.restore()
         veh_mod.FakeVehicle.start = orig_start
+        if tmp is not None:
+            tmp.cleanup()
     total = time.perf_counter() - t0
     ex = scored["extras"]
     n_frames = frames[-1].frames if len(frames) > 1 else 0
     print(f"\n## where the main job's time goes ({estimator or 'config'} estimator, {sc.duration:g} s scenario, "
-          f"perf_counter wrappers; {l0} -> {_load()})")
+          f"{'node ULog written, ' if log else 'no ULog (as shipped), '}perf_counter wrappers; {l0} -> {_load()})")
     print(f"  vehicle start + flight + landing + scoring: {total:.2f} s wall; node.run {ex['wall_time_s']:.2f} s "
           f"-> {ex['speed_vs_real_time']:.1f}x real time (instrumented); {len(result.record.t)} control steps, "
           f"{n_frames} lockstep frames of 10 ms ({n_frames / 100:.1f} s simulated: start-up, flight, landing)")
     covered = sum(tm.excl.values())
-    rows = sorted(tm.excl.items(), key=lambda kv: -kv[1]) + [("asyncio loop, socket receives, clock, rest", total - covered)]
-    print("        s   share   calls  us/frame  region")
+    rows = sorted(tm.excl.items(), key=lambda kv: -kv[1]) + [
+        ("asyncio loop (its turns, handles, call_soon), vehicle start, clock, rest", total - covered)]
+    # "alone": the real-time factor the flight would have if this region were all it cost (flown s / region s)
+    print("        s   share   calls  us/frame   alone  region")
     for label, sec in rows:
         if sec <= 0.0 and not tm.calls.get(label):
             continue
         calls = tm.calls.get(label)
         per = f"{1e6 * sec / n_frames:8.1f}" if n_frames else " " * 8
-        print(f"  {sec:7.3f} {100 * sec / total:5.1f} %  {calls if calls else '':>7}  {per}  {label}")
+        alone = f"{sc.duration / sec:6.0f}x" if sec > 0 else "      -"
+        print(f"  {sec:7.3f} {100 * sec / total:5.1f} %  {calls if calls else '':>7}  {per}  {alone}  {label}")
+    if n_frames:
+        budget = sc.duration / 50.0 / n_frames
+        print(f"  50x real time: node.run <= {sc.duration / 50.0:.2f} s, {1e6 * budget:.0f} us per lockstep frame; "
+              f"this run {1e6 * ex['wall_time_s'] / n_frames:.0f} us per frame (node.run / frames, instrumented)")
 
 
 def _main_job_once(root: str, estimator: str | None) -> dict:
@@ -300,16 +343,17 @@ def _main_job_once(root: str, estimator: str | None) -> dict:
     return scored
 
 
-def _profile_in(root: str, label: str) -> None:
+def _profile_in(root: str, label: str, log: bool = False) -> None:
     """``--profile`` of the main job on the code of checkout ``root`` (a subprocess; this script's wrappers)."""
     env = dict(os.environ, PYTHONPATH=root)
-    out = subprocess.run([sys.executable, os.path.abspath(__file__), "--only-main-job", "--profile"], cwd=root,
+    cmd = [sys.executable, os.path.abspath(__file__), "--only-main-job", "--profile"] + (["--log"] if log else [])
+    out = subprocess.run(cmd, cwd=root,
                          env=env, capture_output=True, text=True, check=True).stdout
     print(f"\n# --profile on {label}:")
     print("\n".join(out.splitlines()[1:]))
 
 
-def _before_after(rev: str, repeat: int, profile: bool = False) -> None:
+def _before_after(rev: str, repeat: int, profile: bool = False, log: bool = False) -> None:
     """The main job from revision ``rev`` and from this checkout, alternately (module docstring, 4)."""
     import json
     import tempfile
@@ -324,8 +368,8 @@ def _before_after(rev: str, repeat: int, profile: bool = False) -> None:
         subprocess.run([sys.executable, "-m", "px4_smc.cli", "fly", "--scenario", "step", "--duration", "1"],
                        cwd=old, env=dict(os.environ, PYTHONPATH=old), capture_output=True, check=True)
         if profile:
-            _profile_in(old, f"{sha} (before)")
-            _profile_in(here, "this checkout (after)")
+            _profile_in(old, f"{sha} (before)", log)
+            _profile_in(here, "this checkout (after)", log)
         for estimator in (None, "ekf"):
             name = estimator or "truth"
             l0 = _load()
@@ -342,7 +386,8 @@ def _before_after(rev: str, repeat: int, profile: bool = False) -> None:
                 wall = [r["extras"]["wall_time_s"] for r in runs[key]]
                 proc = [r["process_s"] for r in runs[key]]
                 cpu = [r["extras"]["duration_s"] / r["extras"]["cpu_time_s"] for r in runs[key]]
-                print(f"  {key:6s}: {' '.join(f'{v:5.1f}x' for v in sp)} real time (median {np.median(sp):.1f}x), "
+                print(f"  {key:6s}: {' '.join(f'{v:5.1f}x' for v in sp)} real time (median {np.median(sp):.1f}x, "
+                      f"best {max(sp):.1f}x), "
                       f"{np.median(cpu):.1f}x per CPU second of node.run; node.run {np.median(wall):.2f} s, whole "
                       f"process {np.median(proc):.2f} s (medians)")
 
@@ -381,6 +426,8 @@ def main() -> int:
                    help="the fake vehicle's estimator for the in-process lockstep section (default: config)")
     p.add_argument("--profile", action="store_true",
                    help="also split the main job's time by region (perf_counter wrappers), truth and EKF")
+    p.add_argument("--log", action="store_true",
+                   help="with --profile: the node also writes its ULog (as fly --out DIR), to time the ULog writer")
     p.add_argument("--before", metavar="REV",
                    help="also run the main job from git revision REV and from this checkout, alternately")
     p.add_argument("--repeat", type=number(int, ge=1, le=20), default=3, help="runs of each with --before")
@@ -445,10 +492,10 @@ def main() -> int:
 def _main_job_sections(args: argparse.Namespace) -> None:
     """Sections 3 and 4 of the module docstring (``--profile``, ``--before``)."""
     if args.before:
-        _before_after(args.before, args.repeat, profile=args.profile)
+        _before_after(args.before, args.repeat, profile=args.profile, log=args.log)
     elif args.profile:
         for estimator in ("truth", "ekf"):
-            _profile_main_job(estimator, None)
+            _profile_main_job(estimator, None, log=args.log)
 
 
 if __name__ == "__main__":
