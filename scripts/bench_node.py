@@ -194,6 +194,11 @@ class _Timers:
         self._undo.clear()
 
 
+#: --profile regions that compute the flight's numbers (laws, plant, sensors, EKF), by label prefix
+_FIXED = ("vehicle: PX4 emulation", "vehicle: plant RK4", "vehicle: sensor models", "vehicle: EKF",
+          "node: yaw reference", "node: SMC position law")
+
+
 def _profile_main_job(estimator: str | None, duration: float | None, log: bool = False) -> None:
     """The main job in this process, its time split by region (see the module docstring, 3).
 
@@ -326,6 +331,12 @@ def _profile_main_job(estimator: str | None, duration: float | None, log: bool =
         budget = sc.duration / 50.0 / n_frames
         print(f"  50x real time: node.run <= {sc.duration / 50.0:.2f} s, {1e6 * budget:.0f} us per lockstep frame; "
               f"this run {1e6 * ex['wall_time_s'] / n_frames:.0f} us per frame (node.run / frames, instrumented)")
+        # the laws, the plant, the sensor models and the EKF: their numbers are the flight's, so (for a bit-identical
+        # flight) they stay the Python / numba code they are; everything else (link, telemetry, bookkeeping, loop)
+        # could in principle go to zero
+        fixed = sum(sec for label, sec in tm.excl.items() if label.startswith(_FIXED))
+        print(f"  of which the laws, plant, sensor models and EKF (the flight's own numbers): {1e6 * fixed / n_frames:.0f} us "
+              f"per frame -> at most {sc.duration / fixed:.0f}x with everything else free")
 
 
 def _main_job_once(root: str, estimator: str | None) -> dict:
