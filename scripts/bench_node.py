@@ -358,8 +358,10 @@ def _profile_in(root: str, label: str, log: bool = False) -> None:
     """``--profile`` of the main job on the code of checkout ``root`` (a subprocess; this script's wrappers)."""
     env = dict(os.environ, PYTHONPATH=root)
     cmd = [sys.executable, os.path.abspath(__file__), "--only-main-job", "--profile"] + (["--log"] if log else [])
-    out = subprocess.run(cmd, cwd=root,
-                         env=env, capture_output=True, text=True, check=True).stdout
+    run = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True)
+    if run.returncode != 0:
+        raise RuntimeError(f"--profile on {label} failed:\n{run.stderr}")
+    out = run.stdout
     print(f"\n# --profile on {label}:")
     print("\n".join(out.splitlines()[1:]))
 
