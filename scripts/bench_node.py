@@ -378,8 +378,10 @@ def _before_after(rev: str, repeat: int, profile: bool = False, log: bool = Fals
         archive = subprocess.run(["git", "archive", rev], cwd=here, capture_output=True, check=True).stdout
         subprocess.run(["tar", "-x", "-C", old], input=archive, check=True)
         # numba caches compiled code per source path: compile the temporary tree's kernels before timing
-        subprocess.run([sys.executable, "-m", "px4_smc.cli", "fly", "--scenario", "step", "--duration", "1"],
-                       cwd=old, env=dict(os.environ, PYTHONPATH=old), capture_output=True, check=True)
+        # (the EKF's too: its first compile, several seconds, is a cache fill, not a cost of the flight)
+        for warm in ([], ["--estimator", "ekf"]):
+            subprocess.run([sys.executable, "-m", "px4_smc.cli", "fly", "--scenario", "step", "--duration", "1", *warm],
+                           cwd=old, env=dict(os.environ, PYTHONPATH=old), capture_output=True, check=True)
         if profile:
             _profile_in(old, f"{sha} (before)", log)
             _profile_in(here, "this checkout (after)", log)
