@@ -314,6 +314,7 @@ class ULogTopic:
         "_size",
         "_writer_ref",
         "_last_ts",
+        "_flat",
         "__weakref__",
     )
 
@@ -327,6 +328,8 @@ class ULogTopic:
         self._size = fmt.payload_size
         self._writer_ref = weakref.ref(writer)
         self._last_ts = 0
+        # a flat sequence of n_values is packed as given (no padding inside, no strings to encode)
+        self._flat = fmt.n_values if not (fmt.has_inner_padding or fmt.string_slots) else -1
 
     @property
     def n_values(self) -> int:
@@ -341,6 +344,12 @@ class ULogTopic:
         writer = self._writer_ref()
         if writer is None:
             raise ULogWriteError("<closed writer>", "the writer of this topic no longer exists")
+        cls = values.__class__
+        if (cls is tuple or cls is list) and not fields and len(values) == self._flat:
+            # the node's per-step samples: what ULogWriter.write does with them, without its
+            # keyword dictionary and value mapping (a few microseconds of each of a control step's writes)
+            writer._pack_emit(self, writer._check_sample(self, timestamp_us), values)
+            return
         writer.write(self, self.multi_id, timestamp_us, values, **fields)
 
     # -- packing ---------------------------------------------------------
@@ -354,7 +363,7 @@ class ULogTopic:
                     merged.update(fields)
                     fields = merged
                 else:
-                    fields = dict(values)
+                    fields = values  # only read below
             else:
                 vals = values if isinstance(values, (list, tuple)) else list(values)
                 if fields:
@@ -1088,6 +1097,20 @@ class ULogWriter:
                 raise KeyError(
                     f"topic {topic!r} multi_id {multi_id} was not added (call add_topic first)"
                 ) from None
+        ts = self._check_sample(t, timestamp_us)
+        if values is None and not fields:
+            vals = t._fmt.defaults
+        else:
+            vals = t._values(values, fields)
+        if t._fmt.string_slots:
+            vals = list(vals)
+            for i in t._fmt.string_slots:
+                if isinstance(vals[i], str):
+                    vals[i] = vals[i].encode("utf-8")
+        self._pack_emit(t, ts, vals)
+
+    def _check_sample(self, t: ULogTopic, timestamp_us: int) -> int:
+        """Start the log if not yet started; the sample's timestamp (us) after checking it against ``t``'s last."""
         if not self._started:
             self.start()
         elif self._closed:
@@ -1098,15 +1121,10 @@ class ULogWriter:
                 f"{t.name}[{t.multi_id}]: timestamp {ts} us is before the previous one "
                 f"({t._last_ts} us); ULog timestamps must not decrease"
             )
-        if values is None and not fields:
-            vals = t._fmt.defaults
-        else:
-            vals = t._values(values, fields)
-        if t._fmt.string_slots:
-            vals = list(vals)
-            for i in t._fmt.string_slots:
-                if isinstance(vals[i], str):
-                    vals[i] = vals[i].encode("utf-8")
+        return ts
+
+    def _pack_emit(self, t: ULogTopic, ts: int, vals: Sequence) -> None:
+        """Pack one sample of ``t`` (``vals``: its struct values, timestamp excluded) and append it."""
         try:
             msg = t._struct.pack(t._size, 68, t.msg_id, ts, *vals)
         except (struct.error, TypeError, OverflowError) as e:
