@@ -577,9 +577,11 @@ class _UdpProtocol(asyncio.DatagramProtocol, _Transport):
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self._transport = transport  # type: ignore[assignment]
         if getattr(transport, "max_size", 0) > UDP_RECV_MAX:
-            # asyncio's selector transport receives into a 256 KiB buffer: a buffer above glibc's mmap
-            # threshold is an mmap + munmap per datagram, about 25 us of a lockstep frame's two receives
-            # (issue 17); a UDP datagram never exceeds 65535 bytes, so no datagram is cut
+            # asyncio's selector transport receives into a 256 KiB buffer: above glibc's default mmap
+            # threshold (128 KiB) that is an mmap, mremap and munmap per datagram (a loopback round trip
+            # 77 us instead of 27.5 us). Where earlier large frees have raised the threshold, as in
+            # px4-smc fly's process (strace: no mmap per datagram), it costs nothing either way. A UDP
+            # datagram never exceeds 65535 bytes, so none is cut.
             transport.max_size = UDP_RECV_MAX  # type: ignore[attr-defined]
 
     def datagram_received(self, data: bytes, addr: tuple[Any, ...]) -> None:
