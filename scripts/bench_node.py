@@ -26,7 +26,9 @@ Runs (all loopback, free ports):
    from this checkout and from git revision REV (``git archive`` into a temporary directory),
    alternately ``--repeat`` times, truth and ``--estimator ekf``: real-time factor
    (``speed_vs_real_time``: flown seconds / the node's wall time, start-up and landing included)
-   side by side, and whether the printed metrics (every axis) are identical.
+   side by side, and whether the printed metrics (every axis) are identical; then each checkout flies
+   it once more with ``--record`` (the fake vehicle's state and motors after every lockstep frame, every
+   array of the node's ULog) and the two records are compared exactly.
 
 Each section prints the 1-minute load average before and after it: on a shared machine the
 latency tail is the scheduler's (the node waits for a core), which ``--sched-fifo PRIO`` (Linux
@@ -414,10 +416,96 @@ def _before_after(rev: str, repeat: int, profile: bool = False, log: bool = Fals
                          / med("before", lambda e: e["duration_s"] / e["cpu_time_s"]))
             print(f"  speed-up {wall_ratio:.2f}x wall, {cpu_ratio:.2f}x per CPU second (the load-independent one); "
                   f"metrics of every axis identical in all runs: {same}")
+            print(f"  the flights, recorded: {_identical(old, here, estimator)}")
             ax = runs["after"][0]["axes"]
             print("  " + "; ".join(f"{a} Mp {ax[a]['overshoot_pct']:.3f} % Ts "
                                    + (f"{ax[a]['settling_time_s']:.3f} s" if ax[a]['settling_time_s'] is not None else "-")
                                    for a in ax))
+
+
+def _record_flight(estimator: str | None, out: str) -> None:
+    """``--record OUT``: the main job in this process with the node's ULog; saves to ``OUT`` (.npz) the fake
+    vehicle's time, state and motors after every lockstep frame and every array of the node's ULog
+    (``offboard_latency``'s wall-clock values left out)."""
+    import tempfile
+
+    from pyulog import ULog
+
+    import sitl.vehicle as veh_mod
+    from px4_smc.commands.common import resolve_gains
+
+    frames: list = []
+    orig = veh_mod.FakeVehicle._lockstep_frame
+
+    def frame(self):
+        orig(self)
+        c = self.core
+        frames.append(np.concatenate([[c.t], c.state, c.motors]))
+
+    veh_mod.FakeVehicle._lockstep_frame = frame
+    cfg = load_config(sets=[f"simulation.estimator={estimator}"] if estimator else [])
+    with tempfile.TemporaryDirectory(prefix="bench_node_rec_") as tmp:
+        log = os.path.join(tmp, "node.ulg")
+        req = FlightRequest(scenario=load_scenario("step"), controller="smc", gains=resolve_gains("smc", "tuned"),
+                            profile=load_profile("paper"), node=NodeConfig(log_path=log), limits=SafetyLimits(),
+                            seed=cfg.simulation.seed)
+        try:
+            asyncio.run(fly_fake_vehicle(req, cfg))
+        finally:
+            veh_mod.FakeVehicle._lockstep_frame = orig
+        arrays = {"vehicle_frames": np.array(frames)}
+        for d in ULog(log).data_list:
+            for field, v in d.data.items():
+                if d.name == "offboard_latency" and field != "timestamp":
+                    continue
+                arrays[f"ulog/{d.name}/{d.multi_id}/{field}"] = v
+    np.savez(out, **arrays)
+
+
+def _identical(old: str, here: str, estimator: str | None) -> str:
+    """Fly the main job (``--record``) from both checkouts and compare what they recorded, exactly.
+
+    Two runs of one checkout differ only where the wall clock enters: vehicle_status' first and last
+    timestamps (the node's first HEARTBEAT-driven sample, its exit) and the vehicle's last frames, from
+    about 20 ms before the node's exit on (the node's closing commands come from its coroutines, on their
+    wall-clock timing). So the frames count as identical when they agree up to 50 ms before that exit.
+    """
+    import tempfile
+
+    got = []
+    with tempfile.TemporaryDirectory(prefix="bench_node_cmp_") as tmp:
+        for i, root in enumerate((old, here)):
+            out = os.path.join(tmp, f"{i}.npz")
+            cmd = [sys.executable, os.path.abspath(__file__), "--record", out]
+            if estimator:
+                cmd += ["--estimator", estimator]
+            run = subprocess.run(cmd, cwd=root, env=dict(os.environ, PYTHONPATH=root), capture_output=True, text=True)
+            if run.returncode != 0:
+                raise RuntimeError(f"--record in {root} failed:\n{run.stderr}")
+            with np.load(out) as z:
+                got.append({k: z[k] for k in z.files})
+    a, b = got
+    differ = []
+    for k in sorted(set(a) | set(b)):
+        if k == "vehicle_frames" or k == "ulog/vehicle_status/0/timestamp":
+            continue
+        if k not in a or k not in b or not np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"):
+            differ.append(k)
+    st_a, st_b = a["ulog/vehicle_status/0/timestamp"], b["ulog/vehicle_status/0/timestamp"]
+    status_same = len(st_a) == len(st_b) and np.array_equal(st_a[1:-1], st_b[1:-1])
+    t_exit = float(st_a[-1]) / 1e6  # the node's exit (its last vehicle_status sample)
+    fa, fb = a["vehicle_frames"], b["vehicle_frames"]
+    n = min(len(fa), len(fb))
+    first = next((i for i in range(n) if not np.array_equal(fa[i], fb[i])), n)
+    t_same = float(fa[first - 1, 0]) if first else 0.0
+    frames_same = t_same >= t_exit - 0.05
+    n_ulog = sum(1 for k in a if k.startswith("ulog/"))
+    ok = not differ and status_same and frames_same
+    return (f"{'identical' if ok else 'DIFFERENT'}: {n_ulog} node ULog arrays "
+            f"({'all equal' if not differ else 'differ: ' + ', '.join(differ[:5])}; vehicle_status timestamps "
+            f"{'equal' if status_same else 'differ'} but the first and last); the vehicle's state and motors "
+            f"equal after each of the first {first} lockstep frames, through t = {t_same:.2f} s (the node's exit "
+            f"{t_exit:.2f} s)")
 
 
 def _uptime() -> str:
@@ -446,6 +534,9 @@ def main() -> int:
     p.add_argument("--before", metavar="REV",
                    help="also run the main job from git revision REV and from this checkout, alternately")
     p.add_argument("--repeat", type=number(int, ge=1, le=20), default=3, help="runs of each with --before")
+    p.add_argument("--record", metavar="OUT.npz",
+                   help="only fly the main job (--estimator) and save the vehicle's frames and the node's ULog "
+                   "arrays to OUT.npz (what --before compares between the checkouts)")
     p.add_argument("--only-main-job", action="store_true",
                    help="only the --profile and --before sections (not the node sections 1-2 above)")
     args = p.parse_args()
@@ -454,6 +545,9 @@ def main() -> int:
 
         gc.freeze()
         gc.set_threshold(20000, 20, 20)
+    if args.record:
+        _record_flight(args.estimator, args.record)
+        return 0
     if args.only_main_job:
         print(f"# bench_node: the main job, python {sys.version.split()[0]}, {os.cpu_count()} CPUs; {_uptime()}")
         _main_job_sections(args)
