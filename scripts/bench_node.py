@@ -14,15 +14,21 @@ Runs (all loopback, free ports):
 
 3. ``--profile``: the main job (``px4-smc fly --scenario step --controller smc``, in this process)
    with every hot function wrapped in a ``time.perf_counter`` timer: exclusive seconds per region
-   (MAVLink encode/decode, link framing, UDP, the fake vehicle's physics / PX4 emulation /
-   telemetry, the node's law / yaw reference / bookkeeping, scoring) and the rest (the asyncio
-   loop, socket receives, the clock). The wrappers cost a little; the shares are what to read.
+   (MAVLink encode/decode, link framing, UDP sendto and receive, the event loop's epoll wait, the
+   fake vehicle's physics / PX4 emulation / telemetry / sensor models / EKF, the node's law / yaw
+   reference / bookkeeping, the ULog writer (``--log``: the node writes its ULog as ``fly --out``
+   does; the main job as shipped writes none), scoring) and the rest (the event loop's own turns,
+   the clock). Per region: seconds, share, calls, microseconds per lockstep frame and "alone", the
+   real-time factor the flight would have if that region were all it cost; then the per-frame
+   budget of issue 17's 50x. The wrappers cost a little; the shares are what to read.
 4. ``--before REV``: (with ``--profile``, section 3 first on REV's code, then on this checkout's;)
    the main job itself (``python -m px4_smc.cli fly --json``, a subprocess each)
    from this checkout and from git revision REV (``git archive`` into a temporary directory),
    alternately ``--repeat`` times, truth and ``--estimator ekf``: real-time factor
    (``speed_vs_real_time``: flown seconds / the node's wall time, start-up and landing included)
-   side by side, and whether the printed metrics (every axis) are identical.
+   side by side, and whether the printed metrics (every axis) are identical; then each checkout flies
+   it once more with ``--record`` (the fake vehicle's state and motors after every lockstep frame, every
+   array of the node's ULog) and the two records are compared exactly.
 
 Each section prints the 1-minute load average before and after it: on a shared machine the
 latency tail is the scheduler's (the node waits for a core), which ``--sched-fifo PRIO`` (Linux
@@ -31,7 +37,7 @@ measurement. Lockstep sections also print the speed per CPU second (simulated se
 second of the node and the vehicle together), which does not depend on the load.
 
 Usage: ``python scripts/bench_node.py [--duration 10] [--rate 100] [--sched-fifo 10]``
-``python scripts/bench_node.py --only-main-job --profile --before HEAD~5 [--repeat 3]``
+``python scripts/bench_node.py --only-main-job --profile [--log] --before HEAD~5 [--repeat 3]``
 """
 
 from __future__ import annotations
@@ -190,8 +196,21 @@ class _Timers:
         self._undo.clear()
 
 
-def _profile_main_job(estimator: str | None, duration: float | None) -> None:
-    """The main job in this process, its time split by region (see the module docstring, 3)."""
+#: --profile regions that compute the flight's numbers (laws, plant, sensors, EKF), by label prefix
+_FIXED = ("vehicle: PX4 emulation", "vehicle: plant RK4", "vehicle: sensor models", "vehicle: EKF",
+          "node: yaw reference", "node: SMC position law")
+
+
+def _profile_main_job(estimator: str | None, duration: float | None, log: bool = False) -> None:
+    """The main job in this process, its time split by region (see the module docstring, 3).
+
+    ``log``: the node also writes its ULog (into a temporary directory), as ``fly --out DIR`` does;
+    the main job as shipped writes none.
+    """
+    import selectors
+    import tempfile
+    from asyncio import selector_events
+
     from pymavlink.dialects.v20 import common as M
 
     import sitl.core as core_mod
@@ -208,6 +227,17 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
         codec_mod = None
     from px4_smc.offboard import node as node_mod
 
+    try:
+        from px4_smc.estimation import chain as chain_mod
+        from px4_smc.estimation import estimator as ekf_mod
+        from px4_smc.model import sensors as sensors_mod
+    except ImportError:  # an older tree
+        chain_mod = ekf_mod = sensors_mod = None
+    try:
+        from px4_smc.logs import ulog_writer as ulog_mod
+    except ImportError:
+        ulog_mod = None
+
     tm = _Timers()
     regions = {
         "MAVLink decode (pymavlink / px4_smc.link.codec)": [(M.MAVLink, "decode"),
@@ -218,6 +248,10 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
             (conn_mod.MavlinkConnection, "_feed"), (conn_mod.MavlinkConnection, "_handle_frame"),
             (conn_mod._UdpProtocol, "datagram_received"), (conn_mod.MavlinkConnection, "send")],
         "UDP sendto": [(conn_mod._UdpProtocol, "write")],
+        "UDP receive (recvfrom in asyncio's datagram transport)": [
+            (getattr(selector_events, "_SelectorDatagramTransport", None), "_read_ready")],
+        "epoll wait (the event loop's selector)": [(getattr(selectors, "EpollSelector", None), "select")],
+        "ULog writing (node's topics; only with --log)": [(getattr(ulog_mod, "ULogTopic", None), "write")],
         "vehicle: telemetry out (outbox, datagrams)": [(veh_mod, "_send_packed"), (veh_mod.FakeVehicle, "_flush")],
         "vehicle: setpoints and commands in": [(veh_mod.FakeVehicle, "_on_message"), (core_mod.VehicleCore, "handle")],
         "vehicle: frame (advance loop, chunking)": [(veh_mod.FakeVehicle, "_lockstep_frame"),
@@ -229,8 +263,13 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
             (core_mod.VehicleCore, "_supervise"), (core_mod.VehicleCore, "service")],
         "vehicle: telemetry build (pymavlink messages)": [(core_mod.VehicleCore, "_streams"),
                                                           (core_mod.VehicleCore, "_after_step")],
-        "vehicle: sensors + estimator": [(est_mod.TruthEstimator, "step"), (est_mod.TruthEstimator, "estimate"),
-                                         (est_mod.EstimationChain, "step"), (est_mod.EstimationChain, "estimate")],
+        "vehicle: estimator glue (truth estimate / EstimationChain.step, estimate)": [
+            (est_mod.TruthEstimator, "step"), (est_mod.TruthEstimator, "estimate"),
+            (est_mod.EstimationChain, "step"), (est_mod.EstimationChain, "estimate")],
+        "vehicle: sensor models (model/sensors.py, Python; + eq. (1) for the IMU)": [
+            (getattr(sensors_mod, "SensorSuite", None), "update")],
+        "vehicle: EKF (estimation/estimator.py: Python wrapper + numba kernels)": [
+            (getattr(ekf_mod, "Estimator", None), "update"), (getattr(ekf_mod, "Estimator", None), "estimate")],
         "node: yaw reference (control/, Python RK4)": [(node_mod, "shaped_setpoint")],
         "node: SMC position law + supervisor": [(node_mod, "control_step")],
         "node: step bookkeeping (checks, estimate, record, log)": [
@@ -258,8 +297,10 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
     sc = load_scenario("step")
     if duration is not None:
         sc = dataclasses.replace(sc, duration=duration)
+    tmp = tempfile.TemporaryDirectory(prefix="bench_node_log_") if log else None
+    node_cfg = NodeConfig(log_path=os.path.join(tmp.name, "node.ulg")) if tmp is not None else NodeConfig()
     req = FlightRequest(scenario=sc, controller="smc", gains=resolve_gains("smc", "tuned"),
-                        profile=load_profile("paper"), node=NodeConfig(), limits=SafetyLimits())
+                        profile=load_profile("paper"), node=node_cfg, limits=SafetyLimits())
     l0 = _load()
     t0 = time.perf_counter()
     try:
@@ -267,23 +308,38 @@ def _profile_main_job(estimator: str | None, duration: float | None) -> None:
     finally:
         tm.restore()
         veh_mod.FakeVehicle.start = orig_start
+        if tmp is not None:
+            tmp.cleanup()
     total = time.perf_counter() - t0
     ex = scored["extras"]
     n_frames = frames[-1].frames if len(frames) > 1 else 0
     print(f"\n## where the main job's time goes ({estimator or 'config'} estimator, {sc.duration:g} s scenario, "
-          f"perf_counter wrappers; {l0} -> {_load()})")
+          f"{'node ULog written, ' if log else 'no ULog (as shipped), '}perf_counter wrappers; {l0} -> {_load()})")
     print(f"  vehicle start + flight + landing + scoring: {total:.2f} s wall; node.run {ex['wall_time_s']:.2f} s "
           f"-> {ex['speed_vs_real_time']:.1f}x real time (instrumented); {len(result.record.t)} control steps, "
           f"{n_frames} lockstep frames of 10 ms ({n_frames / 100:.1f} s simulated: start-up, flight, landing)")
     covered = sum(tm.excl.values())
-    rows = sorted(tm.excl.items(), key=lambda kv: -kv[1]) + [("asyncio loop, socket receives, clock, rest", total - covered)]
-    print("        s   share   calls  us/frame  region")
+    rows = sorted(tm.excl.items(), key=lambda kv: -kv[1]) + [
+        ("asyncio loop (its turns, handles, call_soon), vehicle start, clock, rest", total - covered)]
+    # "alone": the real-time factor the flight would have if this region were all it cost (flown s / region s)
+    print("        s   share   calls  us/frame   alone  region")
     for label, sec in rows:
         if sec <= 0.0 and not tm.calls.get(label):
             continue
         calls = tm.calls.get(label)
         per = f"{1e6 * sec / n_frames:8.1f}" if n_frames else " " * 8
-        print(f"  {sec:7.3f} {100 * sec / total:5.1f} %  {calls if calls else '':>7}  {per}  {label}")
+        alone = f"{sc.duration / sec:6.0f}x" if sec > 0 else "      -"
+        print(f"  {sec:7.3f} {100 * sec / total:5.1f} %  {calls if calls else '':>7}  {per}  {alone}  {label}")
+    if n_frames:
+        budget = sc.duration / 50.0 / n_frames
+        print(f"  50x real time: node.run <= {sc.duration / 50.0:.2f} s, {1e6 * budget:.0f} us per lockstep frame; "
+              f"this run {1e6 * ex['wall_time_s'] / n_frames:.0f} us per frame (node.run / frames, instrumented)")
+        # the laws, the plant, the sensor models and the EKF: their numbers are the flight's, so (for a bit-identical
+        # flight) they stay the Python / numba code they are; everything else (link, telemetry, bookkeeping, loop)
+        # could in principle go to zero
+        fixed = sum(sec for label, sec in tm.excl.items() if label.startswith(_FIXED))
+        print(f"  of which the laws, plant, sensor models and EKF (the flight's own numbers): {1e6 * fixed / n_frames:.0f} us "
+              f"per frame -> at most {sc.duration / fixed:.0f}x with everything else free")
 
 
 def _main_job_once(root: str, estimator: str | None) -> dict:
@@ -301,16 +357,19 @@ def _main_job_once(root: str, estimator: str | None) -> dict:
     return scored
 
 
-def _profile_in(root: str, label: str) -> None:
+def _profile_in(root: str, label: str, log: bool = False) -> None:
     """``--profile`` of the main job on the code of checkout ``root`` (a subprocess; this script's wrappers)."""
     env = dict(os.environ, PYTHONPATH=root)
-    out = subprocess.run([sys.executable, os.path.abspath(__file__), "--only-main-job", "--profile"], cwd=root,
-                         env=env, capture_output=True, text=True, check=True).stdout
+    cmd = [sys.executable, os.path.abspath(__file__), "--only-main-job", "--profile"] + (["--log"] if log else [])
+    run = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True)
+    if run.returncode != 0:
+        raise RuntimeError(f"--profile on {label} failed:\n{run.stderr}")
+    out = run.stdout
     print(f"\n# --profile on {label}:")
     print("\n".join(out.splitlines()[1:]))
 
 
-def _before_after(rev: str, repeat: int, profile: bool = False) -> None:
+def _before_after(rev: str, repeat: int, profile: bool = False, log: bool = False) -> None:
     """The main job from revision ``rev`` and from this checkout, alternately (module docstring, 4)."""
     import json
     import tempfile
@@ -322,11 +381,13 @@ def _before_after(rev: str, repeat: int, profile: bool = False) -> None:
         archive = subprocess.run(["git", "archive", rev], cwd=here, capture_output=True, check=True).stdout
         subprocess.run(["tar", "-x", "-C", old], input=archive, check=True)
         # numba caches compiled code per source path: compile the temporary tree's kernels before timing
-        subprocess.run([sys.executable, "-m", "px4_smc.cli", "fly", "--scenario", "step", "--duration", "1"],
-                       cwd=old, env=dict(os.environ, PYTHONPATH=old), capture_output=True, check=True)
+        # (the EKF's too: its first compile, several seconds, is a cache fill, not a cost of the flight)
+        for warm in ([], ["--estimator", "ekf"]):
+            subprocess.run([sys.executable, "-m", "px4_smc.cli", "fly", "--scenario", "step", "--duration", "1", *warm],
+                           cwd=old, env=dict(os.environ, PYTHONPATH=old), capture_output=True, check=True)
         if profile:
-            _profile_in(old, f"{sha} (before)")
-            _profile_in(here, "this checkout (after)")
+            _profile_in(old, f"{sha} (before)", log)
+            _profile_in(here, "this checkout (after)", log)
         for estimator in (None, "ekf"):
             name = estimator or "truth"
             l0 = _load()
@@ -343,7 +404,8 @@ def _before_after(rev: str, repeat: int, profile: bool = False) -> None:
                 wall = [r["extras"]["wall_time_s"] for r in runs[key]]
                 proc = [r["process_s"] for r in runs[key]]
                 cpu = [r["extras"]["duration_s"] / r["extras"]["cpu_time_s"] for r in runs[key]]
-                print(f"  {key:6s}: {' '.join(f'{v:5.1f}x' for v in sp)} real time (median {np.median(sp):.1f}x), "
+                print(f"  {key:6s}: {' '.join(f'{v:5.1f}x' for v in sp)} real time (median {np.median(sp):.1f}x, "
+                      f"best {max(sp):.1f}x), "
                       f"{np.median(cpu):.1f}x per CPU second of node.run; node.run {np.median(wall):.2f} s, whole "
                       f"process {np.median(proc):.2f} s (medians)")
 
@@ -355,10 +417,96 @@ def _before_after(rev: str, repeat: int, profile: bool = False) -> None:
                          / med("before", lambda e: e["duration_s"] / e["cpu_time_s"]))
             print(f"  speed-up {wall_ratio:.2f}x wall, {cpu_ratio:.2f}x per CPU second (the load-independent one); "
                   f"metrics of every axis identical in all runs: {same}")
+            print(f"  the flights, recorded: {_identical(old, here, estimator)}")
             ax = runs["after"][0]["axes"]
             print("  " + "; ".join(f"{a} Mp {ax[a]['overshoot_pct']:.3f} % Ts "
                                    + (f"{ax[a]['settling_time_s']:.3f} s" if ax[a]['settling_time_s'] is not None else "-")
                                    for a in ax))
+
+
+def _record_flight(estimator: str | None, out: str) -> None:
+    """``--record OUT``: the main job in this process with the node's ULog; saves to ``OUT`` (.npz) the fake
+    vehicle's time, state and motors after every lockstep frame and every array of the node's ULog
+    (``offboard_latency``'s wall-clock values left out)."""
+    import tempfile
+
+    from pyulog import ULog
+
+    import sitl.vehicle as veh_mod
+    from px4_smc.commands.common import resolve_gains
+
+    frames: list = []
+    orig = veh_mod.FakeVehicle._lockstep_frame
+
+    def frame(self):
+        orig(self)
+        c = self.core
+        frames.append(np.concatenate([[c.t], c.state, c.motors]))
+
+    veh_mod.FakeVehicle._lockstep_frame = frame
+    cfg = load_config(sets=[f"simulation.estimator={estimator}"] if estimator else [])
+    with tempfile.TemporaryDirectory(prefix="bench_node_rec_") as tmp:
+        log = os.path.join(tmp, "node.ulg")
+        req = FlightRequest(scenario=load_scenario("step"), controller="smc", gains=resolve_gains("smc", "tuned"),
+                            profile=load_profile("paper"), node=NodeConfig(log_path=log), limits=SafetyLimits(),
+                            seed=cfg.simulation.seed)
+        try:
+            asyncio.run(fly_fake_vehicle(req, cfg))
+        finally:
+            veh_mod.FakeVehicle._lockstep_frame = orig
+        arrays = {"vehicle_frames": np.array(frames)}
+        for d in ULog(log).data_list:
+            for field, v in d.data.items():
+                if d.name == "offboard_latency" and field != "timestamp":
+                    continue
+                arrays[f"ulog/{d.name}/{d.multi_id}/{field}"] = v
+    np.savez(out, **arrays)
+
+
+def _identical(old: str, here: str, estimator: str | None) -> str:
+    """Fly the main job (``--record``) from both checkouts and compare what they recorded, exactly.
+
+    Two runs of one checkout differ only where the wall clock enters: vehicle_status' first and last
+    timestamps (the node's first HEARTBEAT-driven sample, its exit) and the vehicle's last frames, from
+    about 20 ms before the node's exit on (the node's closing commands come from its coroutines, on their
+    wall-clock timing). So the frames count as identical when they agree up to 50 ms before that exit.
+    """
+    import tempfile
+
+    got = []
+    with tempfile.TemporaryDirectory(prefix="bench_node_cmp_") as tmp:
+        for i, root in enumerate((old, here)):
+            out = os.path.join(tmp, f"{i}.npz")
+            cmd = [sys.executable, os.path.abspath(__file__), "--record", out]
+            if estimator:
+                cmd += ["--estimator", estimator]
+            run = subprocess.run(cmd, cwd=root, env=dict(os.environ, PYTHONPATH=root), capture_output=True, text=True)
+            if run.returncode != 0:
+                raise RuntimeError(f"--record in {root} failed:\n{run.stderr}")
+            with np.load(out) as z:
+                got.append({k: z[k] for k in z.files})
+    a, b = got
+    differ = []
+    for k in sorted(set(a) | set(b)):
+        if k == "vehicle_frames" or k == "ulog/vehicle_status/0/timestamp":
+            continue
+        if k not in a or k not in b or not np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"):
+            differ.append(k)
+    st_a, st_b = a["ulog/vehicle_status/0/timestamp"], b["ulog/vehicle_status/0/timestamp"]
+    status_same = len(st_a) == len(st_b) and np.array_equal(st_a[1:-1], st_b[1:-1])
+    t_exit = float(st_a[-1]) / 1e6  # the node's exit (its last vehicle_status sample)
+    fa, fb = a["vehicle_frames"], b["vehicle_frames"]
+    n = min(len(fa), len(fb))
+    first = next((i for i in range(n) if not np.array_equal(fa[i], fb[i])), n)
+    t_same = float(fa[first - 1, 0]) if first else 0.0
+    frames_same = t_same >= t_exit - 0.05
+    n_ulog = sum(1 for k in a if k.startswith("ulog/"))
+    ok = not differ and status_same and frames_same
+    return (f"{'identical' if ok else 'DIFFERENT'}: {n_ulog} node ULog arrays "
+            f"({'all equal' if not differ else 'differ: ' + ', '.join(differ[:5])}; vehicle_status timestamps "
+            f"{'equal' if status_same else 'differ'} but the first and last); the vehicle's state and motors "
+            f"equal after each of the first {first} lockstep frames, through t = {t_same:.2f} s (the node's exit "
+            f"{t_exit:.2f} s)")
 
 
 def _uptime() -> str:
@@ -382,9 +530,14 @@ def main() -> int:
                    help="the fake vehicle's estimator for the in-process lockstep section (default: config)")
     p.add_argument("--profile", action="store_true",
                    help="also split the main job's time by region (perf_counter wrappers), truth and EKF")
+    p.add_argument("--log", action="store_true",
+                   help="with --profile: the node also writes its ULog (as fly --out DIR), to time the ULog writer")
     p.add_argument("--before", metavar="REV",
                    help="also run the main job from git revision REV and from this checkout, alternately")
     p.add_argument("--repeat", type=number(int, ge=1, le=20), default=3, help="runs of each with --before")
+    p.add_argument("--record", metavar="OUT.npz",
+                   help="only fly the main job (--estimator) and save the vehicle's frames and the node's ULog "
+                   "arrays to OUT.npz (what --before compares between the checkouts)")
     p.add_argument("--only-main-job", action="store_true",
                    help="only the --profile and --before sections (not the node sections 1-2 above)")
     args = p.parse_args()
@@ -393,6 +546,9 @@ def main() -> int:
 
         gc.freeze()
         gc.set_threshold(20000, 20, 20)
+    if args.record:
+        _record_flight(args.estimator, args.record)
+        return 0
     if args.only_main_job:
         print(f"# bench_node: the main job, python {sys.version.split()[0]}, {os.cpu_count()} CPUs; {_uptime()}")
         _main_job_sections(args)
@@ -446,10 +602,10 @@ def main() -> int:
 def _main_job_sections(args: argparse.Namespace) -> None:
     """Sections 3 and 4 of the module docstring (``--profile``, ``--before``)."""
     if args.before:
-        _before_after(args.before, args.repeat, profile=args.profile)
+        _before_after(args.before, args.repeat, profile=args.profile, log=args.log)
     elif args.profile:
         for estimator in ("truth", "ekf"):
-            _profile_main_job(estimator, None)
+            _profile_main_job(estimator, None, log=args.log)
 
 
 if __name__ == "__main__":

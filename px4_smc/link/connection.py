@@ -73,6 +73,8 @@ logger = logging.getLogger(__name__)
 WRITE_BUFFER_LIMIT = 64 * 1024
 #: At most this many udpin peers are remembered (oldest forgotten first).
 MAX_UDP_PEERS = 16
+#: Receive buffer of a UDP link (bytes): the largest UDP datagram (65535 bytes with its header) fits.
+UDP_RECV_MAX = 64 * 1024
 
 _MARKER = re.compile(rb"[\xfd\xfe]")
 _STX_V2 = 0xFD
@@ -574,6 +576,13 @@ class _UdpProtocol(asyncio.DatagramProtocol, _Transport):
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self._transport = transport  # type: ignore[assignment]
+        if getattr(transport, "max_size", 0) > UDP_RECV_MAX:
+            # asyncio's selector transport receives into a 256 KiB buffer: above glibc's default mmap
+            # threshold (128 KiB) that is an mmap, mremap and munmap per datagram (a loopback round trip
+            # 77 us instead of 27.5 us). Where earlier large frees have raised the threshold, as in
+            # px4-smc fly's process (strace: no mmap per datagram), it costs nothing either way. A UDP
+            # datagram never exceeds 65535 bytes, so none is cut.
+            transport.max_size = UDP_RECV_MAX  # type: ignore[attr-defined]
 
     def datagram_received(self, data: bytes, addr: tuple[Any, ...]) -> None:
         conn = self._conn
