@@ -122,51 +122,23 @@ def _rollout_flights(out: dict, duration: float) -> None:
 
 
 def _vehicle_flights(out: dict) -> None:
-    from pymavlink.dialects.v20 import common as M
-
     from px4_smc.config import load_config
-    from px4_smc.frames import euler_to_quat
     from px4_smc.scenarios import load_scenario
     from sitl.core import VehicleCore
+    from sitl.scripted import scripted_flight
 
     def fly(tag, physics, inner, sets, scenario=None, airframe=None):
         cfg = load_config(sets=sets)
         core = VehicleCore(cfg, inner=inner, physics=physics, seed=3,
                            scenario=load_scenario(scenario) if scenario else None, airframe=airframe)
-        mav = M.MAVLink(None, srcSystem=255, srcComponent=190)
-        dec = M.MAVLink(None)
-
-        def send(msg):
-            core.handle(dec.decode(bytearray(msg.pack(mav))), "onboard")
-
-        def att(roll, pitch, yaw, thrust):
-            q = [float(c) for c in euler_to_quat(roll, pitch, yaw)]
-            send(mav.set_attitude_target_encode(core.time_boot_ms, 1, 1, 7, q, 0, 0, 0, thrust))
-
-        send(mav.command_long_encode(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0))
-        att(0, 0, 0, 0.3)
-        core.advance(20)
-        send(mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
         rows, est, motors = [], [], []
-        for i in range(250):
-            if i < 100:
-                att(0.0, 0.0, 0.0, core.hover + 0.08)
-            elif i < 180:
-                att(0.05, -0.04, 0.5, core.hover + 0.01)
-            else:
-                att(-0.03, 0.02, -0.3, core.hover)
-            if i == 150:
-                core.set_disturbance(force=(0.3, -0.2, 0.1), torque=(0.2, 0.0, -0.1))
-            core.advance(7 if i % 3 else 13)
-            rows.append(core.state.copy())
-            est.append(np.concatenate([core.est.position, core.est.velocity, core.est.euler, core.est.rates]))
-            motors.append(np.asarray(core.motors, dtype=float).copy())
-        send(mav.command_long_encode(1, 1, 176, 0, 1, 4, 3, 0, 0, 0, 0))
-        for _ in range(80):
-            core.advance(10)
-            rows.append(core.state.copy())
-            est.append(np.concatenate([core.est.position, core.est.velocity, core.est.euler, core.est.rates]))
-            motors.append(np.asarray(core.motors, dtype=float).copy())
+
+        def frame(c):
+            rows.append(c.state.copy())
+            est.append(np.concatenate([c.est.position, c.est.velocity, c.est.euler, c.est.rates]))
+            motors.append(np.asarray(c.motors, dtype=float).copy())
+
+        scripted_flight(core, frame)
         out[f"veh/{tag}/{physics}/state"] = np.array(rows)
         out[f"veh/{tag}/{physics}/est"] = np.array(est)
         out[f"veh/{tag}/{physics}/motors"] = np.array(motors)

@@ -17,43 +17,19 @@ from pymavlink.dialects.v20 import common as M
 from px4_smc.config import load_config
 from px4_smc.frames import euler_to_quat
 from sitl.core import VehicleCore
+from sitl.scripted import scripted_flight
 
 
 def _fly(physics: str, inner: str, estimator: str) -> tuple[np.ndarray, list]:
     cfg = load_config(sets=[f"simulation.estimator={estimator}", "simulation.noise=false"])
     core = VehicleCore(cfg, inner=inner, physics=physics, seed=3)
-    mav = M.MAVLink(None, srcSystem=255, srcComponent=190)
-    dec = M.MAVLink(None)
-
-    def send(msg):
-        core.handle(dec.decode(bytearray(msg.pack(mav))), "onboard")
-
-    def att(roll, pitch, yaw, thrust):
-        q = [float(c) for c in euler_to_quat(roll, pitch, yaw)]
-        send(mav.set_attitude_target_encode(core.time_boot_ms, 1, 1, 7, q, 0, 0, 0, thrust))
-
-    send(mav.command_long_encode(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0))
-    att(0, 0, 0, 0.3)
-    core.advance(20)
-    send(mav.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
-    assert core.armed
     rows, imu = [], []
-    for i in range(300):  # 3 s of 10 ms frames
-        if i < 100:
-            att(0.0, 0.0, 0.0, core.hover + 0.08)
-        elif i < 200:
-            att(0.05, -0.04, 0.5, core.hover + 0.01)
-        else:
-            att(-0.03, 0.02, -0.3, core.hover)
-        if i == 150:
-            core.set_disturbance(force=(0.3, -0.2, 0.1), torque=(0.2, 0.0, -0.1))
-        core.advance(7 if i % 3 else 13)  # frames that do not line up with the control period
-        rows.append(core.state.copy())
-        imu.append(core.imu)
-    send(mav.command_long_encode(1, 1, 176, 0, 1, 4, 3, 0, 0, 0, 0))  # AUTO.LOITER: PX4 position control
-    for _ in range(100):
-        core.advance(10)
-        rows.append(core.state.copy())
+
+    def frame(c):
+        rows.append(c.state.copy())
+        imu.append(c.imu)
+
+    scripted_flight(core, frame)  # 3 s of attitude frames, 1 s of AUTO.LOITER
     return np.array(rows), imu
 
 
