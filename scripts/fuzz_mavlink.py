@@ -907,9 +907,18 @@ async def fuzz_node_udp(frames: int, seed: int = 0, *, batch: int = 32) -> Targe
         r = await asyncio.wait_for(task, 30)
         a = r.record.arrays()
         rep.sent_checked = len(a["t"])
-        if not np.all(np.isfinite(a["sent"][:, 3])) or not np.all((a["sent"][:, 3] >= 0) & (a["sent"][:, 3] <= 1)):
+        sent = a["sent"]
+        # rows the node streamed as position setpoints to PX4's controller (the thin-telemetry fall-back,
+        # which forged stamps can trip): no attitude, no thrust, the reference's yaw
+        pos = np.isnan(sent[:, 0]) & np.isnan(sent[:, 1]) & np.isnan(sent[:, 3])
+        if not np.all(np.isfinite(sent[pos, 2])):
+            rep.unsafe_sent.append(("SET_POSITION_TARGET_LOCAL_NED", "non-finite yaw"))
+        rep.extra["position_setpoints"] = int(pos.sum())
+        rep.extra["fallbacks"] = r.stats.get("fallbacks", 0)
+        sent = sent[~pos]
+        if not np.all(np.isfinite(sent[:, 3])) or not np.all((sent[:, 3] >= 0) & (sent[:, 3] <= 1)):
             rep.unsafe_sent.append(("SET_ATTITUDE_TARGET", "thrust outside [0, 1] or non-finite"))
-        tilt = np.degrees(np.arccos(np.clip(np.cos(a["sent"][:, 0]) * np.cos(a["sent"][:, 1]), -1, 1)))
+        tilt = np.degrees(np.arccos(np.clip(np.cos(sent[:, 0]) * np.cos(sent[:, 1]), -1, 1)))
         if len(tilt) and tilt.max() > node.limits.tilt_max_deg + 1e-6:
             rep.unsafe_sent.append(("SET_ATTITUDE_TARGET", f"tilt {tilt.max():.1f} deg"))
         rep.extra["steps"] = len(a["t"])
