@@ -362,7 +362,7 @@ class VehicleCore:
         self._truth = isinstance(self.estimator, TruthEstimator)
         # PX4 EKF2's position error (a PositionErrorModel, e.g. jMAVSim's): what this vehicle reports and flies on
         self._ekf2_error = (Ekf2PositionError(ekf_position_error)
-                            if ekf_position_error is not None and ekf_position_error.gain_s != 0.0 else None)
+                            if ekf_position_error is not None and ekf_position_error.active else None)
         self._work = np.zeros(12)
         self._prev = np.zeros(12)
         self._vp_src = None

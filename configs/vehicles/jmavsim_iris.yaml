@@ -34,3 +34,8 @@ ekf_position_error:
   slow_gain_s: -0.036
   slow_wn_rad_s: 0.5
   slow_zeta: 0.3
+  # the climb: EKF2's altitude up to 0.98 m behind the vehicle at 13 m/s; fitted on 10 jMAVSim SITL logs of
+  # 2026-12-22 (px4_smc.logs.estimate_error.fit_down_error): 0.36 m RMS raw, 0.04-0.07 m with the term
+  down_gain_s: 0.105
+  down_wn_rad_s: 2.0
+  down_zeta: 1.0

@@ -272,7 +272,7 @@ async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None
         airframe = af
         if af.name in AIRFRAME_PROFILES:
             model = load_profile(AIRFRAME_PROFILES[af.name]).ekf_position_error
-            ekf_error = model if model.gain_s != 0.0 else None
+            ekf_error = model if model.active else None
     vehicle, url = await start_fake_vehicle(cfg, req.scenario, seed=req.seed, lockstep=lockstep, inner=inner,
                                             lockstep_period=1.0 / node.telemetry_rate_hz, signing=node.signing,
                                             smc_gains=inner_gains, airframe=airframe, ekf_position_error=ekf_error)

@@ -108,7 +108,7 @@ def blend_velocity(params: VelocityBlend, state: VelocityBlendState, t: float, p
 
 @dataclass(frozen=True)
 class PositionErrorModel:
-    """EKF2's horizontal position error as second-order responses to its own velocity.
+    """EKF2's position error as second-order responses to its own velocity.
 
     PX4's EKF2 fuses each GNSS sample at its arrival time less ``EKF2_GPS_DELAY``; when the
     receiver is later than that (jMAVSim's GPS is 200 ms late, EKF2 assumes 110 ms) the fused
@@ -126,6 +126,9 @@ class PositionErrorModel:
         The main term: s (0 turns the model off), rad/s, damping ratio.
     slow_gain_s, slow_wn_rad_s, slow_zeta : float
         The second term (s, may be negative; rad/s; damping ratio).
+    down_gain_s, down_wn_rad_s, down_zeta : float
+        One term of the same form on down, on EKF2's down velocity (s, 0: none; rad/s; damping ratio):
+        on jMAVSim the same GNSS mismatch puts EKF2's altitude up to 1 m behind a 13 m/s climb.
     """
 
     gain_s: float = quantity("s", ge=0.0, le=1.0, default=0.0,
@@ -135,6 +138,10 @@ class PositionErrorModel:
     slow_gain_s: float = quantity("s", ge=-1.0, le=1.0, default=0.0, doc="the second term's gain (0: none)")
     slow_wn_rad_s: float = quantity("rad/s", ge=0.1, le=100.0, default=0.5, doc="its natural frequency")
     slow_zeta: float = quantity("-", ge=0.05, le=5.0, default=0.3, doc="its damping ratio")
+    down_gain_s: float = quantity("s", ge=0.0, le=1.0, default=0.0,
+                                  doc="the vertical term's gain, on EKF2's down velocity (0: none)")
+    down_wn_rad_s: float = quantity("rad/s", ge=0.1, le=100.0, default=2.0, doc="its natural frequency")
+    down_zeta: float = quantity("-", ge=0.05, le=5.0, default=1.0, doc="its damping ratio")
 
     def __post_init__(self):
         for f in fields(self):  # the bounds the YAML loader checks, for models built in code too
@@ -147,6 +154,11 @@ class PositionErrorModel:
         """(gain, wn, zeta) of each term."""
         return ((self.gain_s, self.wn_rad_s, self.zeta), (self.slow_gain_s, self.slow_wn_rad_s, self.slow_zeta))
 
+    @property
+    def active(self) -> bool:
+        """The model adds anything (a horizontal or a vertical gain)."""
+        return self.gain_s > 0.0 or self.down_gain_s > 0.0
+
 
 @dataclass(frozen=True)
 class PositionErrorState:
@@ -155,10 +167,13 @@ class PositionErrorState:
     y: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.0, 0.0))
     yd: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.0, 0.0))
     t: float | None = None
+    y_down: float = 0.0  # the vertical term's low-pass (m/s) and its rate (m/s^2)
+    yd_down: float = 0.0
 
 
 def correct_position(model: PositionErrorModel, state: PositionErrorState, t: float, position, velocity):
-    """One sample: the estimate's position with EKF2's modelled error added back (north and east).
+    """One sample: the estimate's position with EKF2's modelled error added back (north and east; down too
+    when the model has a vertical term).
 
     Parameters
     ----------
@@ -173,7 +188,7 @@ def correct_position(model: PositionErrorModel, state: PositionErrorState, t: fl
     Returns
     -------
     position : numpy.ndarray, shape (3,)
-        ``position + sum(gain y)`` on north and east, down as given (m).
+        ``position + sum(gain y)`` on north and east, ``+ down_gain y_down`` on down (m).
     state : PositionErrorState
     """
     p = np.array(position, dtype=float)
@@ -190,6 +205,14 @@ def correct_position(model: PositionErrorModel, state: PositionErrorState, t: fl
                 y[i] += dt * yd[i]
         p[0] += gain * y[0]
         p[1] += gain * y[1]
+    y_dn, yd_dn = state.y_down, state.yd_down
+    if model.down_gain_s > 0.0:
+        if step:
+            wn, z = model.down_wn_rad_s, model.down_zeta
+            yd_dn += (t - state.t) * (wn * wn * (float(velocity[2]) - y_dn) - 2.0 * z * wn * yd_dn)
+            y_dn += (t - state.t) * yd_dn
+        p[2] += model.down_gain_s * y_dn
     if state.t is not None and not step:
         return p, state
-    return p, PositionErrorState(tuple((y[0], y[1]) for y in ys), tuple((yd[0], yd[1]) for yd in yds), float(t))
+    return p, PositionErrorState(tuple((y[0], y[1]) for y in ys), tuple((yd[0], yd[1]) for yd in yds), float(t),
+                                 y_dn, yd_dn)

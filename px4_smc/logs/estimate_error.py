@@ -20,7 +20,8 @@ import numpy as np
 from ..estimation.consistency import PositionErrorModel, PositionErrorState, correct_position
 from .reader import ULog
 
-__all__ = ["MOVING_SPEED", "PositionErrorFit", "position_error_window", "model_rms", "fit_position_error"]
+__all__ = ["MOVING_SPEED", "PositionErrorFit", "position_error_window", "model_rms", "fit_position_error",
+           "fit_down_error"]
 
 #: m/s: the manoeuvre starts where the true speed on the axis first exceeds this.
 MOVING_SPEED = 0.5
@@ -60,11 +61,14 @@ def _topics(log: str | Path | ULog) -> tuple[dict, dict]:
 
 
 def position_error_window(log: str | Path | ULog, axis: str) -> _Window:
-    """EKF2's estimate and the truth on ``axis`` ("x" or "y") around its first manoeuvre."""
-    if axis not in ("x", "y"):
-        raise ValueError(f"axis: expected x or y, got {axis!r}")
+    """EKF2's estimate and the truth on ``axis`` ("x", "y" or "z") around its first manoeuvre."""
+    if axis not in ("x", "y", "z"):
+        raise ValueError(f"axis: expected x, y or z, got {axis!r}")
     e, g = _topics(log)
     te, tg = e["timestamp"] * 1e-6, g["timestamp"] * 1e-6
+    g = {k: g[k] for k in (axis, "v" + axis)}
+    if axis == "z" and np.corrcoef(np.interp(te, tg, g["z"]), e["z"])[0, 1] < 0:
+        g = {k: -v for k, v in g.items()}  # PX4's jMAVSim bridge logs the truth's z (and vz) up-positive
     vt = np.interp(te, tg, g["v" + axis])
     moving = np.flatnonzero(np.abs(vt) > MOVING_SPEED)
     if moving.size == 0:
@@ -101,7 +105,44 @@ def model_rms(win: _Window, axis: str, model: PositionErrorModel) -> float:
 
 def _unit_response(win: _Window, axis: str, wn: float, zeta: float) -> np.ndarray:
     """The correction of a one-term model of unit gain over the window (m per s of gain)."""
+    if axis == "z":
+        return _correction(win, axis, PositionErrorModel(down_gain_s=1.0, down_wn_rad_s=wn, down_zeta=zeta))
     return _correction(win, axis, PositionErrorModel(1.0, wn, zeta))
+
+
+def fit_down_error(logs, horizontal: PositionErrorModel = PositionErrorModel(),
+                   ) -> tuple[PositionErrorModel, list[PositionErrorFit]]:
+    """Fit the vertical term of :class:`PositionErrorModel` on the first climb of every log.
+
+    The same grid over (wn, zeta) and least squares gain as :func:`fit_position_error`, on EKF2's
+    down position against the truth's. ``horizontal``: the model whose north and east terms are kept.
+
+    Returns
+    -------
+    (PositionErrorModel, list of PositionErrorFit)
+        ``horizontal`` with the fitted ``down_*``, and per log the RMS without and with it.
+    """
+    from dataclasses import replace
+
+    logs = [logs] if isinstance(logs, (str, Path, ULog)) else list(logs)
+    wins = [position_error_window(log, "z") for log in logs]
+    errs = [w.true_p - w.est_p[:, 2] for w in wins]
+    e_all = np.concatenate(errs)
+    best = None
+    for wn in _WN:
+        for z in _ZETA:
+            a = np.concatenate([_unit_response(w, "z", wn, z) for w in wins])
+            gain = float(a @ e_all / (a @ a))
+            rms = float(np.sqrt(np.mean((e_all - gain * a) ** 2)))
+            if best is None or rms < best[0]:
+                best = (rms, gain, wn, z)
+    _, gain, wn, z = best
+    if gain < 0.0:
+        raise ValueError("the fitted vertical term is negative: the logs show no EKF2 lag on the climb")
+    model = replace(horizontal, down_gain_s=min(gain, 1.0), down_wn_rad_s=wn, down_zeta=z)
+    fits = [PositionErrorFit("z", model, float(np.sqrt(np.mean(e * e))), model_rms(w, "z", model), int(w.t.size))
+            for w, e in zip(wins, errs)]
+    return model, fits
 
 
 def fit_position_error(logs, axes: tuple[str, ...] = ("x", "y"), terms: int = 1,

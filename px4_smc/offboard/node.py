@@ -180,7 +180,7 @@ class NodeConfig:
         velocity as reported. Logged inputs (``offboard_law_io``) are the blended ones.
     position_correction : bool or None
         None (default): on when the vehicle profile models EKF2's position error
-        (``ekf_position_error.gain_s`` > 0: jmavsim_iris). On: the law sees the estimate's north and east
+        (``ekf_position_error.active``: jmavsim_iris). On: the law sees the estimate's north and east
         with that error added back (:func:`~px4_smc.estimation.consistency.correct_position`), before
         the velocity blend, which then takes the velocity's slow content from the corrected position.
         On jMAVSim EKF2 puts the vehicle 0.5 m short at the end of the paper's 4 m dash (its GPS is
@@ -391,8 +391,8 @@ class OffboardNode:
         self._vblend = VelocityBlend(tau_s=tau) if tau > 0 else None
         self._vblend_state = VelocityBlendState()
         pem = profile.ekf_position_error
-        on = pem.gain_s > 0.0 if config.position_correction is None else config.position_correction
-        self._pos_model = pem if (on and pem.gain_s > 0.0) else None
+        on = pem.active if config.position_correction is None else config.position_correction
+        self._pos_model = pem if (on and pem.active) else None
         self._pos_state = PositionErrorState()
         self._yaw_ref = yaw_reference if (config.yaw_law == "controller" and mode == "attitude") else None
         self._yaw_state = None

@@ -102,3 +102,32 @@ def test_a_log_without_the_topics_is_refused(tmp_path):
 def test_sih_profile_models_no_error():
     """SIH's EKF2 fuses its GPS without a mismatched delay (EKF2_GPS_DELAY 0): nothing to add back."""
     assert load_profile("px4_sih_quadx").ekf_position_error.gain_s == 0.0
+
+
+def test_vertical_term_settles_to_its_gain_times_the_down_velocity_and_leaves_north_east_alone():
+    base = PositionErrorModel(0.12, 3.0, 0.6)
+    both = PositionErrorModel(0.12, 3.0, 0.6, down_gain_s=0.1, down_wn_rad_s=2.0, down_zeta=1.0)
+    assert not PositionErrorModel().active and base.active and PositionErrorModel(down_gain_s=0.1).active
+    sa, sb = PositionErrorState(), PositionErrorState()
+    v = np.array([2.0, -1.0, -13.0])  # the climb's 13 m/s up
+    for k in range(2001):
+        pa, sa = correct_position(base, sa, k * 0.01, np.zeros(3), v)
+        pb, sb = correct_position(both, sb, k * 0.01, np.zeros(3), v)
+        assert pa[0] == pb[0] and pa[1] == pb[1]  # the vertical term touches down only, bit for bit
+    assert pb[2] == pytest.approx(-1.3, abs=1e-6) and pa[2] == 0.0
+
+
+def test_vertical_term_fits_the_climb_of_both_shared_logs(jmavsim_logs):
+    """EKF2's altitude falls about 1 m behind the 13 m/s climb (0.35-0.37 m RMS over it); one term of the
+    horizontal model's form, fitted on each log alone, takes that to 0.05 m, and the profile's term (fitted on
+    ten 2026-12-22 flights, other gains) fits both as well: the same 0.1 s GNSS mismatch, vertical."""
+    from px4_smc.logs.estimate_error import fit_down_error
+
+    prof = load_profile("jmavsim_iris").ekf_position_error
+    assert prof.down_gain_s > 0.0
+    for log in jmavsim_logs:
+        model, (fit,) = fit_down_error([log], prof)
+        assert 0.09 <= model.down_gain_s <= 0.13 and 1.5 <= model.down_wn_rad_s <= 2.5, model
+        assert fit.rms_raw_m > 0.3 and fit.rms_model_m < 0.2 * fit.rms_raw_m, fit
+        assert model_rms(position_error_window(log, "z"), "z", prof) < 0.07
+        assert (model.gain_s, model.wn_rad_s) == (prof.gain_s, prof.wn_rad_s)  # north and east kept

@@ -138,8 +138,8 @@ def test_position_correction_off_the_law_sees_the_estimate_as_reported(tmp_path)
 def test_fake_jmavsim_reports_ekf2s_error_and_the_node_adds_the_profiles_model_back(tmp_path):
     """The fake jMAVSim reports its state with EKF2's modelled error in it, as PX4 SITL does
     (sitl.estimation.Ekf2PositionError); by default the node then adds the model back, as against PX4:
-    the law's north and east are the estimate's plus the profile's model (correct_position over the
-    same samples), down as reported."""
+    the law's position is the estimate's plus the profile's model (correct_position over the same
+    samples): north and east, and down through the climb (the vertical term)."""
     from px4_smc.estimation.consistency import PositionErrorState, correct_position
 
     t, raw_p, raw_v, law_p = _law_vs_estimate(tmp_path, None)
@@ -150,4 +150,4 @@ def test_fake_jmavsim_reports_ekf2s_error_and_the_node_adds_the_profiles_model_b
         want[k], st = correct_position(model, st, float(t[k]), raw_p[k], raw_v[k])
     assert np.allclose(law_p, want, atol=2e-4)  # the log's float32 estimate against the node's doubles
     assert np.max(np.abs(law_p[:, 0] - raw_p[:, 0])) > 0.2  # 0.12 s x the dash's low-passed 2-4 m/s
-    assert np.allclose(law_p[:, 2], raw_p[:, 2], atol=1e-5)
+    assert np.max(np.abs(law_p[:, 2] - raw_p[:, 2])) > 0.1  # 0.105 s x the climb's low-passed speed
