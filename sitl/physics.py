@@ -25,6 +25,7 @@ import numpy as np
 
 from px4_smc.control import px4_attitude as _att
 from px4_smc.control import smc as _smc
+from px4_smc.control.base import AttitudeReference, BodyAttitude
 from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeOut
 from px4_smc.control.smc import SmcAttitudeLaw, SmcAttitudeOut
 from px4_smc.frames import euler_to_quat
@@ -67,15 +68,23 @@ def _make_px4_inner(key):
     return px4_inner
 
 
+#: The SMC attitude law's state as :func:`smc_inner` keeps it in a float array: the observers' z_in p, q, r
+#: from ``SMC_CS_Z``, then the started flag (:class:`~px4_smc.control.smc.SmcAttitudeState`).
+SMC_CS_Z, SMC_CS_STARTED, SMC_CS_SIZE = 0, 3, 4
+
+
 def _make_smc_inner(key):
     def smc_inner(gk, vp, euler, rates, des, rate, acc, cs, dt, out):
-        """The paper's SMC attitude law (``_smc_attitude_kernel``); ``cs`` = (z_in p, q, r, started); ``out``
-        receives the kernel's :class:`~px4_smc.control.smc.SmcAttitudeOut`, field by field."""
+        """The paper's SMC attitude law (``_smc_attitude_kernel``); ``cs``: ``SMC_CS_SIZE`` floats, layout
+        ``SMC_CS_*``; ``out`` receives the kernel's :class:`~px4_smc.control.smc.SmcAttitudeOut`, field by
+        field."""
         key  # noqa: B018 - see _make_px4_inner
-        a = _smc_att_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0, rates[0], rates[1], rates[2],
-                            euler[0], euler[1], euler[2], des[0], des[1], des[2], rate[0], rate[1], rate[2],
-                            acc[0], acc[1], acc[2], dt)
-        cs[0], cs[1], cs[2], cs[3] = a.z_p, a.z_q, a.z_r, 1.0
+        z = SMC_CS_Z
+        a = _smc_att_kernel(gk, vp, cs[z], cs[z + 1], cs[z + 2], cs[SMC_CS_STARTED] != 0.0,
+                            BodyAttitude(euler[0], euler[1], euler[2], rates[0], rates[1], rates[2]),
+                            AttitudeReference(des[0], des[1], des[2], rate[0], rate[1], rate[2],
+                                              acc[0], acc[1], acc[2]), dt)
+        cs[z], cs[z + 1], cs[z + 2], cs[SMC_CS_STARTED] = a.z_p, a.z_q, a.z_r, 1.0
         for i in range(len(a)):
             out[i] = a[i]
 
@@ -105,7 +114,7 @@ def warm_up() -> None:
     px4_inner(np.array(_att.pack_px4_attitude_params(_att.Px4AttitudeParams())), np.zeros(3), np.zeros(3),
               np.array([1.0, 0.0, 0.0, 0.0]), 0.0, np.zeros(11), 4e-3, np.zeros(len(Px4AttitudeOut._fields)))
     smc_inner(np.ones(len(_smc.SMC_GAIN_NAMES)), vp, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
-              np.zeros(3), np.zeros(4), 4e-3, np.zeros(len(SmcAttitudeOut._fields)))
+              np.zeros(3), np.zeros(SMC_CS_SIZE), 4e-3, np.zeros(len(SmcAttitudeOut._fields)))
     mix(np.array([1.5, 0.0, 0.0, 0.0]), 1000.0, 2000.0, m)
 
 
@@ -155,7 +164,7 @@ class CompiledSmcAttitude:
         self._out = np.zeros(len(SmcAttitudeOut._fields))
 
     def initial_state(self) -> np.ndarray:
-        return np.zeros(4)
+        return np.zeros(SMC_CS_SIZE)
 
     def step(self, state, est, target, dt):
         cs = state.copy()

@@ -34,8 +34,9 @@ from functools import cached_property
 from ..estimate import StateEstimate
 from ..model.dynamics import pack_vehicle
 from ..params import VehicleParams, quantity
-from .base import (AttitudeTarget, CascadeController, Setpoint, clip_tau, kinematics_from, kinematics_of,
-                   reference_from, reference_of)
+from .base import (AttitudeTarget, CascadeController, Setpoint, attitude_reference_from, attitude_reference_of,
+                   body_attitude_from, body_attitude_of, clip_tau, kinematics_from, kinematics_of, reference_from,
+                   reference_of)
 from .smc import (G_CX, G_CY, G_EPS, G_K5, G_K7, SMC_GAIN_NAMES, SmcGains, _smc_attitude_core,
                   _smc_position_core)
 
@@ -127,9 +128,11 @@ class AsmcPositionState:
     started: bool = False
 
 
-def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kx, ky, kz, cx, cy, est, ref, dt):
-    """The SMC's outer law (:func:`~px4_smc.control.smc._smc_position_core`) on the adapted gains,
-    then one step of their adaptation from the surfaces it computed.
+def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kh, est, ref, dt):
+    """The SMC's outer law (:func:`~px4_smc.control.smc._smc_position_core`) on the adapted gains
+    ``kh`` (:data:`AsmcPositionGains`), then one step of their adaptation from the surfaces it computed.
+
+    The other arguments as :func:`~px4_smc.control.smc._smc_position_kernel`.
 
     Returns
     -------
@@ -138,6 +141,7 @@ def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kx, ky, kz, cx, cy, est, 
         adapted gains for the next step.
     """
     c_lo_x, c_lo_y = gk[A_CFLOOR] * gk[G_CX], gk[A_CFLOOR] * gk[G_CY]
+    kx, ky, kz, cx, cy = kh.kh_x, kh.kh_y, kh.kh_z, kh.ch_x, kh.ch_y
     if not started:  # start on the floors
         kx = ky = kz = 0.0
         cx, cy = c_lo_x, c_lo_y
@@ -172,9 +176,8 @@ class AsmcPositionLaw:
              ) -> tuple[AttitudeTarget, AsmcPositionState, dict[str, float]]:
         """One outer-loop step (dt in s), as :meth:`px4_smc.control.smc.SmcPositionLaw.step`."""
         zx, zy, zz = state.z_in
-        kh = state.gains
-        o, nxt = _asmc_position_kernel(*self._packed, zx, zy, zz, state.started, kh.kh_x, kh.kh_y, kh.kh_z,
-                                       kh.ch_x, kh.ch_y, kinematics_of(est), reference_of(sp), float(dt))
+        o, nxt = _asmc_position_kernel(*self._packed, zx, zy, zz, state.started, state.gains, kinematics_of(est),
+                                       reference_of(sp), float(dt))
         target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         # the gains this step applied (the state holds the next step's)
@@ -203,11 +206,11 @@ class AsmcAttitudeState:
     started: bool = False
 
 
-def _asmc_attitude_kernel(gk, vp, zp, zq, zr, started, kphi, ktheta, kpsi, p, q, r, phi, theta, psi,
-                          des_phi, des_theta, des_psi, rate_phi, rate_theta, rate_psi,
-                          acc_phi, acc_theta, acc_psi, dt):
+def _asmc_attitude_kernel(gk, vp, zp, zq, zr, started, k, est, ref, dt):
     """The SMC's inner law (:func:`~px4_smc.control.smc._smc_attitude_core`) on the adapted
-    switching gains, then one step of their adaptation.
+    switching gains ``k`` (:data:`AsmcAttitudeGains`), then one step of their adaptation.
+
+    The other arguments as :func:`~px4_smc.control.smc._smc_attitude_kernel`.
 
     Returns
     -------
@@ -215,12 +218,11 @@ def _asmc_attitude_kernel(gk, vp, zp, zq, zr, started, kphi, ktheta, kpsi, p, q,
         The SMC core's step and the adapted gains for the next step.
     """
     lo5, lo7 = gk[A_KFLOOR] * gk[G_K5], gk[A_KFLOOR] * gk[G_K7]
+    kphi, ktheta, kpsi = k.k5_phi, k.k5_theta, k.k7_psi
     if not started:
         kphi = ktheta = lo5
         kpsi = lo7
-    i = _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
-                           des_phi, des_theta, des_psi, rate_phi, rate_theta, rate_psi,
-                           acc_phi, acc_theta, acc_psi, dt, kphi, ktheta, kpsi)
+    i = _smc_attitude_core(gk, vp, zp, zq, zr, started, est, ref, dt, kphi, ktheta, kpsi)
     s_phi, s_theta, s_psi = i.s_phi, i.s_theta, i.s_psi
     eps, leak = gk[G_EPS], gk[A_LEAK]
     kphi = adapt_gain(kphi, s_phi, gk[A_GATT] * abs(s_phi), eps, leak, lo5, gk[G_K5], dt)
@@ -247,16 +249,9 @@ class AsmcAttitudeLaw:
     def step(self, state: AsmcAttitudeState, est: StateEstimate, target: AttitudeTarget, dt: float,
              ) -> tuple[tuple[float, float, float], AsmcAttitudeState, dict[str, float]]:
         """One inner-loop step -> ((tau_P, tau_R, tau_Y), next state, logged signals)."""
-        p, q, r = (float(c) for c in est.rates)
-        phi, theta, psi = (float(c) for c in est.euler)
         zp, zq, zr = state.z_in
-        k = state.gains
-        des, rate, acc = target.euler, target.euler_rate, target.euler_accel
-        a, nxt = _asmc_attitude_kernel(
-            *self._packed, zp, zq, zr, state.started, k.k5_phi, k.k5_theta, k.k7_psi,
-            p, q, r, phi, theta, psi, float(des[0]), float(des[1]), float(des[2]),
-            float(rate[0]), float(rate[1]), float(rate[2]), float(acc[0]), float(acc[1]), float(acc[2]),
-            float(dt))
+        a, nxt = _asmc_attitude_kernel(*self._packed, zp, zq, zr, state.started, state.gains, body_attitude_of(est),
+                                       attitude_reference_of(target), float(dt))
         g = self.gains
         applied = state.gains if state.started else AsmcAttitudeGains(g.k_floor * g.k5, g.k_floor * g.k5,
                                                                       g.k_floor * g.k7)
@@ -265,23 +260,34 @@ class AsmcAttitudeLaw:
         return (a.tau_pitch, a.tau_roll, a.tau_yaw), AsmcAttitudeState((a.z_p, a.z_q, a.z_r), nxt, True), outputs
 
 
+# The compiled rollout keeps the ASMC's state (:class:`AsmcPositionState`, :class:`AsmcAttitudeState`)
+# in one float array ``cs``: per loop, the observers' z_in, the started flag, then the adapted gains in
+# the order of their namedtuple.
+ASMC_CS_OUTER, ASMC_CS_OUTER_STARTED, ASMC_CS_OUTER_GAINS = 0, 3, 4  # z_in x, y, z; started; AsmcPositionGains
+ASMC_CS_INNER, ASMC_CS_INNER_STARTED, ASMC_CS_INNER_GAINS = 9, 12, 13  # z_in p, q, r; started; AsmcAttitudeGains
+ASMC_CS_SIZE = 16
+assert ASMC_CS_INNER == ASMC_CS_OUTER_GAINS + len(AsmcPositionGains._fields)
+assert ASMC_CS_SIZE == ASMC_CS_INNER_GAINS + len(AsmcAttitudeGains._fields)
+
+
 def _asmc_kernel(gk, vp, cs, eo, sp, est, dt):
     """Figure 5 in scalar form with the adaptive laws, for the compiled rollout (as
     :func:`px4_smc.control.smc._smc_kernel`).
 
-    ``cs`` is the 16-float controller state, updated in place: z_in x, y, z, started,
-    kh_x, kh_y, kh_z, ch_x, ch_y | z_in p, q, r, started, k5_phi, k5_theta, k7_psi.
+    ``cs`` is the controller state (``ASMC_CS_SIZE`` floats, layout ``ASMC_CS_*``), updated in place.
     Returns the clipped :class:`~px4_smc.control.base.Tau`.
     """
-    o, ko = _asmc_position_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0, cs[4], cs[5], cs[6], cs[7], cs[8],
+    zo, go, zi, gi = ASMC_CS_OUTER, ASMC_CS_OUTER_GAINS, ASMC_CS_INNER, ASMC_CS_INNER_GAINS
+    o, ko = _asmc_position_kernel(gk, vp, cs[zo], cs[zo + 1], cs[zo + 2], cs[ASMC_CS_OUTER_STARTED] != 0.0,
+                                  AsmcPositionGains(cs[go], cs[go + 1], cs[go + 2], cs[go + 3], cs[go + 4]),
                                   kinematics_from(eo), reference_from(sp), dt)
-    a, ka = _asmc_attitude_kernel(gk, vp, cs[9], cs[10], cs[11], cs[12] != 0.0, cs[13], cs[14], cs[15],
-                                  est[9], est[10], est[11], est[6], est[7], est[8],
-                                  o.des_phi, o.des_theta, sp[9], 0.0, 0.0, sp[10], 0.0, 0.0, sp[11], dt)
-    cs[0], cs[1], cs[2], cs[3] = o.z_x, o.z_y, o.z_z, 1.0
-    cs[4], cs[5], cs[6], cs[7], cs[8] = ko.kh_x, ko.kh_y, ko.kh_z, ko.ch_x, ko.ch_y
-    cs[9], cs[10], cs[11], cs[12] = a.z_p, a.z_q, a.z_r, 1.0
-    cs[13], cs[14], cs[15] = ka.k5_phi, ka.k5_theta, ka.k7_psi
+    a, ka = _asmc_attitude_kernel(gk, vp, cs[zi], cs[zi + 1], cs[zi + 2], cs[ASMC_CS_INNER_STARTED] != 0.0,
+                                  AsmcAttitudeGains(cs[gi], cs[gi + 1], cs[gi + 2]), body_attitude_from(est),
+                                  attitude_reference_from(o.des_phi, o.des_theta, sp), dt)
+    cs[zo], cs[zo + 1], cs[zo + 2], cs[ASMC_CS_OUTER_STARTED] = o.z_x, o.z_y, o.z_z, 1.0
+    cs[go], cs[go + 1], cs[go + 2], cs[go + 3], cs[go + 4] = ko.kh_x, ko.kh_y, ko.kh_z, ko.ch_x, ko.ch_y
+    cs[zi], cs[zi + 1], cs[zi + 2], cs[ASMC_CS_INNER_STARTED] = a.z_p, a.z_q, a.z_r, 1.0
+    cs[gi], cs[gi + 1], cs[gi + 2] = ka.k5_phi, ka.k5_theta, ka.k7_psi
     # CascadeController clips the assembled command once more
     return clip_tau(o.tau_thrust, a.tau_pitch, a.tau_roll, a.tau_yaw)
 

@@ -54,6 +54,12 @@ __all__ = [
     "reference_of",
     "kinematics_from",
     "reference_from",
+    "BodyAttitude",
+    "AttitudeReference",
+    "body_attitude_of",
+    "attitude_reference_of",
+    "body_attitude_from",
+    "attitude_reference_from",
     "PositionLaw",
     "AttitudeLaw",
     "CascadeController",
@@ -189,6 +195,42 @@ def reference_from(row) -> Reference:
     """The :data:`Reference` of a reference-table row (x, y, z, vx, vy, vz, ax, ay, az, yaw, ...)."""
     return Reference(row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
 
+
+
+#: The estimate as an attitude kernel takes it: the ZYX Euler angles phi, theta, psi (rad) and the
+#: body rates p, q, r (rad/s), the paper's eq. (1) attitude state.
+BodyAttitude = namedtuple("BodyAttitude", ("phi", "theta", "psi", "p", "q", "r"))
+
+#: An :class:`AttitudeTarget` as an attitude kernel takes it: des_phi, des_theta, des_psi (rad), their
+#: rates (rad/s, feed-forward) and accelerations (rad/s^2, the des-ddot of eq. 22, 27, 32). The kernels
+#: compute errors as ``est.phi - ref.phi`` (eq. 21).
+AttitudeReference = namedtuple("AttitudeReference", ("phi", "theta", "psi", "rate_phi", "rate_theta", "rate_psi",
+                                                     "acc_phi", "acc_theta", "acc_psi"))
+
+
+def body_attitude_of(est: StateEstimate) -> BodyAttitude:
+    """A :class:`StateEstimate`'s Euler angles and body rates as a :data:`BodyAttitude` of floats."""
+    e, w = est.euler, est.rates
+    return BodyAttitude(float(e[0]), float(e[1]), float(e[2]), float(w[0]), float(w[1]), float(w[2]))
+
+
+def attitude_reference_of(target: AttitudeTarget) -> AttitudeReference:
+    """An :class:`AttitudeTarget`'s angles, rates and accelerations as an :data:`AttitudeReference`."""
+    d, r, a = target.euler, target.euler_rate, target.euler_accel
+    return AttitudeReference(float(d[0]), float(d[1]), float(d[2]), float(r[0]), float(r[1]), float(r[2]),
+                             float(a[0]), float(a[1]), float(a[2]))
+
+
+def body_attitude_from(s) -> BodyAttitude:
+    """The :data:`BodyAttitude` of a state array in the plant's order (..., phi, theta, psi, p, q, r)."""
+    return BodyAttitude(s[6], s[7], s[8], s[9], s[10], s[11])
+
+
+def attitude_reference_from(des_phi, des_theta, row) -> AttitudeReference:
+    """What a compiled cascade's inner loop is asked: the outer law's des_phi, des_theta (rad) and the
+    reference-table row's yaw, yaw rate, yaw acceleration (``row[9:12]``), as the position laws'
+    :class:`AttitudeTarget` carries them (no roll/pitch feed-forward)."""
+    return AttitudeReference(des_phi, des_theta, row[9], 0.0, 0.0, row[10], 0.0, 0.0, row[11])
 
 S = TypeVar("S")
 

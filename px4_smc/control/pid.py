@@ -43,7 +43,8 @@ from ..estimate import StateEstimate
 from ..frames import wrap_pi
 from ..model.dynamics import VP_G, VP_M, VP_TMAX, pack_vehicle
 from ..params import VehicleParams, quantity
-from .base import (AttitudeTarget, CascadeController, Setpoint, attitude_from_u, clip_tau, kinematics_from,
+from .base import (AttitudeTarget, CascadeController, Setpoint, attitude_from_u, attitude_reference_from,
+                   attitude_reference_of, body_attitude_from, body_attitude_of, clip_tau, kinematics_from,
                    kinematics_of, reference_from, reference_of)
 
 __all__ = [
@@ -420,13 +421,8 @@ class PidAttitudeLaw:
     def step(self, state: PidAttitudeState, est: StateEstimate, target: AttitudeTarget, dt: float,
              ) -> tuple[tuple[float, float, float], PidAttitudeState, dict[str, float]]:
         """One inner-loop step -> ((tau_P, tau_R, tau_Y), next state, logged signals)."""
-        phi, theta, psi = float(est.euler[0]), float(est.euler[1]), float(est.euler[2])
-        p, q, r = float(est.rates[0]), float(est.rates[1]), float(est.rates[2])
-        des_phi, des_theta, des_psi = (float(v) for v in target.euler)
-        ff_phi, ff_theta, ff_psi = (float(v) for v in target.euler_rate)
-        o = _pid_attitude_kernel(self._params, state.roll, state.pitch, state.yaw,
-                                 phi, theta, psi, p, q, r, des_phi, des_theta, des_psi, ff_phi, ff_theta, ff_psi,
-                                 float(dt))
+        o = _pid_attitude_kernel(self._params, state.roll, state.pitch, state.yaw, body_attitude_of(est),
+                                 attitude_reference_of(target), float(dt))
         outputs = {"i_roll": o.roll.integral, "i_pitch": o.pitch.integral, "i_yaw": o.yaw.integral}
         return ((o.tau_pitch, o.tau_roll, o.tau_yaw),
                 PidAttitudeState(o.roll, o.pitch, o.yaw), outputs)
@@ -437,21 +433,24 @@ class PidAttitudeLaw:
 PidAttitudeOut = namedtuple("PidAttitudeOut", ("tau_pitch", "tau_roll", "tau_yaw", "roll", "pitch", "yaw"))
 
 
-def _pid_attitude_kernel(att, roll, pitch, yaw, phi, theta, psi, p, q, r, des_phi, des_theta, des_psi,
-                         ff_phi, ff_theta, ff_psi, dt):
+def _pid_attitude_kernel(att, roll, pitch, yaw, est, ref, dt):
     """The attitude PIDs in scalar form (:class:`PidAttitudeLaw` and the fast rollout run this).
 
-    ``att``: :data:`PidAttitudeParams`; ``roll``, ``pitch``, ``yaw``: the PIDs' :data:`PidAxis`.
+    ``att``: :data:`PidAttitudeParams`; ``roll``, ``pitch``, ``yaw``: the PIDs' :data:`PidAxis`;
+    ``est``: :data:`~px4_smc.control.base.BodyAttitude`; ``ref``:
+    :data:`~px4_smc.control.base.AttitudeReference`, whose rates are fed forward (its
+    accelerations are not used); ``dt`` in s.
 
     Returns
     -------
     PidAttitudeOut
         tau_pitch, tau_roll, tau_yaw and the roll, pitch, yaw PIDs at the next step.
     """
-    phid, thetad, psid = euler_rates(phi, theta, p, q, r)
-    u_roll, roll = _pid_run(att.roll, roll, des_phi - phi, dt, phi, phid, True, ff_phi)
-    u_pitch, pitch = _pid_run(att.pitch, pitch, des_theta - theta, dt, theta, thetad, True, ff_theta)
-    u_yaw, yaw = _pid_run(att.yaw, yaw, wrap_pi(des_psi - psi), dt, psi, psid, True, ff_psi)
+    phi, theta, psi = est.phi, est.theta, est.psi
+    phid, thetad, psid = euler_rates(phi, theta, est.p, est.q, est.r)
+    u_roll, roll = _pid_run(att.roll, roll, ref.phi - phi, dt, phi, phid, True, ref.rate_phi)
+    u_pitch, pitch = _pid_run(att.pitch, pitch, ref.theta - theta, dt, theta, thetad, True, ref.rate_theta)
+    u_yaw, yaw = _pid_run(att.yaw, yaw, wrap_pi(ref.psi - psi), dt, psi, psid, True, ref.rate_psi)
     tau_r = -u_roll  # eq. (5): positive tau_R rolls negatively
     tau_p = -u_pitch  # eq. (5): positive tau_P pitches negatively
     tau_y = u_yaw  # eq. (5): positive tau_Y yaws positively
@@ -685,8 +684,8 @@ def _pid_attitude_step(gk, att, cs, at, est, des_phi, des_theta, sp, dt):
     si = cs[at + 9] != 0.0
     a = _pid_attitude_kernel(_attitude_params(gk, att[0], att[1], att[2]),
                              _load_axis(cs, at, si), _load_axis(cs, at + 3, si),
-                             _load_axis(cs, at + 6, si), est[6], est[7], est[8], est[9], est[10], est[11],
-                             des_phi, des_theta, sp[9], 0.0, 0.0, sp[10], dt)
+                             _load_axis(cs, at + 6, si), body_attitude_from(est),
+                             attitude_reference_from(des_phi, des_theta, sp), dt)
     _store_axis(cs, at, a.roll)
     _store_axis(cs, at + 3, a.pitch)
     _store_axis(cs, at + 6, a.yaw)

@@ -21,7 +21,8 @@ from ..frames import wrap_pi
 from ..model.dynamics import VP_G, VP_JX, VP_JY, VP_JZ, VP_K1, VP_K2, VP_L, VP_M, VP_QMAX, VP_TMAX, pack_vehicle
 from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_T_HI, TAU_T_LO, TAU_Y_HI, TAU_Y_LO
 from ..params import VehicleParams, quantity
-from .base import (AttitudeTarget, CascadeController, Setpoint, attitude_from_u, clip_tau, kinematics_from,
+from .base import (AttitudeTarget, CascadeController, Setpoint, attitude_from_u, attitude_reference_from,
+                   attitude_reference_of, body_attitude_from, body_attitude_of, clip_tau, kinematics_from,
                    kinematics_of, reference_from, reference_of, sat)
 from .observer import dob_step
 
@@ -380,30 +381,23 @@ class SmcAttitudeLaw:
     def step(self, state: SmcAttitudeState, est: StateEstimate, target: AttitudeTarget, dt: float,
              ) -> tuple[tuple[float, float, float], SmcAttitudeState, dict[str, float]]:
         """One inner-loop step -> ((tau_P, tau_R, tau_Y), next state, logged signals)."""
-        p, q, r = (float(c) for c in est.rates)
-        phi, theta, psi = (float(c) for c in est.euler)
         zp, zq, zr = state.z_in
-        des = target.euler
-        rate = target.euler_rate
-        acc = target.euler_accel
-        a = _smc_attitude_kernel(
-            *self._packed, zp, zq, zr, state.started,
-            p, q, r, phi, theta, psi, float(des[0]), float(des[1]), float(des[2]),
-            float(rate[0]), float(rate[1]), float(rate[2]), float(acc[0]), float(acc[1]), float(acc[2]),
-            float(dt))
+        a = _smc_attitude_kernel(*self._packed, zp, zq, zr, state.started, body_attitude_of(est),
+                                 attitude_reference_of(target), float(dt))
         outputs = {"s_phi": a.s_phi, "s_theta": a.s_theta, "s_psi": a.s_psi,
                    "d_p": a.d_p, "d_q": a.d_q, "d_r": a.d_r}
         return (a.tau_pitch, a.tau_roll, a.tau_yaw), SmcAttitudeState((a.z_p, a.z_q, a.z_r), True), outputs
 
 
-def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
-                         des_phi, des_theta, des_psi, rate_phi, rate_theta, rate_psi,
-                         acc_phi, acc_theta, acc_psi, dt):
+def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, est, ref, dt):
     """The inner loop in scalar form: roll, pitch, yaw (eq. 19-36) with torque observers (eq. 41-43).
 
-    Plain floats in and out, so :class:`SmcAttitudeLaw` and the compiled fast
-    rollout run this same function: :func:`_smc_attitude_core` with Table 7's
-    switching gains (k5 for roll and pitch, k7 for yaw).
+    Floats and namedtuples of floats in and out (``gk``, ``vp`` as :func:`_smc_position_kernel`;
+    ``zp, zq, zr, started``: the observers' state; ``est``:
+    :data:`~px4_smc.control.base.BodyAttitude`; ``ref``:
+    :data:`~px4_smc.control.base.AttitudeReference`; ``dt`` in s), so :class:`SmcAttitudeLaw`
+    and the compiled fast rollout run this same function: :func:`_smc_attitude_core` with
+    Table 7's switching gains (k5 for roll and pitch, k7 for yaw).
 
     Returns
     -------
@@ -411,14 +405,10 @@ def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
         tau_pitch, tau_roll, tau_yaw, the observers' z_in at t + dt, the sliding variables, the
         observers' estimates.
     """
-    return _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
-                              des_phi, des_theta, des_psi, rate_phi, rate_theta, rate_psi,
-                              acc_phi, acc_theta, acc_psi, dt, gk[G_K5], gk[G_K5], gk[G_K7])
+    return _smc_attitude_core(gk, vp, zp, zq, zr, started, est, ref, dt, gk[G_K5], gk[G_K5], gk[G_K7])
 
 
-def _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
-                       des_phi, des_theta, des_psi, rate_phi, rate_theta, rate_psi,
-                       acc_phi, acc_theta, acc_psi, dt, k5_phi, k5_theta, k7):
+def _smc_attitude_core(gk, vp, zp, zq, zr, started, est, ref, dt, k5_phi, k5_theta, k7):
     """Eq. (19)-(36) and (41)-(43) with the switching gains of roll, pitch (eq. 22, 27) and yaw
     (eq. 32) given by the caller: the one copy of the inner sliding-mode law, for the SMC
     (Table 7's k5, k5, k7) and the adaptive SMC (its online gains). Returns as
@@ -430,8 +420,9 @@ def _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
     a3, k6 = gk[G_A3], gk[G_K6]
     a4, k8 = gk[G_A4], gk[G_K8]
     k_ob, eps = gk[G_KOB], gk[G_EPS]
-    phi = max(-ANGLE_GUARD, min(ANGLE_GUARD, phi))
-    theta = max(-ANGLE_GUARD, min(ANGLE_GUARD, theta))
+    p, q, r = est.p, est.q, est.r
+    phi = max(-ANGLE_GUARD, min(ANGLE_GUARD, est.phi))
+    theta = max(-ANGLE_GUARD, min(ANGLE_GUARD, est.theta))
     if not started:
         zp, zq, zr = -k_ob * p, -k_ob * q, -k_ob * r
     d_p, d_q, d_r = (zp + k_ob * p, zq + k_ob * q, zr + k_ob * r)  # eq. (42), first line
@@ -457,23 +448,23 @@ def _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
              - cf * (Jy - Jx) / (ct * Jz) * p * q - cf * K2 / (ct * Jz) * r * abs(r)
              - sf * (Jx - Jz) / (ct * Jy) * p * r - sf * K2 / (ct * Jy) * q * abs(q))
 
-    e_phi = phi - des_phi
-    e_theta = theta - des_theta
-    e_psi = wrap_pi(psi - des_psi)
-    ed_phi = phid - rate_phi
-    ed_theta = thetad - rate_theta
-    ed_psi = psid - rate_psi
+    e_phi = phi - ref.phi  # e = measured - desired, as the paper (phi, theta guarded)
+    e_theta = theta - ref.theta
+    e_psi = wrap_pi(est.psi - ref.psi)
+    ed_phi = phid - ref.rate_phi
+    ed_theta = thetad - ref.rate_theta
+    ed_psi = psid - ref.rate_psi
     s_phi = a3 * e_phi + ed_phi  # eq. (21)
     s_theta = a3 * e_theta + ed_theta  # eq. (26)
     s_psi = a4 * e_psi + ed_psi  # eq. (31)
-    # acc_*: des_phi-ddot of eq. (22) etc.
+    # ref.acc_*: des_phi-ddot of eq. (22) etc.
 
     # eq. (36): B; eq. (22), (27), (32) with des-ddot where the paper prints des
-    b1 = k5_phi * sat(s_phi / eps) + k6 * ed_phi + Jx / (2 * SQRT2 * lT) * (f_phi - acc_phi)
+    b1 = k5_phi * sat(s_phi / eps) + k6 * ed_phi + Jx / (2 * SQRT2 * lT) * (f_phi - ref.acc_phi)
     b2 = (k5_theta * sat(s_theta / eps) + k6 * ed_theta) / cf \
-        + Jy / (cf * 2 * SQRT2 * lT) * (f_theta - acc_theta)
+        + Jy / (cf * 2 * SQRT2 * lT) * (f_theta - ref.acc_theta)
     b3 = -(ct / cf) * (k7 * sat(s_psi / eps) + k8 * ed_psi) \
-        - Jz * ct / (4 * Qm * cf) * (f_psi - acc_psi)
+        - Jz * ct / (4 * Qm * cf) * (f_psi - ref.acc_psi)
     # eq. (34)-(35): A [tau_R, tau_P, tau_Y] = B; A is block upper-triangular, its
     # lower 2x2 block has determinant 1 + tan(phi)^2 > 0, so solve it directly.
     a12 = Jx / Jy * tt * sf
@@ -504,22 +495,30 @@ def _smc_attitude_core(gk, vp, zp, zq, zr, started, p, q, r, phi, theta, psi,
     return SmcAttitudeOut(tau_p, tau_r, tau_y, zp, zq, zr, s_phi, s_theta, s_psi, d_p, d_q, d_r)
 
 
+# The compiled rollout keeps the SMC's state (:class:`SmcPositionState`, :class:`SmcAttitudeState`) in
+# one float array ``cs``: each loop's three observers' z_in from its offset, then its started flag.
+SMC_CS_OUTER, SMC_CS_OUTER_STARTED = 0, 3  # z_in x, y, z (m/s^2); started (1.0 / 0.0)
+SMC_CS_INNER, SMC_CS_INNER_STARTED = 4, 7  # z_in p, q, r (rad/s^2); started
+SMC_CS_SIZE = 8
+
+
 def _smc_kernel(gk, vp, cs, eo, sp, est, dt):
     """Figure 5 in scalar form: position kernel then attitude kernel, as :class:`CascadeController`.
 
-    For the compiled rollout. ``cs`` is the 8-float controller state (z_in x, y,
-    z, started, z_in p, q, r, started), updated in place; ``eo`` the 12-state the
+    For the compiled rollout. ``cs`` is the controller state (``SMC_CS_SIZE`` floats, layout
+    ``SMC_CS_*``), updated in place; ``eo`` the 12-state the
     position law sees and ``sp`` its reference (x, y, z, vx, vy, vz, ax, ay, az,
     yaw, yaw_rate, yaw_accel), older than ``est``, the state the attitude law sees,
     when the outer loop runs over a link (``eo is est`` without one).
     Returns the clipped :class:`~px4_smc.control.base.Tau`.
     """
-    o = _smc_position_kernel(gk, vp, cs[0], cs[1], cs[2], cs[3] != 0.0, kinematics_from(eo), reference_from(sp), dt)
-    a = _smc_attitude_kernel(gk, vp, cs[4], cs[5], cs[6], cs[7] != 0.0,
-                             est[9], est[10], est[11], est[6], est[7], est[8],
-                             o.des_phi, o.des_theta, sp[9], 0.0, 0.0, sp[10], 0.0, 0.0, sp[11], dt)
-    cs[0], cs[1], cs[2], cs[3] = o.z_x, o.z_y, o.z_z, 1.0
-    cs[4], cs[5], cs[6], cs[7] = a.z_p, a.z_q, a.z_r, 1.0
+    zo, zi = SMC_CS_OUTER, SMC_CS_INNER
+    o = _smc_position_kernel(gk, vp, cs[zo], cs[zo + 1], cs[zo + 2], cs[SMC_CS_OUTER_STARTED] != 0.0,
+                             kinematics_from(eo), reference_from(sp), dt)
+    a = _smc_attitude_kernel(gk, vp, cs[zi], cs[zi + 1], cs[zi + 2], cs[SMC_CS_INNER_STARTED] != 0.0,
+                             body_attitude_from(est), attitude_reference_from(o.des_phi, o.des_theta, sp), dt)
+    cs[zo], cs[zo + 1], cs[zo + 2], cs[SMC_CS_OUTER_STARTED] = o.z_x, o.z_y, o.z_z, 1.0
+    cs[zi], cs[zi + 1], cs[zi + 2], cs[SMC_CS_INNER_STARTED] = a.z_p, a.z_q, a.z_r, 1.0
     # CascadeController clips the assembled command once more
     return clip_tau(o.tau_thrust, a.tau_pitch, a.tau_roll, a.tau_yaw)
 

@@ -83,6 +83,8 @@ SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _base.clip_tau,
     _base.kinematics_from,
     _base.reference_from,
+    _base.body_attitude_from,
+    _base.attitude_reference_from,
     _pid._load_axis,
     _pid._store_axis,
     _pid._pid_attitude_step,

@@ -483,10 +483,10 @@ class _Kernel:
 
 #: controller name -> (scalar controller kernel, its state size, gains -> tuple)
 CONTROLLER_KERNELS: dict[str, tuple[Callable[..., Any], int, Callable[[Any], tuple]]] = {
-    "smc": (_smc._smc_kernel, 8, _smc.pack_smc_gains),
-    "pid-position": (_pid._pid_position_controller_kernel, 20, _pid.pack_pid_gains),
-    "pid-rate": (_pid._pid_rate_controller_kernel, 29, _pid.pack_pid_gains),
-    "asmc": (_asmc._asmc_kernel, 16, _asmc.pack_asmc_gains),
+    "smc": (_smc._smc_kernel, _smc.SMC_CS_SIZE, _smc.pack_smc_gains),
+    "pid-position": (_pid._pid_position_controller_kernel, _pid.PP_CS_SIZE, _pid.pack_pid_gains),
+    "pid-rate": (_pid._pid_rate_controller_kernel, _pid.PR_CS_SIZE, _pid.pack_pid_gains),
+    "asmc": (_asmc._asmc_kernel, _asmc.ASMC_CS_SIZE, _asmc.pack_asmc_gains),
 }
 
 _COMPILED: dict[str, _Kernel] = {}
