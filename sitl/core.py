@@ -771,8 +771,8 @@ class VehicleCore:
             if isinstance(st, Px4AttitudeState):
                 if st.saturation != sat:
                     setattr(self, name, replace(st, saturation=sat))
-            elif isinstance(st, np.ndarray) and st.shape == (11,):
-                st[8:11] = sat
+            elif isinstance(st, np.ndarray) and st.shape == (self._phys.PX4_CS_SIZE,):  # the compiled law's
+                st[self._phys.PX4_CS_SAT:self._phys.PX4_CS_SAT + 3] = sat
 
     def _auto_target(self, est, dt):
         """HOLD, POSCTL, ALTCTL, TAKEOFF, LAND, RTL: PX4's position controller on a fixed target;

@@ -26,7 +26,7 @@ import numpy as np
 from px4_smc.control import px4_attitude as _att
 from px4_smc.control import smc as _smc
 from px4_smc.control.base import AttitudeReference, BodyAttitude
-from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeOut
+from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeOut, Px4RateState
 from px4_smc.control.smc import SmcAttitudeLaw, SmcAttitudeOut
 from px4_smc.frames import euler_to_quat
 from px4_smc.model import dynamics as _dyn
@@ -45,23 +45,32 @@ _px4_kernel = _att._px4_attitude_kernel
 _smc_att_kernel = _smc._smc_attitude_kernel
 
 
+#: PX4's attitude law's state (:class:`~px4_smc.control.px4_attitude.Px4AttitudeState`) as
+#: :func:`px4_inner` keeps it in a float array: the rate integrators roll, pitch, yaw from ``PX4_CS_I``,
+#: the previous p, q, r from ``PX4_CS_PREV`` and whether they are set, the yaw-torque filter, and the
+#: allocator's saturation roll, pitch, yaw from ``PX4_CS_SAT`` (the caller's to set).
+PX4_CS_I, PX4_CS_PREV, PX4_CS_HAS_PREV, PX4_CS_YAW_TORQUE, PX4_CS_SAT, PX4_CS_SIZE = 0, 3, 6, 7, 8, 11
+
+
 def _make_px4_inner(key):
     def px4_inner(pk, euler, rates, qsp, yaw_ff, cs, dt, out):
         """PX4's attitude P + rate PID (``_px4_attitude_kernel``) on a StateEstimate's euler / rates.
 
-        ``cs`` = (integral roll, pitch, yaw, previous p, q, r, has previous, yaw-torque filter, allocator
-        saturation roll, pitch, yaw), updated in place (the saturation is the caller's to set); ``out``
-        receives the kernel's :class:`~px4_smc.control.px4_attitude.Px4AttitudeOut`, field by field.
+        ``cs``: ``PX4_CS_SIZE`` floats, layout ``PX4_CS_*``, updated in place; ``out`` receives the
+        kernel's :class:`~px4_smc.control.px4_attitude.Px4AttitudeOut`, field by field.
         """
         key  # noqa: B018 - the kernels' sources, for numba's cache index (px4_smc.sim.kernels.entry)
+        ci, cp, cz = PX4_CS_I, PX4_CS_PREV, PX4_CS_SAT
         q = euler_to_quat(euler[0], euler[1], euler[2])
-        has_prev = cs[6] != 0.0
-        a = _px4_kernel(pk, q[0], q[1], q[2], q[3], rates[0], rates[1], rates[2], qsp[0], qsp[1], qsp[2], qsp[3],
-                        yaw_ff, cs[0], cs[1], cs[2], cs[3] if has_prev else rates[0],
-                        cs[4] if has_prev else rates[1], cs[5] if has_prev else rates[2], cs[7], cs[8], cs[9],
-                        cs[10], dt)
-        cs[0], cs[1], cs[2] = a.i_roll, a.i_pitch, a.i_yaw
-        cs[3], cs[4], cs[5], cs[6], cs[7] = rates[0], rates[1], rates[2], 1.0, a.yaw_torque
+        has_prev = cs[PX4_CS_HAS_PREV] != 0.0
+        w = (rates[0], rates[1], rates[2])
+        st = Px4RateState(cs[ci], cs[ci + 1], cs[ci + 2], cs[cp] if has_prev else w[0],
+                          cs[cp + 1] if has_prev else w[1], cs[cp + 2] if has_prev else w[2],
+                          cs[PX4_CS_YAW_TORQUE], cs[cz], cs[cz + 1], cs[cz + 2])
+        a = _px4_kernel(pk, (q[0], q[1], q[2], q[3]), w, (qsp[0], qsp[1], qsp[2], qsp[3]), yaw_ff, st, dt)
+        cs[ci], cs[ci + 1], cs[ci + 2] = a.i_roll, a.i_pitch, a.i_yaw
+        cs[cp], cs[cp + 1], cs[cp + 2] = w[0], w[1], w[2]
+        cs[PX4_CS_HAS_PREV], cs[PX4_CS_YAW_TORQUE] = 1.0, a.yaw_torque
         for i in range(len(a)):  # a tuple of floats to numba: the fields in order
             out[i] = a[i]
 
@@ -112,7 +121,7 @@ def warm_up() -> None:
     vp = np.array([1.0] * 12)
     _step.advance_held(s, p, m, 1e-3, vp, np.zeros(9), 1)
     px4_inner(np.array(_att.pack_px4_attitude_params(_att.Px4AttitudeParams())), np.zeros(3), np.zeros(3),
-              np.array([1.0, 0.0, 0.0, 0.0]), 0.0, np.zeros(11), 4e-3, np.zeros(len(Px4AttitudeOut._fields)))
+              np.array([1.0, 0.0, 0.0, 0.0]), 0.0, np.zeros(PX4_CS_SIZE), 4e-3, np.zeros(len(Px4AttitudeOut._fields)))
     smc_inner(np.ones(len(_smc.SMC_GAIN_NAMES)), vp, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
               np.zeros(3), np.zeros(SMC_CS_SIZE), 4e-3, np.zeros(len(SmcAttitudeOut._fields)))
     mix(np.array([1.5, 0.0, 0.0, 0.0]), 1000.0, 2000.0, m)
@@ -137,7 +146,7 @@ class CompiledPx4Attitude:
         self._out = np.zeros(len(Px4AttitudeOut._fields))
 
     def initial_state(self) -> np.ndarray:
-        return np.zeros(11)
+        return np.zeros(PX4_CS_SIZE)
 
     def step(self, state, est, target, dt):
         q_sp = getattr(target, "quaternion", None)

@@ -9,8 +9,8 @@ with PX4's default parameters. It implements the
 simulation, the fake vehicle (``--inner px4``) and a replay run the same code.
 
 The law is written as scalar kernels (:func:`_px4_attitude_kernel`,
-:func:`_px4_rate_sp_kernel`, :func:`_px4_rate_pid_kernel`: plain floats in and
-out, as :mod:`px4_smc.control.smc`), so the fake vehicle's compiled path
+:func:`_px4_rate_sp_kernel`, :func:`_px4_rate_pid_kernel`: floats, tuples and the
+namedtuple :data:`Px4RateState` in, namedtuples out, as :mod:`px4_smc.control.smc`), so the fake vehicle's compiled path
 (``sitl.physics``) jit-compiles these very functions; :class:`Px4AttitudeLaw`
 is the readable API around them.
 
@@ -47,7 +47,8 @@ from ..frames import euler_to_quat, quat_between, quat_canonical, quat_conj, qua
 from ..model.mixer import TAU_P_HI, TAU_P_LO, TAU_R_HI, TAU_R_LO, TAU_Y_HI, TAU_Y_LO
 from .base import AttitudeTarget
 
-__all__ = ["Px4AttitudeParams", "Px4AttitudeState", "Px4AttitudeLaw", "Px4RatePidOut", "Px4AttitudeOut",
+__all__ = ["Px4AttitudeParams", "Px4AttitudeState", "Px4AttitudeLaw", "Px4RateState", "Px4RatePidOut",
+           "Px4AttitudeOut",
            "pack_px4_attitude_params",
            "airframe_attitude_params", "PX4_ATT_PARAM_NAMES"]
 
@@ -122,6 +123,20 @@ class Px4AttitudeState:
     yaw_torque: float = 0.0
     saturation: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
+    def kernel_state(self, rates: tuple[float, float, float]) -> "Px4RateState":
+        """This state as the kernels take it; ``rates`` (rad/s) stand for the previous rates on the first step."""
+        pp, pq, pr = self.prev_rates if self.prev_rates is not None else rates
+        i0, i1, i2 = self.integral
+        s0, s1, s2 = self.saturation
+        return Px4RateState(i0, i1, i2, pp, pq, pr, self.yaw_torque, s0, s1, s2)
+
+
+#: :class:`Px4AttitudeState` as :func:`_px4_rate_pid_kernel` and :func:`_px4_attitude_kernel` take it: the
+#: rate integrators (normalised torque), the previous body rates (rad/s, for the D term on the measured
+#: acceleration), the yaw-torque filter's state and the allocator's saturation per axis (+1 / 0 / -1).
+Px4RateState = namedtuple("Px4RateState", ("i_roll", "i_pitch", "i_yaw", "prev_p", "prev_q", "prev_r",
+                                           "yaw_torque", "sat_roll", "sat_pitch", "sat_yaw"))
+
 
 PX4_ATT_PARAM_NAMES = tuple(f.name for f in fields(Px4AttitudeParams))
 (A_ROLL_P, A_PITCH_P, A_YAW_P, A_YAW_WEIGHT, A_ROLLRATE_MAX, A_PITCHRATE_MAX, A_YAWRATE_MAX,
@@ -155,11 +170,10 @@ def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else (hi if x > hi else x)
 
 
-def _px4_rate_sp_kernel(pk, qw, qx, qy, qz, dw, dx, dy, dz):
-    """PX4 ``AttitudeControl::update`` in scalar form: attitude q, setpoint qd -> body rate setpoint (rad/s)."""
-    q = (qw, qx, qy, qz)
-    qd = (dw, dx, dy, dz)
-    r = quat_between(_dcm_z(qw, qx, qy, qz), _dcm_z(dw, dx, dy, dz))
+def _px4_rate_sp_kernel(pk, q, qd):
+    """PX4 ``AttitudeControl::update`` in scalar form: attitude ``q``, setpoint ``qd`` (quaternions
+    body -> NED, (w, x, y, z) tuples) -> body rate setpoint (rad/s)."""
+    r = quat_between(_dcm_z(q[0], q[1], q[2], q[3]), _dcm_z(qd[0], qd[1], qd[2], qd[3]))
     if abs(r[1]) > 1.0 - 1e-5 or abs(r[2]) > 1.0 - 1e-5:
         r = qd  # 180 deg tilt error: use the full setpoint
     else:
@@ -212,12 +226,12 @@ Px4AttitudeOut = namedtuple("Px4AttitudeOut", ("tau_pitch", "tau_roll", "tau_yaw
                                                "yaw_torque"))
 
 
-def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev_q, prev_r, yf,
-                         s0, s1, s2, dt):
+def _px4_rate_pid_kernel(pk, rates, rate_sp, st, dt):
     """PX4's rate PID in scalar form -> :data:`Px4RatePidOut`.
 
-    ``yf`` is the state of the yaw-torque low-pass (``MC_YAW_TQ_CUTOFF``; unused when 0);
-    ``s0, s1, s2`` the allocator's saturation per axis (see :class:`Px4AttitudeState`).
+    ``rates``: the measured body rates (p, q, r), ``rate_sp`` their setpoints (rad/s); ``st``: the
+    :data:`Px4RateState` (its ``yaw_torque`` is the state of the ``MC_YAW_TQ_CUTOFF`` low-pass,
+    unused when 0); ``dt`` in s.
     """
     if pk[A_PAPER_LIMITS] != 0.0:
         s = pk[A_TORQUE_SCALE]
@@ -225,11 +239,12 @@ def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev
     else:  # a PX4 airframe: PX4's normalised torque saturates at +-1
         lr, lp, ly = 1.0, 1.0, 1.0
     u0, i0 = _rate_axis(pk[A_RR_P], pk[A_RR_I], pk[A_RR_D], pk[A_RR_FF], pk[A_RR_K], pk[A_RR_ILIM],
-                        lr, sp_p, p, prev_p, i0, s0, dt)
+                        lr, rate_sp[0], rates[0], st.prev_p, st.i_roll, st.sat_roll, dt)
     u1, i1 = _rate_axis(pk[A_PR_P], pk[A_PR_I], pk[A_PR_D], pk[A_PR_FF], pk[A_PR_K], pk[A_PR_ILIM],
-                        lp, sp_q, q, prev_q, i1, s1, dt)
+                        lp, rate_sp[1], rates[1], st.prev_q, st.i_pitch, st.sat_pitch, dt)
     u2, i2 = _rate_axis(pk[A_YR_P], pk[A_YR_I], pk[A_YR_D], pk[A_YR_FF], pk[A_YR_K], pk[A_YR_ILIM],
-                        ly, sp_r, r, prev_r, i2, s2, dt)
+                        ly, rate_sp[2], rates[2], st.prev_r, st.i_yaw, st.sat_yaw, dt)
+    yf = st.yaw_torque
     fc = pk[A_YAW_TQ_CUTOFF]
     if fc > 0.0 and dt > 0.0:  # PX4 mc_rate_control: first-order low-pass of the yaw torque
         yf += dt / (dt + 1.0 / (2.0 * math.pi * fc)) * (u2 - yf)
@@ -239,12 +254,13 @@ def _px4_rate_pid_kernel(pk, p, q, r, sp_p, sp_q, sp_r, i0, i1, i2, prev_p, prev
     return Px4RatePidOut(u0, u1, u2, i0, i1, i2, yf)
 
 
-def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0, i1, i2,
-                         prev_p, prev_q, prev_r, yf, s0, s1, s2, dt):
+def _px4_attitude_kernel(pk, q, rates, qd, yaw_ff, st, dt):
     """Attitude P + rate PID in scalar form (``pk`` = :func:`pack_px4_attitude_params`).
 
-    Plain floats in and out, so :class:`Px4AttitudeLaw` and the fake vehicle's
-    compiled path run this same function.
+    ``q``, ``qd``: the attitude and its setpoint (quaternions, (w, x, y, z) tuples); ``rates``: the
+    body rates (p, q, r) (rad/s); ``yaw_ff``: the yaw-rate feed-forward (rad/s); ``st``: the
+    :data:`Px4RateState`; ``dt`` in s. Floats and tuples in, a namedtuple out, so
+    :class:`Px4AttitudeLaw`, the fake vehicle's compiled path and the rollout run this same function.
 
     Returns
     -------
@@ -252,9 +268,10 @@ def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0
         With ``paper_limits = 0`` tau is ``u`` scaled by ``torque_scale`` without the paper's clip;
         the airframe's allocation takes ``u``.
     """
-    rs0, rs1, rs2 = _px4_rate_sp_kernel(pk, qw, qx, qy, qz, dw, dx, dy, dz)
+    rs0, rs1, rs2 = _px4_rate_sp_kernel(pk, q, qd)
     # yaw-rate feed-forward, in the body frame (PX4 adds it along the body z seen from NED)
     if yaw_ff != 0.0:
+        qw, qx, qy, qz = q
         # NED z axis in body coordinates: R^T e_z = third row of R
         rs0 += 2 * (qx * qz - qw * qy) * yaw_ff
         rs1 += 2 * (qy * qz + qw * qx) * yaw_ff
@@ -265,7 +282,7 @@ def _px4_attitude_kernel(pk, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, yaw_ff, i0
     rs0 = _clip(rs0, -l0, l0)
     rs1 = _clip(rs1, -l1, l1)
     rs2 = _clip(rs2, -l2, l2)
-    o = _px4_rate_pid_kernel(pk, p, q, r, rs0, rs1, rs2, i0, i1, i2, prev_p, prev_q, prev_r, yf, s0, s1, s2, dt)
+    o = _px4_rate_pid_kernel(pk, rates, (rs0, rs1, rs2), st, dt)
     s = pk[A_TORQUE_SCALE]
     # the module docstring: eq. (5)'s signs, a unit PX4 torque is torque_scale of a virtual control
     tau_r, tau_p, tau_y = -s * o.u_roll, -s * o.u_pitch, s * o.u_yaw
@@ -313,9 +330,8 @@ class Px4AttitudeLaw:
 
     def rate_setpoint(self, est: StateEstimate, q_sp) -> tuple[float, float, float]:
         """PX4 ``AttitudeControl::update``: attitude error -> body rate setpoint (rad/s)."""
-        qw, qx, qy, qz = (float(c) for c in est.quaternion)
-        dw, dx, dy, dz = (float(c) for c in q_sp)
-        return _px4_rate_sp_kernel(self.packed, qw, qx, qy, qz, dw, dx, dy, dz)
+        return _px4_rate_sp_kernel(self.packed, tuple(float(c) for c in est.quaternion),
+                                   tuple(float(c) for c in q_sp))
 
     def step(self, state: Px4AttitudeState, est: StateEstimate, target: AttitudeTarget, dt: float,
              ) -> tuple[tuple[float, float, float], Px4AttitudeState, dict[str, float]]:
@@ -323,27 +339,21 @@ class Px4AttitudeLaw:
         q_sp = getattr(target, "quaternion", None)
         if q_sp is None:
             q_sp = euler_to_quat(*target.euler)
-        qw, qx, qy, qz = (float(c) for c in est.quaternion)
-        dw, dx, dy, dz = (float(c) for c in q_sp)
-        p, q, r = (float(c) for c in est.rates)
-        pp, pq, pr = state.prev_rates if state.prev_rates is not None else (p, q, r)
-        i0, i1, i2 = state.integral
-        a = _px4_attitude_kernel(
-            self.packed, qw, qx, qy, qz, p, q, r, dw, dx, dy, dz, float(target.euler_rate[2]),
-            i0, i1, i2, pp, pq, pr, state.yaw_torque, *state.saturation, float(dt))
+        rates = tuple(float(c) for c in est.rates)
+        a = _px4_attitude_kernel(self.packed, tuple(float(c) for c in est.quaternion), rates,
+                                 tuple(float(c) for c in q_sp), float(target.euler_rate[2]),
+                                 state.kernel_state(rates), float(dt))
         out = {"rate_sp_p": a.rate_sp_p, "rate_sp_q": a.rate_sp_q, "rate_sp_r": a.rate_sp_r,
                "u_roll": a.u_roll, "u_pitch": a.u_pitch, "u_yaw": a.u_yaw}
         return ((a.tau_pitch, a.tau_roll, a.tau_yaw),
-                Px4AttitudeState((a.i_roll, a.i_pitch, a.i_yaw), (p, q, r), a.yaw_torque), out)
+                Px4AttitudeState((a.i_roll, a.i_pitch, a.i_yaw), rates, a.yaw_torque), out)
 
     def _rate_pid(self, state: Px4AttitudeState, est: StateEstimate, rs, dt: float):
         """The rate PID alone (body-rate setpoints) -> ([u_roll, u_pitch, u_yaw], next state)."""
-        p, q, r = (float(c) for c in est.rates)
-        pp, pq, pr = state.prev_rates if state.prev_rates is not None else (p, q, r)
-        i0, i1, i2 = state.integral
-        o = _px4_rate_pid_kernel(self.packed, p, q, r, float(rs[0]), float(rs[1]), float(rs[2]), i0, i1, i2,
-                                 pp, pq, pr, state.yaw_torque, *state.saturation, float(dt))
-        return [o.u_roll, o.u_pitch, o.u_yaw], Px4AttitudeState((o.i_roll, o.i_pitch, o.i_yaw), (p, q, r),
+        rates = tuple(float(c) for c in est.rates)
+        o = _px4_rate_pid_kernel(self.packed, rates, (float(rs[0]), float(rs[1]), float(rs[2])),
+                                 state.kernel_state(rates), float(dt))
+        return [o.u_roll, o.u_pitch, o.u_yaw], Px4AttitudeState((o.i_roll, o.i_pitch, o.i_yaw), rates,
                                                                  o.yaw_torque)
 
 

@@ -363,6 +363,7 @@ def _make_px4_loop() -> Callable[..., Any]:
     """The closed loop of :func:`px4_smc.simulate.simulate` with an airframe, around the outer SMC."""
     plant_step, has_diverged = _step.plant_step, _step.diverged
     outer_law, inner_law = _smc._smc_position_kernel, _att._px4_attitude_kernel
+    rate_state = _att.Px4RateState
     kinematics, reference = _base.kinematics_from, _base.reference_from
     allocate, drag = _airframe._allocate_kernel, _airframe._drag_kernel
     e2q = euler_to_quat
@@ -428,8 +429,9 @@ def _make_px4_loop() -> Callable[..., Any]:
                 qd = e2q(des_phi, des_theta, des_psi)
                 if not has_prev:
                     pp, pq, pr = est[9], est[10], est[11]
-                a = inner_law(pk, q[0], q[1], q[2], q[3], est[9], est[10], est[11], qd[0], qd[1], qd[2], qd[3],
-                              yaw_ff, i0, i1, i2, pp, pq, pr, yf, s0, s1, s2, dt_ctrl)
+                a = inner_law(pk, (q[0], q[1], q[2], q[3]), (est[9], est[10], est[11]),
+                              (qd[0], qd[1], qd[2], qd[3]), yaw_ff, rate_state(i0, i1, i2, pp, pq, pr, yf, s0, s1, s2),
+                              dt_ctrl)
                 i0, i1, i2, yf = a.i_roll, a.i_pitch, a.i_yaw, a.yaw_torque
                 pp, pq, pr = est[9], est[10], est[11]
                 has_prev = True
