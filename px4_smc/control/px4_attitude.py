@@ -10,9 +10,9 @@ simulation, the fake vehicle (``--inner px4``) and a replay run the same code.
 
 The law is written as scalar kernels (:func:`_px4_attitude_kernel`,
 :func:`_px4_rate_sp_kernel`, :func:`_px4_rate_pid_kernel`: floats, tuples and the
-namedtuple :data:`Px4RateState` in, namedtuples out, as :mod:`px4_smc.control.smc`), so the fake vehicle's compiled path
-(``sitl.physics``) jit-compiles these very functions; :class:`Px4AttitudeLaw`
-is the readable API around them.
+namedtuple :data:`Px4RateState` in, namedtuples out, as :mod:`px4_smc.control.smc`),
+so the fake vehicle's compiled path (``sitl.physics``) and the rollout jit-compile these
+very functions; :class:`Px4AttitudeLaw` is the readable API around them.
 
 PX4 produces a normalised torque ``u`` in [-1, 1] per axis; the paper's mixer
 takes the virtual controls ``tau_R, tau_P, tau_Y`` (eq. 4-5). With eq. (5)'s
