@@ -4,8 +4,9 @@ EKF2's modelled position error as PX4 does (sitl.estimation.Ekf2PositionError), 
 
 The SITL figures are measured data (docs/px4-sitl.md, "Measured on PX4 SITL"): PX4 f2471861 jMAVSim iris,
 lockstep, ``scripts/px4_sitl_campaign.py --flights 5 --band 0.02``, every ``fly`` default, fresh boot per
-flight, flown 2026-12-22 03:55 - 04:09 UTC with the shipped gains (a1 1.4); medians of 5, Mp % / Ts s in a
-2 % band, scored on the node's log (per flight x Ts 2.63-2.71 s, y 2.59-2.76 s, Mp x 0.69-0.81 %, y 0.48-0.66 %).
+flight, flown 2026-12-22 04:33 - 04:47 UTC with the shipped gains (a1 1.4) and EKF2's horizontal and vertical
+error added back; medians of 5, Mp % / Ts s in a 2 % band, scored on the node's log (per flight x Ts
+2.47-2.73 s, y 2.62-2.84 s, z 3.55-3.56 s, Mp x 0.65-0.81 %, y 0.47-0.71 %).
 """
 
 from __future__ import annotations
@@ -18,9 +19,9 @@ import pytest
 
 from campaign_script import load_campaign_script
 
-SITL_JMAVSIM_2026_12_22 = {"x": (0.76, 2.63), "y": (0.63, 2.67), "z": (0.00, 2.75), "yaw": (1.88, 2.42)}
-#: Issue 13's 15 % on Ts. Mp: 0.3 percentage points (the fake's x / y overshoot is 0.93 / 0.81 %, 22 / 29 %
-#: above the SITL's: EKF2's error is a 2.5 cm-RMS model of it; without it the fake read 0.00 %).
+SITL_JMAVSIM_2026_12_22 = {"x": (0.75, 2.67), "y": (0.59, 2.69), "z": (0.00, 3.55), "yaw": (1.85, 2.43)}
+#: Issue 13's 15 % on Ts. Mp: 0.3 percentage points (the fake's x / y overshoot is 0.93 / 0.81 %, 0.18 / 0.22
+#: points above the SITL's: EKF2's error is a 2.5 cm-RMS model of it; without it the fake read 0.00 %).
 TS_REL, MP_ABS = 0.15, 0.3
 
 
