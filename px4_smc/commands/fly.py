@@ -231,7 +231,7 @@ async def start_fake_vehicle(cfg, scenario, *, seed: int, lockstep: bool, inner:
 
 
 async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None = None,
-                           airframe: Any = None, ekf_error: bool = True):
+                           airframe: Any = None, emulate_ekf_error: bool = True):
     """Fly ``req`` (a :class:`~px4_smc.offboard.flight.FlightRequest`) against the bundled fake vehicle.
 
     The vehicle runs in this event loop on a free loopback port with the scenario's wind and
@@ -251,7 +251,7 @@ async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None
         does (:class:`sitl.estimation.Ekf2PositionError`), and the node's correction follows
         ``req.node.position_correction`` as on PX4; otherwise the vehicle reports its state without
         that error and the correction is off unless asked for.
-    ekf_error : bool
+    emulate_ekf_error : bool
         False: never put EKF2's error into the report (the loop as ``simulate --airframe`` flies it).
 
     Returns
@@ -272,7 +272,7 @@ async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None
     if airframe is not None:
         af = airframe if isinstance(airframe, Px4Airframe) else load_airframe(airframe)
         airframe = af
-        if ekf_error and af.name in AIRFRAME_PROFILES:
+        if emulate_ekf_error and af.name in AIRFRAME_PROFILES:
             model = load_profile(AIRFRAME_PROFILES[af.name]).ekf_position_error
             ekf_error = model if model.active else None
     vehicle, url = await start_fake_vehicle(cfg, req.scenario, seed=req.seed, lockstep=lockstep, inner=inner,

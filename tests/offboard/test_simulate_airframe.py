@@ -41,7 +41,7 @@ def test_simulate_airframe_matches_fly_airframe_lockstep(name):
                         seed=0)
     # without EKF2's modelled error in the fake's report (simulate flies the truth; the error is
     # test_jmavsim_prediction's)
-    result, fly = asyncio.run(asyncio.wait_for(fly_fake_vehicle(req, cfg, airframe=af, ekf_error=False), 180))
+    result, fly = asyncio.run(asyncio.wait_for(fly_fake_vehicle(req, cfg, airframe=af, emulate_ekf_error=False), 180))
     assert result.completed, result.reason
     ctl, scale = airframe_controller("smc", gains, cfg, af, outer_rate=100.0)
     res = simulate(sc, ctl, cfg, seed=0, airframe=af, thrust_scale=scale)
