@@ -149,6 +149,7 @@ def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
     import numpy as np
     from pyulog import ULog
 
+    from px4_smc.logs.estimate_error import truth_z_up_positive
     from px4_smc.metrics import axis_metrics
     from px4_smc.scenarios import load_scenario
 
@@ -176,9 +177,7 @@ def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
         key = "heading" if ax == "yaw" else ax
         y = np.interp(t_sc, t_gt, np.unwrap(gt[key]) if ax == "yaw" else gt[key])
         e = np.interp(t_sc, t_nv, np.unwrap(nv[key]) if ax == "yaw" else nv[key])
-        if ax == "z" and np.corrcoef(y, e)[0, 1] < 0:
-            # PX4's jMAVSim bridge logs the ground truth's z up-positive (0 .. +20.4 m through a climb its
-            # EKF2 reports as 0 .. -20.9): taken as it is, the truth never reached the step
+        if ax == "z" and truth_z_up_positive(y, e):  # jMAVSim's: taken as it is, it never reached the step
             y = -y
             out["truth_z_flipped"] = True
         r = np.asarray(ref[ax], dtype=float)

@@ -20,8 +20,8 @@ import numpy as np
 from ..estimation.consistency import PositionErrorModel, PositionErrorState, correct_position
 from .reader import ULog
 
-__all__ = ["MOVING_SPEED", "PositionErrorFit", "position_error_window", "model_rms", "fit_position_error",
-           "fit_down_error"]
+__all__ = ["MOVING_SPEED", "PositionErrorFit", "truth_z_up_positive", "position_error_window", "model_rms",
+           "fit_position_error", "fit_down_error"]
 
 #: m/s: the manoeuvre starts where the true speed on the axis first exceeds this.
 MOVING_SPEED = 0.5
@@ -60,6 +60,12 @@ def _topics(log: str | Path | ULog) -> tuple[dict, dict]:
     return (u.get_dataset("vehicle_local_position").data, u.get_dataset("vehicle_local_position_groundtruth").data)
 
 
+def truth_z_up_positive(truth_z, est_z) -> bool:
+    """The ground truth's z runs against EKF2's (m, on the same samples): PX4's jMAVSim bridge logs
+    ``vehicle_local_position_groundtruth`` z (and vz) up-positive, SIH's NED, as EKF2 reports."""
+    return bool(np.corrcoef(np.asarray(truth_z, dtype=float), np.asarray(est_z, dtype=float))[0, 1] < 0)
+
+
 def position_error_window(log: str | Path | ULog, axis: str) -> _Window:
     """EKF2's estimate and the truth on ``axis`` ("x", "y" or "z") around its first manoeuvre."""
     if axis not in ("x", "y", "z"):
@@ -67,8 +73,8 @@ def position_error_window(log: str | Path | ULog, axis: str) -> _Window:
     e, g = _topics(log)
     te, tg = e["timestamp"] * 1e-6, g["timestamp"] * 1e-6
     g = {k: g[k] for k in (axis, "v" + axis)}
-    if axis == "z" and np.corrcoef(np.interp(te, tg, g["z"]), e["z"])[0, 1] < 0:
-        g = {k: -v for k, v in g.items()}  # PX4's jMAVSim bridge logs the truth's z (and vz) up-positive
+    if axis == "z" and truth_z_up_positive(np.interp(te, tg, g["z"]), e["z"]):
+        g = {k: -v for k, v in g.items()}
     vt = np.interp(te, tg, g["v" + axis])
     moving = np.flatnonzero(np.abs(vt) > MOVING_SPEED)
     if moving.size == 0:
