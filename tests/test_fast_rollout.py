@@ -141,11 +141,12 @@ def test_compiled_plant_in_the_reference_loop_is_bit_identical(cfg, paper_gains)
         assert np.array_equal(getattr(a, k), getattr(b, k)), k
 
 
+@pytest.mark.parametrize("controller", ["smc", "asmc"])
 @pytest.mark.parametrize("airframe", ["sih_quadx", "jmavsim_iris"])
-def test_px4_rollout_is_simulate_with_the_airframe(cfg, airframe):
-    """The PX4 rollout (outer SMC at 100 Hz, PX4's inner loop, allocation, rotor lag, drag on the airframe)
-    flies the trajectory of ``simulate --airframe`` (the one closed loop) within 1e-9, on the tuning flight
-    (every axis at once, the allocator saturating) and the step. Both without the node's setpoint
+def test_px4_rollout_is_simulate_with_the_airframe(cfg, airframe, controller):
+    """The PX4 rollout (outer SMC or adaptive SMC at 100 Hz, PX4's inner loop, allocation, rotor lag, drag on
+    the airframe) flies the trajectory of ``simulate --airframe`` (the one closed loop) within 1e-9, on the
+    tuning flight (every axis at once, the allocator saturating) and the step. Both without the node's setpoint
     shaping (``node_setpoints=False``: eq. (13)'s tilt at the setpoint's yaw, the SMC yaw reference), which
     the compiled rollout does not have (docs/paper-deviations.md, "PSO tuning")."""
     from px4_smc.commands.simulate import airframe_controller
@@ -153,12 +154,12 @@ def test_px4_rollout_is_simulate_with_the_airframe(cfg, airframe):
     from px4_smc.offboard.profile import smc_gains_for
 
     af = load_airframe(airframe)
-    tuned = load_gains(gain_path("smc", "tuned"))
+    tuned = load_gains(gain_path(controller, "tuned"))
     for name, duration in (("tuning", 6.0), ("step", 20.0)):
         sc = load_scenario(name)
         prep = R.prepare_flight(sc, cfg, duration, airframe=af)
-        fast = R.fly(prep, "smc", smc_gains_for(tuned.gains, prep.px4.profile.vehicle))
-        ctl, scale = airframe_controller("smc", tuned, cfg, af, outer_rate=100.0, node_setpoints=False)
+        fast = R.fly(prep, controller, smc_gains_for(tuned.gains, prep.px4.profile.vehicle))
+        ctl, scale = airframe_controller(controller, tuned, cfg, af, outer_rate=100.0, node_setpoints=False)
         assert scale == prep.px4.thrust_scale
         ref = simulate(sc, ctl, cfg, duration=duration, airframe=af, thrust_scale=scale)
         assert fast.state.shape == ref.state.shape and not fast.diverged
@@ -166,9 +167,9 @@ def test_px4_rollout_is_simulate_with_the_airframe(cfg, airframe):
         assert np.array_equal(fast.t, ref.t)
 
 
-def test_px4_rollout_flies_the_outer_smc_only(cfg):
+def test_px4_rollout_flies_the_sliding_mode_outer_laws_only(cfg):
     prep = R.prepare_flight(load_scenario("tuning"), cfg, 1.0, airframe="sih_quadx")
-    with pytest.raises(ValueError, match="outer SMC only"):
+    with pytest.raises(ValueError, match="outer law of smc, asmc"):
         R.fly(prep, "pid-position", load_gains(gain_path("pid-position", "tuned")).gains)
 
 
@@ -234,14 +235,15 @@ def test_a_batch_flies_every_lane_as_fly_does(cfg, controller, delay):
         R.fly_batch(prep, controller, swarm, R.NoiseSpec(), [1, 2])
 
 
-def test_a_batch_on_a_px4_airframe_is_fly(cfg):
+@pytest.mark.parametrize("controller", ["smc", "asmc"])
+def test_a_batch_on_a_px4_airframe_is_fly(cfg, controller):
     from px4_smc.offboard.profile import smc_gains_for
 
     prep = R.prepare_flight(load_scenario("tuning"), cfg, 2.0, outer_delay=0.02, airframe="sih_quadx")
-    base = smc_gains_for(load_gains(gain_path("smc", "tuned")).gains, prep.px4.profile.vehicle)
-    swarm = _swarm("smc", base, 3, seed=2, spread=0.2)
-    for b, gk in zip(R.fly_batch(prep, "smc", swarm, R.NoiseSpec(), 1), swarm):
-        f = R.fly(prep, "smc", gk, R.NoiseSpec(), 1)
+    base = smc_gains_for(load_gains(gain_path(controller, "tuned")).gains, prep.px4.profile.vehicle)
+    swarm = _swarm(controller, base, 3, seed=2, spread=0.2)
+    for b, gk in zip(R.fly_batch(prep, controller, swarm, R.NoiseSpec(), 1), swarm):
+        f = R.fly(prep, controller, gk, R.NoiseSpec(), 1)
         assert np.array_equal(b.state, f.state) and np.array_equal(b.tau, f.tau)
-    with pytest.raises(ValueError, match="outer SMC only"):
+    with pytest.raises(ValueError, match="outer law of smc, asmc"):
         R.fly_batch(prep, "pid-position", [()])

@@ -283,10 +283,12 @@ def spec_from_mapping(data: Any, f: str = "<spec>", samples: int | None = None) 
         load_airframe(airframe)
         if est == "ekf":
             raise ConfigError(f, "airframe", "estimator truth, noisy or ekf-like (the compiled PX4 loop)", est)
-        bad = [e.label for e in entries if e.controller != "smc"]
+        from ..tuning.rollout import PX4_OUTER_LAWS  # the laws the compiled PX4 loop steps
+
+        bad = [e.label for e in entries if e.controller not in PX4_OUTER_LAWS]
         if bad:
-            raise ConfigError(f, "controllers", "smc only with an airframe (PX4's inner loop flies the outer SMC)",
-                              bad)
+            raise ConfigError(f, "controllers", f"{' or '.join(PX4_OUTER_LAWS)} only with an airframe (PX4's "
+                              "inner loop flies their outer law)", bad)
     outer_rate = _number(data.get("outer_rate", 100.0), f, "outer_rate")
     if not outer_rate > 0:
         raise ConfigError(f, "outer_rate", "a rate > 0 (Hz)", outer_rate)

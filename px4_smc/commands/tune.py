@@ -105,7 +105,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if args.noise:
         on += f", {args.noise} noise"
     if space.airframe:
-        on += (f", PX4 airframe {space.airframe} with PX4's inner loop (outer SMC at {space.outer_rate:g} Hz, "
+        on += (f", PX4 airframe {space.airframe} with PX4's inner loop (outer {space.controller.upper()} at {space.outer_rate:g} Hz, "
                f"as simulate --airframe)")
     source = (f"PSO (px4-smc tune): {args.iterations} iterations x {args.particles} particles, seed "
               f"{args.seed}, on {on}, "

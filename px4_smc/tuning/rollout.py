@@ -24,8 +24,9 @@ Differences from :func:`~px4_smc.simulate.simulate`, on purpose:
 * only the state and the applied virtual controls are recorded.
 
 With a PX4 airframe (``prepare_flight(..., airframe=...)``) the loop is the one of
-``simulate --airframe`` / ``fly --airframe``: the outer SMC (:func:`px4_smc.control.smc._smc_position_kernel`,
-built for the node's profile of the airframe) at the telemetry rate as
+``simulate --airframe`` / ``fly --airframe``: the outer SMC (:func:`px4_smc.control.smc._smc_position_kernel`)
+or the adaptive SMC's (:func:`px4_smc.control.asmc._asmc_position_kernel`), built for the node's profile of
+the airframe, at the telemetry rate as
 :class:`px4_smc.control.wrappers.OuterAtRate` steps it, PX4's attitude + rate loop
 (:func:`px4_smc.control.px4_attitude._px4_attitude_kernel`, the kernel the fake vehicle's
 compiled path runs) with the airframe's logged parameters every control step, the node's
@@ -359,10 +360,32 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
     return loop
 
 
-def _make_px4_loop() -> Callable[..., Any]:
-    """The closed loop of :func:`px4_smc.simulate.simulate` with an airframe, around the outer SMC."""
+def _px4_outer_smc(gk, vp, zx, zy, zz, started, kh, est, ref, dt):
+    """The outer SMC (:func:`px4_smc.control.smc._smc_position_kernel`) in the adaptive SMC's calling
+    convention (:func:`px4_smc.control.asmc._asmc_position_kernel`): ``kh`` passed through unused, so
+    one PX4 loop steps either law."""
+    return _smc._smc_position_kernel(gk, vp, zx, zy, zz, started, est, ref, dt), kh
+
+
+#: controller -> its outer law as PX4's inner loop steps it: (gk, vp, zx, zy, zz, started, kh, est, ref, dt)
+#: -> (SmcPositionOut, AsmcPositionGains) (the SMC carries ``kh`` unused)
+PX4_OUTER_LAWS: dict[str, Callable[..., Any]] = {"smc": _px4_outer_smc, "asmc": _asmc._asmc_position_kernel}
+_register_jitable(_px4_outer_smc)
+
+
+def _px4_controller(controller: str) -> None:
+    """ValueError unless PX4's inner loop flies ``controller``'s outer law (:data:`PX4_OUTER_LAWS`)."""
+    if controller not in PX4_OUTER_LAWS:
+        raise ValueError(f"fast rollout: PX4's inner loop flies the outer law of {', '.join(PX4_OUTER_LAWS)}, "
+                         f"not {controller!r}")
+
+
+def _make_px4_loop(controller: str = "smc") -> Callable[..., Any]:
+    """The closed loop of :func:`px4_smc.simulate.simulate` with an airframe, around ``controller``'s outer
+    law (:data:`PX4_OUTER_LAWS`)."""
     plant_step, has_diverged = _step.plant_step, _step.diverged
-    outer_law, inner_law = _smc._smc_position_kernel, _att._px4_attitude_kernel
+    outer_law, inner_law = PX4_OUTER_LAWS[controller], _att._px4_attitude_kernel
+    gains0 = _asmc.AsmcPositionGains
     rate_state = _att.Px4RateState
     kinematics, reference = _base.kinematics_from, _base.reference_from
     allocate, drag = _airframe._allocate_kernel, _airframe._drag_kernel
@@ -384,6 +407,7 @@ def _make_px4_loop() -> Callable[..., Any]:
         has_drag = kdv != 0.0 or kdw != 0.0
         # the outer law as OuterAtRate holds it: its state, held target, clocks
         zx = zy = zz = 0.0
+        kh = gains0(0.0, 0.0, 0.0, 0.0, 0.0)  # the ASMC's adapted gains (the law starts them on its floors)
         started = False
         have = False
         clock = last = next_due = 0.0
@@ -417,7 +441,7 @@ def _make_px4_loop() -> Callable[..., Any]:
                         for i in range(9):
                             eo[i] = S[jd, i] + noise[jd, i] if noisy else S[jd, i]
                     so = sp_tab[jd]
-                    o = outer_law(gk, vpo, zx, zy, zz, started, kinematics(eo), reference(so), law_dt)
+                    o, kh = outer_law(gk, vpo, zx, zy, zz, started, kh, kinematics(eo), reference(so), law_dt)
                     des_phi, des_theta, tau_t = o.des_phi, o.des_theta, o.tau_thrust
                     zx, zy, zz = o.z_x, o.z_y, o.z_z
                     started = True
@@ -465,15 +489,16 @@ def _make_px4_loop() -> Callable[..., Any]:
     return loop
 
 
-_PX4_LOOP: list[Callable[..., Any]] = []
+_PX4_LOOP: dict[str, Callable[..., Any]] = {}
 
 
-def px4_loop() -> Callable[..., Any]:
-    """The (compiled when possible) loop of the PX4 inner loop on an airframe; compiled once per process."""
-    if not _PX4_LOOP:
-        loop = _make_px4_loop()
-        _PX4_LOOP.append(_compiled(loop))
-    return _PX4_LOOP[0]
+def px4_loop(controller: str = "smc") -> Callable[..., Any]:
+    """The (compiled when possible) loop of the PX4 inner loop on an airframe around ``controller``'s outer
+    law; compiled once per process and controller."""
+    _px4_controller(controller)
+    if controller not in _PX4_LOOP:
+        _PX4_LOOP[controller] = _compiled(_make_px4_loop(controller))
+    return _PX4_LOOP[controller]
 
 
 @dataclass(frozen=True)
@@ -545,10 +570,8 @@ def fly(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | No
     S = np.empty((n, 12))
     TAU = np.empty((n, 4))
     if prep.px4 is not None:
-        if controller != "smc":
-            raise ValueError(f"fast rollout: PX4's inner loop flies the outer SMC only, not {controller!r}")
         x = prep.px4
-        j, diverged = px4_loop()(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab, prep.env_tab,
+        j, diverged = px4_loop(controller)(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab, prep.env_tab,
                                  nz, S, TAU, x.pk, x.alloc, x.alloc_pinv, x.thr_mdl_fac, x.motor_alpha,
                                  x.linear_drag, x.linear_rot_drag, x.vp_outer, x.thrust_scale, 1.0 / x.outer_rate,
                                  int(prep.outer_delay_steps))
@@ -617,10 +640,11 @@ _BATCH: dict[str, Callable[..., Any]] = {}
 
 
 def _batch_loop(controller: str, px4: bool) -> Callable[..., Any]:
-    key = "px4" if px4 else controller
+    key = f"px4:{controller}" if px4 else controller
     b = _BATCH.get(key)
     if b is None:
-        b = _BATCH[key] = _make_px4_batch(px4_loop()) if px4 else _make_batch(controller_kernel(controller).loop)
+        b = _BATCH[key] = (_make_px4_batch(px4_loop(controller)) if px4
+                           else _make_batch(controller_kernel(controller).loop))
     return b
 
 
@@ -653,8 +677,8 @@ def fly_batch(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpe
     if len(seeds) not in (1, len(gks)):
         raise ValueError(f"fly_batch: expected one seed or {len(gks)}, got {len(seeds)}")
     kern = controller_kernel(controller)  # an unknown controller: ValueError, as fly
-    if prep.px4 is not None and controller != "smc":
-        raise ValueError(f"fast rollout: PX4's inner loop flies the outer SMC only, not {controller!r}")
+    if prep.px4 is not None:
+        _px4_controller(controller)
     if _numba is None or not gks:
         out: list[FastResult | None] = []
         for i, gk in enumerate(gks):

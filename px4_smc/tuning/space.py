@@ -206,8 +206,11 @@ def load_space(path: str | os.PathLike[str]) -> SearchSpace:
     if airframe is not None:
         if not isinstance(airframe, str):
             raise ConfigError(f, "airframe", "a PX4 airframe name (configs/px4_airframes) or file", airframe)
-        if controller != "smc":
-            raise ConfigError(f, "airframe", "controller smc (PX4's inner loop flies the outer SMC)", controller)
+        from .rollout import PX4_OUTER_LAWS  # the laws the compiled PX4 loop steps
+
+        if controller not in PX4_OUTER_LAWS:
+            raise ConfigError(f, "airframe", f"controller {' or '.join(PX4_OUTER_LAWS)} (PX4's inner loop flies "
+                              "their outer law)", controller)
         load_airframe(airframe)  # a bad airframe is a one-line ConfigError now, not in the first flight
     if isinstance(outer_rate, bool) or not isinstance(outer_rate, (int, float)) or not (
             np.isfinite(outer_rate) and outer_rate > 0):
