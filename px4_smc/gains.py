@@ -91,9 +91,23 @@ def gain_path(controller: str, which: str) -> Path:
 
 
 def px4_gain_path(controller: str, airframe: str) -> Path:
-    """The gains tuned for ``controller`` through PX4's inner loop on a PX4 airframe (``smc_px4_<airframe>.yaml``;
-    it may not exist)."""
+    """The gains tuned for ``controller`` through PX4's inner loop on a PX4 airframe
+    (``<controller>_px4_<airframe>.yaml``, e.g. ``smc_px4_sih_quadx.yaml``; it may not exist)."""
     return GAIN_DIR / f"{controller.replace('-', '_')}_px4_{airframe}.yaml"
+
+
+def px4_tuned_gains(controller: str, which: str, airframe: str | None) -> str:
+    """What ``--gains which`` means when ``controller`` flies PX4 airframe ``airframe`` (its name).
+
+    The one rule ``fly`` and ``simulate --airframe`` share: ``tuned`` is the controller's
+    :func:`px4_gain_path` for that airframe when that file ships (the SMC's and the adaptive SMC's
+    ``*_px4_<airframe>.yaml``), else ``which`` as given (``tuned``: the controller's ``*_tuned.yaml``).
+    """
+    if which == "tuned" and airframe is not None:
+        path = px4_gain_path(controller, airframe)
+        if path.exists():
+            return str(path)
+    return which
 
 
 def load_gains(path: str | os.PathLike[str], controller: str | None = None) -> LoadedGains:

@@ -46,10 +46,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenario", default="step", help="scenario name or YAML path (default step)")
     p.add_argument("--controller", default="smc", choices=CONTROLLER_CHOICES)
     p.add_argument("--gains", default="tuned",
-                   help="tuned | paper | FILE (default tuned; see README, Gains). With the SMC, tuned is "
-                        "configs/gains/smc_px4_<airframe>.yaml for a PX4 airframe (--airframe) or profile "
-                        "(--vehicle px4_sih_quadx, jmavsim_iris, the --connect default px4_sih_quadx) when "
-                        "that file ships: tuned through PX4's inner loop on that airframe")
+                   help="tuned | paper | FILE (default tuned; see README, Gains). With the SMC and the "
+                        "adaptive SMC, tuned is configs/gains/<controller>_px4_<airframe>.yaml (smc_px4_*, "
+                        "asmc_px4_*) for a PX4 airframe (--airframe) or profile (--vehicle px4_sih_quadx, "
+                        "jmavsim_iris, the --connect default px4_sih_quadx) when that file ships: tuned through "
+                        "PX4's inner loop on that airframe")
     p.add_argument("--vehicle", default=None, metavar="PROFILE",
                    help="vehicle profile (configs/vehicles): paper, px4_sih_quadx, jmavsim_iris or a YAML path "
                         "(default: paper with the fake vehicle, px4_sih_quadx with --connect)")
@@ -117,21 +118,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _px4_gains(args: argparse.Namespace, profile, airframe):
-    """``--gains tuned`` for a PX4 airframe or profile: its ``smc_px4_<airframe>.yaml`` if that ships, else None.
+    """``--gains tuned`` for a PX4 airframe or profile: the controller's ``<controller>_px4_<airframe>.yaml``
+    if that ships (the SMC's, the adaptive SMC's), else None (:func:`px4_smc.gains.px4_tuned_gains`).
 
     The airframe the fake vehicle flies decides (``--airframe``), else the node's profile
     (``PROFILE_AIRFRAMES``: px4_sih_quadx -> sih_quadx, jmavsim_iris -> jmavsim_iris).
     """
-    if args.gains != "tuned":
-        return None
-    from ..gains import px4_gain_path
+    from ..gains import px4_tuned_gains
     from ..offboard.profile import PROFILE_AIRFRAMES
 
     name = airframe.name if airframe is not None else PROFILE_AIRFRAMES.get(profile.name)
-    if name is None:
-        return None
-    path = px4_gain_path(args.controller, name)
-    return path if path.exists() else None
+    which = px4_tuned_gains(args.controller, args.gains, name)
+    return Path(which) if which != args.gains else None
 
 
 def _sched_fifo(prio: int, lockstep_fake: bool) -> None:

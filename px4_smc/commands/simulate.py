@@ -133,14 +133,13 @@ def run_one(args: argparse.Namespace, cfg, sc, controller: str) -> tuple[dict, S
     airframe = None
     which = args.gains
     if getattr(args, "airframe", None):
-        from ..gains import px4_gain_path
+        from ..gains import px4_tuned_gains
         from ..model.px4_airframe import load_airframe
 
         if getattr(args, "inner", None) == "smc":
             raise UserError("--airframe: flies PX4's inner loop (--inner px4), not --inner smc")
         airframe = load_airframe(args.airframe)
-        if which == "tuned" and px4_gain_path(controller, airframe.name).exists():
-            which = str(px4_gain_path(controller, airframe.name))  # as fly --airframe takes them
+        which = px4_tuned_gains(controller, which, airframe.name)  # as fly --airframe takes them
     loaded = resolve_gains(controller, which)
     if airframe is not None:
         rate = args.outer_rate if getattr(args, "outer_rate", None) is not None else 100.0

@@ -103,9 +103,18 @@ def score_result(req: FlightRequest, result: FlightResult) -> dict[str, Any]:
                   "extras": {"diverged": True, "duration_s": 0.0}}
     else:
         obs = {k: np.asarray(v, dtype=float) for k, v in result.record.outputs.items()}
+        tilt = tau = None
+        if req.controller in controllers():
+            # the chattering measures (docs/metrics.md) on what the node sent: its roll and pitch setpoints;
+            # of the virtual controls only the law's tau_T leaves the node (PX4 makes the torques), so the
+            # torque channels are held at 0 and count neither variation nor limit
+            sent = a["sent"]
+            tilt = sent[:, 0:2]
+            tau = np.column_stack([sent[:, 4], np.zeros((len(sent), 3))])
         scored = score_flight(req.scenario, a["t"], a["position"], a["euler"][:, 2], a["setpoint"],
                               controller=req.controller, seed=req.seed, observers=obs,
-                              diverged=not result.completed)
+                              diverged=not result.completed, tilt_cmd=tilt, tau=tau,
+                              tilt_limit_deg=req.limits.tilt_max_deg if req.limits is not None else None)
     ex = scored["extras"]
     ex["link"] = "mavlink"
     ex["estimator"] = "vehicle telemetry"

@@ -85,13 +85,22 @@ def build_position_law(controller: str, loaded_gains, cfg: Config, profile: Vehi
     return cascade.outer
 
 
+#: The laws whose yaw setpoint to PX4 the SMC yaw law shapes (the sliding-mode laws; the PIDs send the
+#: scenario's yaw to PX4's yaw loop).
+YAW_REFERENCE_LAWS = ("smc", "asmc")
+
+
 def build_yaw_reference(controller: str, loaded_gains, cfg: Config, profile: VehicleProfile):
     """The SMC's yaw law on a model of the profile's yaw axis (None for laws without one).
 
     See :mod:`px4_smc.control.yaw_reference`: the gain file's attitude gains (a4, k7, k8 re-derived
-    for the profile's vehicle, as :func:`build_position_law` does for the outer law).
+    for the profile's vehicle, as :func:`build_position_law` does for the outer law). The adaptive SMC
+    gets the SMC's yaw law on its file's a4, k7 (k7 its adapted gain's ceiling), not its adaptive one: the
+    model is noise-free and exact, so there is nothing for the adaptation to adapt to, and on jmavsim_iris
+    its adapted k7 settled the 90 deg yaw step no faster than 2.84 s over a4 2-4, k7 0.1-0.4 against the
+    SMC law's 2.42 s (docs/adaptive-smc.md, "Through PX4").
     """
-    if controller != "smc":
+    if controller not in YAW_REFERENCE_LAWS:
         return None
     gains = smc_gains_for(loaded_gains.gains, profile.vehicle)
     return YawReference(SmcAttitudeLaw(gains, profile.vehicle), profile.vehicle, cfg.home.gravity)

@@ -77,34 +77,44 @@ def test_fly_cli_airframe_picks_the_profile():
     assert d["extras"]["param_MPC_THR_HOVER"] == pytest.approx(0.5)
 
 
-def test_tuned_gains_for_the_px4_profiles_are_the_px4_tuned_sets():
-    """--gains tuned (the default) with the SMC: configs/gains/smc_px4_<airframe>.yaml for a PX4 airframe or
-    PX4 profile when it ships, smc_tuned.yaml otherwise; --gains paper / FILE as given."""
+@pytest.mark.parametrize("controller", ["smc", "asmc"])
+def test_tuned_gains_for_the_px4_profiles_are_the_px4_tuned_sets(controller):
+    """--gains tuned (the default) with the SMC or the adaptive SMC: configs/gains/<controller>_px4_<airframe>.yaml
+    for a PX4 airframe or PX4 profile when it ships, <controller>_tuned.yaml otherwise; --gains paper / FILE as
+    given. simulate --airframe takes the same file (one rule, px4_smc.gains.px4_tuned_gains)."""
     import argparse
 
     from px4_smc.commands.fly import _px4_gains
-    from px4_smc.gains import px4_gain_path
+    from px4_smc.gains import load_gains, px4_gain_path, px4_tuned_gains
     from px4_smc.offboard import load_profile
 
-    def pick(gains="tuned", vehicle="paper", airframe=None, controller="smc"):
+    def pick(gains="tuned", vehicle="paper", airframe=None, controller=controller):
         args = argparse.Namespace(gains=gains, controller=controller)
         return _px4_gains(args, load_profile(vehicle), load_airframe(airframe) if airframe else None)
 
     for af, prof in (("sih_quadx", "px4_sih_quadx"), ("jmavsim_iris", "jmavsim_iris")):
-        path = px4_gain_path("smc", af)
+        path = px4_gain_path(controller, af)
         assert path.exists(), path
+        assert load_gains(path).controller == controller
         assert pick(vehicle=prof) == path
         assert pick(airframe=af, vehicle=prof) == path
         assert pick(airframe=af) == path  # the airframe flown decides
+        assert px4_tuned_gains(controller, "tuned", af) == str(path)  # simulate --airframe's pick
         assert pick(gains="paper", vehicle=prof) is None
         assert pick(vehicle=prof, controller="pid-rate") is None  # none ship for the PIDs
     assert pick(vehicle="paper") is None
 
 
-def test_fly_airframe_default_gains_are_the_airframes():
-    out = _cli("--airframe", "sih_quadx", "--duration", "2", "--no-land", "--json")
+@pytest.mark.parametrize("controller", ["smc", "asmc"])
+def test_fly_airframe_default_gains_are_the_airframes(controller):
+    out = _cli("--airframe", "sih_quadx", "--controller", controller, "--duration", "2", "--no-land", "--json")
     assert out.returncode == 0, out.stderr
-    assert "PX4 airframe sih_quadx" in json.loads(out.stdout)["extras"]["gains"]
+    d = json.loads(out.stdout)
+    assert d["controller"] == controller and "PX4 airframe sih_quadx" in d["extras"]["gains"]
+    # the chattering measures on what the node sent (docs/metrics.md): the climb moves tau_T, not the tilt
+    ex = d["extras"]
+    assert ex["tilt_cmd_total_variation_deg_s"] >= 0 and ex["tau_total_variation_per_s"] > 0
+    assert 0.0 <= ex["time_at_limit_share"] <= 1.0
 
 
 def _law_vs_estimate(tmp_path, correction):
@@ -151,3 +161,24 @@ def test_fake_jmavsim_reports_ekf2s_error_and_the_node_adds_the_profiles_model_b
     assert np.allclose(law_p, want, atol=2e-4)  # the log's float32 estimate against the node's doubles
     assert np.max(np.abs(law_p[:, 0] - raw_p[:, 0])) > 0.2  # 0.12 s x the dash's low-passed 2-4 m/s
     assert np.max(np.abs(law_p[:, 2] - raw_p[:, 2])) > 0.1  # 0.105 s x the climb's low-passed speed
+
+
+@pytest.mark.parametrize("airframe, band", [("jmavsim_iris", 0.02), ("sih_quadx", 0.05)])
+def test_asmc_px4_set_meets_the_px4_targets_on_the_fake(tmp_path, airframe, band):
+    """fly --airframe A --controller asmc with every default (its asmc_px4_<airframe>.yaml, the SMC yaw
+    reference): issue 13's step targets on the fake vehicle (Ts in the airframe's band, scored from the
+    node's log as scripts/px4_sitl_campaign.py scores PX4 SITL), no clipped setpoint. Measured: jMAVSim
+    x 0.63 % / 2.45 s, y 0.64 % / 2.60 s, z 0.01 % / 3.45 s, yaw 1.73 % / 2.42 s; SIH (5 %) x 0.00 / 2.15,
+    y 0.72 / 2.08, z 0.13 / 3.23, yaw 1.89 / 1.85 (docs/adaptive-smc.md, "Through PX4")."""
+    from campaign_script import load_campaign_script
+
+    out = _cli("--airframe", airframe, "--controller", "asmc", "--json", "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert f"PX4 airframe {airframe}" in d["extras"]["gains"] and "outer ASMC" in d["extras"]["gains"]
+    camp = load_campaign_script()
+    m = camp.rescore(sorted(tmp_path.glob("*node*.ulg"))[-1], band)
+    assert m.get("clipped_share", 0.0) == 0.0, m
+    for ax, (mp_max, ts_max) in camp.TARGETS.items():
+        assert m[ax]["overshoot_pct"] is not None and m[ax]["overshoot_pct"] <= mp_max, (ax, m[ax])
+        assert m[ax]["settling_time_s"] is not None and m[ax]["settling_time_s"] <= ts_max, (ax, m[ax])

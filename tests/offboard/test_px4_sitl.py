@@ -4,7 +4,8 @@ Skipped unless ``PX4_SITL_URL`` names a running PX4 (e.g. ``udpin://127.0.0.1:14
 by you (this project never builds or starts PX4; docs/px4-sitl.md). ``PX4_SITL_PROFILE`` is the
 node's vehicle profile: ``px4_sih_quadx`` (default; Ts in a 5 % band, SIH's IMU noise is about 10x
 Table 1's) or ``jmavsim_iris`` (lockstep jMAVSim; 2 % band). The flight is ``px4-smc fly --connect``
-with every default (tuned gains for the profile, delay compensation, the SMC yaw reference).
+with every default (tuned gains for the profile, delay compensation, the SMC yaw reference);
+``PX4_SITL_CONTROLLER`` the law (``smc``, default, or ``asmc``: its ``asmc_px4_<airframe>.yaml``).
 ``scripts/px4_sitl_campaign.py`` flies the same N times and prints the medians.
 """
 
@@ -30,7 +31,9 @@ def test_px4_sitl_step_meets_the_targets(tmp_path):
 
     profile = os.environ.get("PX4_SITL_PROFILE", "px4_sih_quadx")
     band = 0.05 if "sih" in profile else 0.02
-    rc = main(["fly", "--connect", URL, "--vehicle", profile, "--scenario", "step", "--json", "--out", str(tmp_path)])
+    controller = os.environ.get("PX4_SITL_CONTROLLER", "smc")
+    rc = main(["fly", "--connect", URL, "--vehicle", profile, "--controller", controller, "--scenario", "step",
+               "--json", "--out", str(tmp_path)])
     logs = sorted(tmp_path.glob("*node*.ulg"))
     assert logs, "the node wrote no log"
     camp = _campaign()
