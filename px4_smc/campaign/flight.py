@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..config import load_config
-from ..gains import gain_path, load_gains, make_controller, px4_gain_path
+from ..gains import gain_path, load_gains, make_controller, px4_tuned_gains
 from ..params import Config
 from ..scenarios import load_scenario
 from ..scoring import score_flight, step_axes, target_ratios
@@ -68,13 +68,10 @@ def _context(spec: CampaignSpec) -> tuple[Config, dict, dict, Any]:
     airframe = load_airframe(spec.airframe) if spec.airframe else None
     gains = {}
     for e in spec.controllers:
-        which = e.gains
-        if which == "tuned" and airframe is not None and px4_gain_path(e.controller, airframe.name).exists():
-            path = px4_gain_path(e.controller, airframe.name)
-        else:
-            path = gain_path(e.controller, which)
-            if which == "tuned" and not path.exists():
-                path = gain_path(e.controller, "paper")
+        which = px4_tuned_gains(e.controller, e.gains, airframe.name if airframe is not None else None)
+        path = gain_path(e.controller, which)
+        if which == "tuned" and not path.exists():
+            path = gain_path(e.controller, "paper")
         gains[e.label] = load_gains(path, e.controller)
     return cfg, scenarios, gains, airframe
 
