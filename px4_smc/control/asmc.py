@@ -27,7 +27,6 @@ guarantees and its bounds: ``docs/adaptive-smc.md``. The dependent gains of sect
 
 from __future__ import annotations
 
-import math
 from collections import namedtuple
 from dataclasses import dataclass, fields
 from functools import cached_property
@@ -71,14 +70,11 @@ class AsmcGains(SmcGains):
     k_floor: float = quantity("-", gt=0.0, le=1.0, default=0.3,
                               doc="floor of the attitude switching gains, as a share of k5, k7")
     leak: float = quantity("1/s", ge=0.0, default=0.5, doc="leakage rate inside the boundary layer")
-    leak_share: float = quantity("-", gt=0.0, le=1.0, default=1.0,
-                                 doc="the leakage acts for |s| <= leak_share epsilon; the gain holds between "
-                                     "that and epsilon")
 
 
 ASMC_GAIN_NAMES = tuple(f.name for f in fields(AsmcGains))
 # the SMC's indices (G_*) address the same fields of the packed tuple; the adaptation's follow them
-(A_GXY, A_KXY, A_GZ, A_KZ, A_GC, A_CFLOOR, A_GATT, A_GYAW, A_KFLOOR, A_LEAK, A_LEAKSHARE) = range(
+(A_GXY, A_KXY, A_GZ, A_KZ, A_GC, A_CFLOOR, A_GATT, A_GYAW, A_KFLOOR, A_LEAK) = range(
     len(SMC_GAIN_NAMES), len(ASMC_GAIN_NAMES))
 
 
@@ -88,7 +84,7 @@ def pack_asmc_gains(g: AsmcGains) -> tuple[float, ...]:
 
 
 def adapt_gain(k: float, s: float, rate: float, layer: float, leak: float, k_lo: float, k_hi: float,
-               dt: float, leak_layer: float = math.inf) -> float:
+               dt: float) -> float:
     """One forward-Euler step (dt, s) of the adaptation law (docs/adaptive-smc.md).
 
     Parameters
@@ -111,13 +107,7 @@ def adapt_gain(k: float, s: float, rate: float, layer: float, leak: float, k_lo:
     float
         The gain at t + dt, in [k_lo, k_hi].
     """
-    a = abs(s)
-    if a > layer:
-        k_dot = rate
-    elif a <= leak_layer:
-        k_dot = -leak * (k - k_lo)
-    else:
-        k_dot = 0.0
+    k_dot = rate if abs(s) > layer else -leak * (k - k_lo)
     k = k + dt * k_dot
     return k_lo if k < k_lo else (k_hi if k > k_hi else k)
 
@@ -158,12 +148,11 @@ def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kh, est, ref, dt):
     o = _smc_position_core(gk, vp, zx, zy, zz, started, est, ref, dt, kx, ky, kz, cx, cy)
     s_x, s_y, s_z = o.s_x, o.s_y, o.s_z
     eps, leak = gk[G_EPS], gk[A_LEAK]
-    ll = gk[A_LEAKSHARE] * eps
-    kx = adapt_gain(kx, s_x, gk[A_GXY] * abs(s_x), eps, leak, 0.0, gk[A_KXY], dt, ll)
-    ky = adapt_gain(ky, s_y, gk[A_GXY] * abs(s_y), eps, leak, 0.0, gk[A_KXY], dt, ll)
-    kz = adapt_gain(kz, s_z, gk[A_GZ] * abs(s_z), eps, leak, 0.0, gk[A_KZ], dt, ll)
-    cx = adapt_gain(cx, s_x, gk[A_GC] * s_x * s_x, eps, leak, c_lo_x, gk[G_CX], dt, ll)
-    cy = adapt_gain(cy, s_y, gk[A_GC] * s_y * s_y, eps, leak, c_lo_y, gk[G_CY], dt, ll)
+    kx = adapt_gain(kx, s_x, gk[A_GXY] * abs(s_x), eps, leak, 0.0, gk[A_KXY], dt)
+    ky = adapt_gain(ky, s_y, gk[A_GXY] * abs(s_y), eps, leak, 0.0, gk[A_KXY], dt)
+    kz = adapt_gain(kz, s_z, gk[A_GZ] * abs(s_z), eps, leak, 0.0, gk[A_KZ], dt)
+    cx = adapt_gain(cx, s_x, gk[A_GC] * s_x * s_x, eps, leak, c_lo_x, gk[G_CX], dt)
+    cy = adapt_gain(cy, s_y, gk[A_GC] * s_y * s_y, eps, leak, c_lo_y, gk[G_CY], dt)
     return o, AsmcPositionGains(kx, ky, kz, cx, cy)
 
 
@@ -236,10 +225,9 @@ def _asmc_attitude_kernel(gk, vp, zp, zq, zr, started, k, est, ref, dt):
     i = _smc_attitude_core(gk, vp, zp, zq, zr, started, est, ref, dt, kphi, ktheta, kpsi)
     s_phi, s_theta, s_psi = i.s_phi, i.s_theta, i.s_psi
     eps, leak = gk[G_EPS], gk[A_LEAK]
-    ll = gk[A_LEAKSHARE] * eps
-    kphi = adapt_gain(kphi, s_phi, gk[A_GATT] * abs(s_phi), eps, leak, lo5, gk[G_K5], dt, ll)
-    ktheta = adapt_gain(ktheta, s_theta, gk[A_GATT] * abs(s_theta), eps, leak, lo5, gk[G_K5], dt, ll)
-    kpsi = adapt_gain(kpsi, s_psi, gk[A_GYAW] * abs(s_psi), eps, leak, lo7, gk[G_K7], dt, ll)
+    kphi = adapt_gain(kphi, s_phi, gk[A_GATT] * abs(s_phi), eps, leak, lo5, gk[G_K5], dt)
+    ktheta = adapt_gain(ktheta, s_theta, gk[A_GATT] * abs(s_theta), eps, leak, lo5, gk[G_K5], dt)
+    kpsi = adapt_gain(kpsi, s_psi, gk[A_GYAW] * abs(s_psi), eps, leak, lo7, gk[G_K7], dt)
     return i, AsmcAttitudeGains(kphi, ktheta, kpsi)
 
 
