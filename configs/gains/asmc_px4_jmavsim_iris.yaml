@@ -6,8 +6,10 @@
 # the outer adaptation (gamma_z, k_z_max, gamma_c, leak) with that set's objective and budget. The floors are the
 # law's (c_floor 0.2, k_floor 0.3); gamma_att, gamma_yaw are asmc_tuned.yaml's and do not fly against PX4 (PX4's
 # attitude loop; the yaw reference is the SMC's yaw law, px4_smc.offboard.laws.build_yaw_reference).
-# The x/y targets part scores 1038 against the SMC set's 1313 on this loop: the reaching gains at their floor near
-# the surface end x and y slower than 2.5 s in the rollout; fly --airframe jmavsim_iris: docs/adaptive-smc.md.
+# The x/y targets part scores 1038 against the SMC set's 1313 on this loop. Flown in the rollout (ekf-like noise,
+# seed 0), on time both sets meet the x/y targets (x 1.45 / y 2.42 s against 1.45 / 2.28 s); 30 ms late both
+# overshoot x and y by 8.4-8.9 %, and the ASMC settles x in 3.28 s against 2.93 s (y 2.18 against 3.12 s).
+# On the fake vehicle (fly --airframe jmavsim_iris) it meets issue 13's targets: docs/adaptive-smc.md.
 controller: asmc
 source: 'PSO (px4-smc tune): 100 iterations x 30 particles, seed 0, on step (39.5
   s) + step (39.5 s, outer loop 0.03 s late), ekf-like noise, PX4 airframe jmavsim_iris
