@@ -44,7 +44,7 @@ def yaw_flight(duration: float = 10.0, t_yaw: float = 4.0):
 
 
 def fly(airframe, loaded, cfg, a4: float, k7: float, sc, feedforward: bool = True,
-        band: float = 0.02, controller: str = "smc") -> tuple[float | None, float | None, float | None]:
+        band: float = 0.02) -> tuple[float | None, float | None, float | None]:
     """(Mp %, Ts s, excursion) of the yaw step with the yaw reference's a4, k7 (k8 from the equality);
     the excursion is the largest |error| after the response has first come within half the band, as a share
     of the band (a response that swings back to graze the band's edge settles late on a vehicle a little
@@ -54,8 +54,8 @@ def fly(airframe, loaded, cfg, a4: float, k7: float, sc, feedforward: bool = Tru
     from px4_smc.simulate import simulate
 
     g = dataclasses.replace(loaded.gains, a4=float(a4), k7=float(k7))
-    ctl, scale = airframe_controller(controller, dataclasses.replace(loaded, gains=g), cfg, airframe,
-                                     outer_rate=100.0, yaw_feedforward=feedforward)
+    ctl, scale = airframe_controller("smc", dataclasses.replace(loaded, gains=g), cfg, airframe, outer_rate=100.0,
+                                     yaw_feedforward=feedforward)
     res = simulate(sc, ctl, cfg, seed=0, airframe=airframe, thrust_scale=scale)
     if res.diverged:
         return None, None, None
@@ -73,7 +73,6 @@ def fly(airframe, loaded, cfg, a4: float, k7: float, sc, feedforward: bool = Tru
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--airframe", required=True, help="jmavsim_iris | sih_quadx | an airframe file")
-    ap.add_argument("--controller", choices=("smc", "asmc"), default="smc")
     ap.add_argument("--gains", default="tuned", help="the SMC gain file whose outer gains are kept")
     ap.add_argument("--a4", type=float, nargs=3, default=(1.0, 4.0, 7), metavar=("LO", "HI", "N"))
     ap.add_argument("--k7", type=float, nargs=3, default=(0.1, 1.2, 6), metavar=("LO", "HI", "N"))
@@ -98,7 +97,7 @@ def main(argv=None) -> int:
             _usage(f"--{name}: expected 0 < LO <= HI and an integer N >= 1")
     try:
         airframe = load_airframe(args.airframe)
-        loaded = resolve_gains(args.controller, args.gains)
+        loaded = resolve_gains("smc", args.gains)
     except (UserError, ValueError, OSError) as exc:
         _usage(str(exc))
     cfg = load_config()
@@ -106,7 +105,7 @@ def main(argv=None) -> int:
     rows = []
     for a4 in np.linspace(args.a4[0], args.a4[1], int(args.a4[2])):
         for k7 in np.linspace(args.k7[0], args.k7[1], int(args.k7[2])):
-            mp, ts, exc = fly(airframe, loaded, cfg, a4, k7, sc, args.feedforward, args.band, args.controller)
+            mp, ts, exc = fly(airframe, loaded, cfg, a4, k7, sc, args.feedforward, args.band)
             rows.append((float(a4), float(k7), mp, ts, exc))
             print(f"a4 {a4:5.2f} k7 {k7:5.2f}: Mp {mp if mp is None else round(mp, 2)} % Ts "
                   f"{ts if ts is None else round(ts, 3)} s, excursion {exc if exc is None else round(exc, 2)}",

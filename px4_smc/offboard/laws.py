@@ -103,8 +103,7 @@ def build_yaw_reference(controller: str, loaded_gains, cfg: Config, profile: Veh
     if controller not in YAW_REFERENCE_LAWS:
         return None
     gains = smc_gains_for(loaded_gains.gains, profile.vehicle)
-    law = make_controller(replace(loaded_gains, gains=gains), replace(cfg, vehicle=profile.vehicle)).inner
-    return YawReference(law, profile.vehicle, cfg.home.gravity)
+    return YawReference(SmcAttitudeLaw(gains, profile.vehicle), profile.vehicle, cfg.home.gravity)
 
 
 _isfinite = math.isfinite
