@@ -1,7 +1,10 @@
 """A MAVLink-speaking fake PX4 multicopter on the paper's plant (stands in for PX4 SITL).
 
-* :class:`sitl.core.VehicleCore` - plant, sensors, estimator, modes, commands and
-  streams, without sockets or clocks (drive it with ``handle`` and ``advance``);
+* :class:`sitl.core.VehicleCore` - the MAVLink adapter over the stepping core: plant, sensors,
+  estimator and PX4's loops, without sockets or clocks (drive it with ``handle`` and ``advance``),
+  composing :mod:`sitl.commander` (modes and arming), :mod:`sitl.commands` (COMMAND_*),
+  :mod:`sitl.setpoints` (offboard setpoints), :mod:`sitl.param_service` (parameters),
+  :mod:`sitl.streams` (stream schedule), :mod:`sitl.telemetry` and :mod:`sitl.flightlog` (ULog);
 * :class:`sitl.vehicle.FakeVehicle` - the asyncio endpoint: links from MAVSDK-style
   URLs, real-time / accelerated / lockstep clock;
 * PX4's MAVLink services besides commands and parameters, each in its own module:
