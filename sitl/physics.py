@@ -26,6 +26,7 @@ import numpy as np
 from px4_smc.control import px4_attitude as _att
 from px4_smc.control import smc as _smc
 from px4_smc.control.base import AttitudeReference, BodyAttitude
+from px4_smc.control.observer import torque_observers_from
 from px4_smc.control.px4_attitude import Px4AttitudeLaw, Px4AttitudeOut, Px4RateState
 from px4_smc.control.smc import SmcAttitudeLaw, SmcAttitudeOut
 from px4_smc.frames import euler_to_quat
@@ -80,6 +81,7 @@ def _make_px4_inner(key):
 #: The SMC attitude law's state as :func:`smc_inner` keeps it in a float array: the observers' z_in p, q, r
 #: from ``SMC_CS_Z``, then the started flag (:class:`~px4_smc.control.smc.SmcAttitudeState`).
 SMC_CS_Z, SMC_CS_STARTED, SMC_CS_SIZE = 0, 3, 4
+assert SMC_CS_STARTED == SMC_CS_Z + 3  # the layout torque_observers_from reads
 
 
 def _make_smc_inner(key):
@@ -89,7 +91,7 @@ def _make_smc_inner(key):
         field."""
         key  # noqa: B018 - see _make_px4_inner
         z = SMC_CS_Z
-        a = _smc_att_kernel(gk, vp, cs[z], cs[z + 1], cs[z + 2], cs[SMC_CS_STARTED] != 0.0,
+        a = _smc_att_kernel(gk, vp, torque_observers_from(cs, z),
                             BodyAttitude(euler[0], euler[1], euler[2], rates[0], rates[1], rates[2]),
                             AttitudeReference(des[0], des[1], des[2], rate[0], rate[1], rate[2],
                                               acc[0], acc[1], acc[2]), dt)

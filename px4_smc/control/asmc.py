@@ -37,6 +37,7 @@ from ..params import VehicleParams, quantity
 from .base import (AttitudeTarget, CascadeController, Setpoint, attitude_reference_from, attitude_reference_of,
                    body_attitude_from, body_attitude_of, clip_tau, kinematics_from, kinematics_of, reference_from,
                    reference_of)
+from .observer import ForceObservers, TorqueObservers, force_observers_from, torque_observers_from
 from .smc import (G_CX, G_CY, G_EPS, G_K5, G_K7, SMC_GAIN_NAMES, SmcGains, _smc_attitude_core,
                   _smc_position_core)
 
@@ -128,7 +129,7 @@ class AsmcPositionState:
     started: bool = False
 
 
-def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kh, est, ref, dt):
+def _asmc_position_kernel(gk, vp, obs, kh, est, ref, dt):
     """The SMC's outer law (:func:`~px4_smc.control.smc._smc_position_core`) on the adapted gains
     ``kh`` (:data:`AsmcPositionGains`), then one step of their adaptation from the surfaces it computed.
 
@@ -142,10 +143,10 @@ def _asmc_position_kernel(gk, vp, zx, zy, zz, started, kh, est, ref, dt):
     """
     c_lo_x, c_lo_y = gk[A_CFLOOR] * gk[G_CX], gk[A_CFLOOR] * gk[G_CY]
     kx, ky, kz, cx, cy = kh.kh_x, kh.kh_y, kh.kh_z, kh.ch_x, kh.ch_y
-    if not started:  # start on the floors
+    if not obs.started:  # start on the floors
         kx = ky = kz = 0.0
         cx, cy = c_lo_x, c_lo_y
-    o = _smc_position_core(gk, vp, zx, zy, zz, started, est, ref, dt, kx, ky, kz, cx, cy)
+    o = _smc_position_core(gk, vp, obs, est, ref, dt, kx, ky, kz, cx, cy)
     s_x, s_y, s_z = o.s_x, o.s_y, o.s_z
     eps, leak = gk[G_EPS], gk[A_LEAK]
     kx = adapt_gain(kx, s_x, gk[A_GXY] * abs(s_x), eps, leak, 0.0, gk[A_KXY], dt)
@@ -175,9 +176,8 @@ class AsmcPositionLaw:
     def step(self, state: AsmcPositionState, est: StateEstimate, sp: Setpoint, dt: float,
              ) -> tuple[AttitudeTarget, AsmcPositionState, dict[str, float]]:
         """One outer-loop step (dt in s), as :meth:`px4_smc.control.smc.SmcPositionLaw.step`."""
-        zx, zy, zz = state.z_in
-        o, nxt = _asmc_position_kernel(*self._packed, zx, zy, zz, state.started, state.gains, kinematics_of(est),
-                                       reference_of(sp), float(dt))
+        o, nxt = _asmc_position_kernel(*self._packed, ForceObservers(*state.z_in, state.started), state.gains,
+                                       kinematics_of(est), reference_of(sp), float(dt))
         target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
         # the gains this step applied (the state holds the next step's)
@@ -206,7 +206,7 @@ class AsmcAttitudeState:
     started: bool = False
 
 
-def _asmc_attitude_kernel(gk, vp, zp, zq, zr, started, k, est, ref, dt):
+def _asmc_attitude_kernel(gk, vp, obs, k, est, ref, dt):
     """The SMC's inner law (:func:`~px4_smc.control.smc._smc_attitude_core`) on the adapted
     switching gains ``k`` (:data:`AsmcAttitudeGains`), then one step of their adaptation.
 
@@ -219,10 +219,10 @@ def _asmc_attitude_kernel(gk, vp, zp, zq, zr, started, k, est, ref, dt):
     """
     lo5, lo7 = gk[A_KFLOOR] * gk[G_K5], gk[A_KFLOOR] * gk[G_K7]
     kphi, ktheta, kpsi = k.k5_phi, k.k5_theta, k.k7_psi
-    if not started:
+    if not obs.started:
         kphi = ktheta = lo5
         kpsi = lo7
-    i = _smc_attitude_core(gk, vp, zp, zq, zr, started, est, ref, dt, kphi, ktheta, kpsi)
+    i = _smc_attitude_core(gk, vp, obs, est, ref, dt, kphi, ktheta, kpsi)
     s_phi, s_theta, s_psi = i.s_phi, i.s_theta, i.s_psi
     eps, leak = gk[G_EPS], gk[A_LEAK]
     kphi = adapt_gain(kphi, s_phi, gk[A_GATT] * abs(s_phi), eps, leak, lo5, gk[G_K5], dt)
@@ -249,9 +249,8 @@ class AsmcAttitudeLaw:
     def step(self, state: AsmcAttitudeState, est: StateEstimate, target: AttitudeTarget, dt: float,
              ) -> tuple[tuple[float, float, float], AsmcAttitudeState, dict[str, float]]:
         """One inner-loop step -> ((tau_P, tau_R, tau_Y), next state, logged signals)."""
-        zp, zq, zr = state.z_in
-        a, nxt = _asmc_attitude_kernel(*self._packed, zp, zq, zr, state.started, state.gains, body_attitude_of(est),
-                                       attitude_reference_of(target), float(dt))
+        a, nxt = _asmc_attitude_kernel(*self._packed, TorqueObservers(*state.z_in, state.started), state.gains,
+                                       body_attitude_of(est), attitude_reference_of(target), float(dt))
         g = self.gains
         applied = state.gains if state.started else AsmcAttitudeGains(g.k_floor * g.k5, g.k_floor * g.k5,
                                                                       g.k_floor * g.k7)
@@ -266,6 +265,7 @@ class AsmcAttitudeLaw:
 ASMC_CS_OUTER, ASMC_CS_OUTER_STARTED, ASMC_CS_OUTER_GAINS = 0, 3, 4  # z_in x, y, z; started; AsmcPositionGains
 ASMC_CS_INNER, ASMC_CS_INNER_STARTED, ASMC_CS_INNER_GAINS = 9, 12, 13  # z_in p, q, r; started; AsmcAttitudeGains
 ASMC_CS_SIZE = 16
+assert ASMC_CS_OUTER_STARTED == ASMC_CS_OUTER + 3 and ASMC_CS_INNER_STARTED == ASMC_CS_INNER + 3
 assert ASMC_CS_INNER == ASMC_CS_OUTER_GAINS + len(AsmcPositionGains._fields)
 assert ASMC_CS_SIZE == ASMC_CS_INNER_GAINS + len(AsmcAttitudeGains._fields)
 
@@ -278,10 +278,10 @@ def _asmc_kernel(gk, vp, cs, eo, sp, est, dt):
     Returns the clipped :class:`~px4_smc.control.base.Tau`.
     """
     zo, go, zi, gi = ASMC_CS_OUTER, ASMC_CS_OUTER_GAINS, ASMC_CS_INNER, ASMC_CS_INNER_GAINS
-    o, ko = _asmc_position_kernel(gk, vp, cs[zo], cs[zo + 1], cs[zo + 2], cs[ASMC_CS_OUTER_STARTED] != 0.0,
+    o, ko = _asmc_position_kernel(gk, vp, force_observers_from(cs, zo),
                                   AsmcPositionGains(cs[go], cs[go + 1], cs[go + 2], cs[go + 3], cs[go + 4]),
                                   kinematics_from(eo), reference_from(sp), dt)
-    a, ka = _asmc_attitude_kernel(gk, vp, cs[zi], cs[zi + 1], cs[zi + 2], cs[ASMC_CS_INNER_STARTED] != 0.0,
+    a, ka = _asmc_attitude_kernel(gk, vp, torque_observers_from(cs, zi),
                                   AsmcAttitudeGains(cs[gi], cs[gi + 1], cs[gi + 2]), body_attitude_from(est),
                                   attitude_reference_from(o.des_phi, o.des_theta, sp), dt)
     cs[zo], cs[zo + 1], cs[zo + 2], cs[ASMC_CS_OUTER_STARTED] = o.z_x, o.z_y, o.z_z, 1.0

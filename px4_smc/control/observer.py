@@ -15,11 +15,37 @@ controller's dt; ``f`` is evaluated with the controls actually applied.
 For the translational axes ``x_dot`` is the NED velocity and ``f`` the model
 acceleration of eq. (1) without ``d``; for the rotational axes ``x_dot`` is the
 body rate p, q or r and ``f`` the model angular acceleration.
+
+A law's three observers travel as one named tuple, :data:`ForceObservers` (x, y, z of eq. 37-40)
+or :data:`TorqueObservers` (p, q, r of eq. 41-43), which the compiled kernels take as well
+(numba passes a namedtuple as a plain tuple).
 """
 
 from __future__ import annotations
 
-__all__ = ["dob_estimate", "dob_step", "dob_initial"]
+from collections import namedtuple
+
+__all__ = ["dob_estimate", "dob_step", "dob_initial", "ForceObservers", "TorqueObservers",
+           "force_observers_from", "torque_observers_from"]
+
+#: The outer loop's x, y, z force observers (eq. 37-40): their z_in (m/s^2, NED) and whether they have
+#: run; before the first step each starts at d_ob = 0 for the velocity it then sees (:func:`dob_initial`).
+ForceObservers = namedtuple("ForceObservers", ("z_x", "z_y", "z_z", "started"))
+
+#: The inner loop's roll, pitch, yaw torque observers (eq. 41-43): their z_in (rad/s^2, body p, q, r)
+#: and whether they have run.
+TorqueObservers = namedtuple("TorqueObservers", ("z_p", "z_q", "z_r", "started"))
+
+
+def force_observers_from(cs, at: int) -> ForceObservers:
+    """The :data:`ForceObservers` a compiled loop keeps in a float array: z_in x, y, z at
+    ``cs[at:at + 3]``, then the started flag (1.0 / 0.0)."""
+    return ForceObservers(cs[at], cs[at + 1], cs[at + 2], cs[at + 3] != 0.0)
+
+
+def torque_observers_from(cs, at: int) -> TorqueObservers:
+    """The :data:`TorqueObservers` at ``cs[at:at + 4]``, laid out as :func:`force_observers_from`."""
+    return TorqueObservers(cs[at], cs[at + 1], cs[at + 2], cs[at + 3] != 0.0)
 
 
 def dob_estimate(z_in: float, rate: float, k_ob: float) -> float:

@@ -24,7 +24,8 @@ from ..params import VehicleParams, quantity
 from .base import (AttitudeTarget, CascadeController, Setpoint, attitude_from_u, attitude_reference_from,
                    attitude_reference_of, body_attitude_from, body_attitude_of, clip_tau, kinematics_from,
                    kinematics_of, reference_from, reference_of, sat)
-from .observer import dob_step
+from .observer import (ForceObservers, TorqueObservers, dob_step, force_observers_from,
+                       torque_observers_from)
 
 __all__ = [
     "SmcGains",
@@ -235,9 +236,8 @@ class SmcPositionLaw:
         (AttitudeTarget, SmcPositionState, dict)
             des_phi, des_theta, des_psi and tau_T; next state; logged signals.
         """
-        zx, zy, zz = state.z_in
-        o = _smc_position_kernel(*self._packed, zx, zy, zz, state.started, kinematics_of(est), reference_of(sp),
-                                 float(dt))
+        o = _smc_position_kernel(*self._packed, ForceObservers(*state.z_in, state.started), kinematics_of(est),
+                                 reference_of(sp), float(dt))
         # eq. (13)'s attitude and eq. (16)'s thrust go to the inner loop; the yaw reference passes through
         target = AttitudeTarget(euler=(o.des_phi, o.des_theta, sp.yaw), tau_thrust=o.tau_thrust,
                                 euler_rate=(0.0, 0.0, sp.yaw_rate), euler_accel=(0.0, 0.0, sp.yaw_accel))
@@ -246,12 +246,12 @@ class SmcPositionLaw:
         return target, SmcPositionState((o.z_x, o.z_y, o.z_z), True), outputs
 
 
-def _smc_position_kernel(gk, vp, zx, zy, zz, started, est, ref, dt):
+def _smc_position_kernel(gk, vp, obs, est, ref, dt):
     """The outer loop in scalar form: x/y (eq. 6-13), z (eq. 14-18), x/y/z observers (eq. 37-40).
 
     Floats and namedtuples of floats in and out (``gk`` = :func:`pack_smc_gains`, ``vp`` =
-    :func:`px4_smc.model.dynamics.pack_vehicle`; ``zx, zy, zz, started``: the observers' state;
-    ``est``: :data:`~px4_smc.control.base.Kinematics`; ``ref``:
+    :func:`px4_smc.model.dynamics.pack_vehicle`; ``obs``: the observers,
+    :data:`~px4_smc.control.observer.ForceObservers`; ``est``: :data:`~px4_smc.control.base.Kinematics`; ``ref``:
     :data:`~px4_smc.control.base.Reference`; ``dt`` in s), so :class:`SmcPositionLaw`
     and the compiled fast rollout run this same function: :func:`_smc_position_core`
     with the paper's gains (eq. 10 and 17 switching gains, no extra; reaching gains c_x, c_y).
@@ -262,10 +262,10 @@ def _smc_position_kernel(gk, vp, zx, zy, zz, started, est, ref, dt):
         des_phi, des_theta, tau_thrust, the observers' z_in at t + dt, the sliding variables,
         the observers' estimates, the switching gains, u1, u2.
     """
-    return _smc_position_core(gk, vp, zx, zy, zz, started, est, ref, dt, 0.0, 0.0, 0.0, gk[G_CX], gk[G_CY])
+    return _smc_position_core(gk, vp, obs, est, ref, dt, 0.0, 0.0, 0.0, gk[G_CX], gk[G_CY])
 
 
-def _smc_position_core(gk, vp, zx, zy, zz, started, est, ref, dt, kx_add, ky_add, kz_add, c_x, c_y):
+def _smc_position_core(gk, vp, obs, est, ref, dt, kx_add, ky_add, kz_add, c_x, c_y):
     """Eq. (6)-(18) and (37)-(40) with the switching and reaching gains given by the caller.
 
     The one copy of the outer sliding-mode law. The SMC calls it with
@@ -280,9 +280,10 @@ def _smc_position_core(gk, vp, zx, zy, zz, started, est, ref, dt, kx_add, ky_add
     m, K1, Tmax, gravity = vp[VP_M], vp[VP_K1], vp[VP_TMAX], vp[VP_G]
     vx, vy, vz = est.vx, est.vy, est.vz
     phi, theta, psi = est.phi, est.theta, est.psi
-    if not started:  # start each observer at d_ob = 0 for the current velocity
-        zx, zy, zz = -k_ob * vx, -k_ob * vy, -k_ob * vz
-    d_x, d_y, d_z = (zx + k_ob * vx, zy + k_ob * vy, zz + k_ob * vz)  # eq. (38)
+    z_x, z_y, z_z = obs.z_x, obs.z_y, obs.z_z
+    if not obs.started:  # start each observer at d_ob = 0 for the current velocity
+        z_x, z_y, z_z = -k_ob * vx, -k_ob * vy, -k_ob * vz
+    d_x, d_y, d_z = (z_x + k_ob * vx, z_y + k_ob * vy, z_z + k_ob * vz)  # eq. (38)
     if gk[G_OBS] == 0.0:
         d_x = d_y = d_z = 0.0
 
@@ -331,10 +332,10 @@ def _smc_position_core(gk, vp, zx, zy, zz, started, est, ref, dt, kx_add, ky_add
     f_x = -((sf * sps + cf * st * cps) * thrust_ctrl + K1 * vx * abs(vx)) / m
     f_y = -((-sf * cps + cf * st * sps) * thrust_ctrl + K1 * vy * abs(vy)) / m
     f_z = -((cf * ct) * thrust + K1 * vz * abs(vz)) / m + gravity
-    _, zx = dob_step(zx, vx, f_x, k_ob, dt)
-    _, zy = dob_step(zy, vy, f_y, k_ob, dt)
-    _, zz = dob_step(zz, vz, f_z, k_ob, dt)
-    return SmcPositionOut(des_phi, des_theta, tau_t, zx, zy, zz, s_x, s_y, s_z, d_x, d_y, d_z, k1p_x, k1p_y, k3p,
+    _, z_x = dob_step(z_x, vx, f_x, k_ob, dt)  # eq. (38), second line: z_in at t + dt
+    _, z_y = dob_step(z_y, vy, f_y, k_ob, dt)
+    _, z_z = dob_step(z_z, vz, f_z, k_ob, dt)
+    return SmcPositionOut(des_phi, des_theta, tau_t, z_x, z_y, z_z, s_x, s_y, s_z, d_x, d_y, d_z, k1p_x, k1p_y, k3p,
                           u1, u2)
 
 
@@ -381,19 +382,18 @@ class SmcAttitudeLaw:
     def step(self, state: SmcAttitudeState, est: StateEstimate, target: AttitudeTarget, dt: float,
              ) -> tuple[tuple[float, float, float], SmcAttitudeState, dict[str, float]]:
         """One inner-loop step -> ((tau_P, tau_R, tau_Y), next state, logged signals)."""
-        zp, zq, zr = state.z_in
-        a = _smc_attitude_kernel(*self._packed, zp, zq, zr, state.started, body_attitude_of(est),
+        a = _smc_attitude_kernel(*self._packed, TorqueObservers(*state.z_in, state.started), body_attitude_of(est),
                                  attitude_reference_of(target), float(dt))
         outputs = {"s_phi": a.s_phi, "s_theta": a.s_theta, "s_psi": a.s_psi,
                    "d_p": a.d_p, "d_q": a.d_q, "d_r": a.d_r}
         return (a.tau_pitch, a.tau_roll, a.tau_yaw), SmcAttitudeState((a.z_p, a.z_q, a.z_r), True), outputs
 
 
-def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, est, ref, dt):
+def _smc_attitude_kernel(gk, vp, obs, est, ref, dt):
     """The inner loop in scalar form: roll, pitch, yaw (eq. 19-36) with torque observers (eq. 41-43).
 
     Floats and namedtuples of floats in and out (``gk``, ``vp`` as :func:`_smc_position_kernel`;
-    ``zp, zq, zr, started``: the observers' state; ``est``:
+    ``obs``: the observers, :data:`~px4_smc.control.observer.TorqueObservers`; ``est``:
     :data:`~px4_smc.control.base.BodyAttitude`; ``ref``:
     :data:`~px4_smc.control.base.AttitudeReference`; ``dt`` in s), so :class:`SmcAttitudeLaw`
     and the compiled fast rollout run this same function: :func:`_smc_attitude_core` with
@@ -405,10 +405,10 @@ def _smc_attitude_kernel(gk, vp, zp, zq, zr, started, est, ref, dt):
         tau_pitch, tau_roll, tau_yaw, the observers' z_in at t + dt, the sliding variables, the
         observers' estimates.
     """
-    return _smc_attitude_core(gk, vp, zp, zq, zr, started, est, ref, dt, gk[G_K5], gk[G_K5], gk[G_K7])
+    return _smc_attitude_core(gk, vp, obs, est, ref, dt, gk[G_K5], gk[G_K5], gk[G_K7])
 
 
-def _smc_attitude_core(gk, vp, zp, zq, zr, started, est, ref, dt, k5_phi, k5_theta, k7):
+def _smc_attitude_core(gk, vp, obs, est, ref, dt, k5_phi, k5_theta, k7):
     """Eq. (19)-(36) and (41)-(43) with the switching gains of roll, pitch (eq. 22, 27) and yaw
     (eq. 32) given by the caller: the one copy of the inner sliding-mode law, for the SMC
     (Table 7's k5, k5, k7) and the adaptive SMC (its online gains). Returns as
@@ -423,9 +423,10 @@ def _smc_attitude_core(gk, vp, zp, zq, zr, started, est, ref, dt, k5_phi, k5_the
     p, q, r = est.p, est.q, est.r
     phi = max(-ANGLE_GUARD, min(ANGLE_GUARD, est.phi))
     theta = max(-ANGLE_GUARD, min(ANGLE_GUARD, est.theta))
-    if not started:
-        zp, zq, zr = -k_ob * p, -k_ob * q, -k_ob * r
-    d_p, d_q, d_r = (zp + k_ob * p, zq + k_ob * q, zr + k_ob * r)  # eq. (42), first line
+    z_p, z_q, z_r = obs.z_p, obs.z_q, obs.z_r
+    if not obs.started:  # start each observer at d_ob = 0 for the current rate
+        z_p, z_q, z_r = -k_ob * p, -k_ob * q, -k_ob * r
+    d_p, d_q, d_r = (z_p + k_ob * p, z_q + k_ob * q, z_r + k_ob * r)  # eq. (42), first line
     if gk[G_OBS] == 0.0:
         d_p = d_q = d_r = 0.0
 
@@ -489,17 +490,19 @@ def _smc_attitude_core(gk, vp, zp, zq, zr, started, est, ref, dt, k5_phi, k5_the
     f_p = (-2 * SQRT2 * lT * tau_r - q * r * (Jz - Jy) - K2 * p * abs(p)) / Jx
     f_q = (-2 * SQRT2 * lT * tau_p - p * r * (Jx - Jz) - K2 * q * abs(q)) / Jy
     f_r = (4 * Qm * tau_y - p * q * (Jy - Jx) - K2 * r * abs(r)) / Jz
-    _, zp = dob_step(zp, p, f_p, k_ob, dt)
-    _, zq = dob_step(zq, q, f_q, k_ob, dt)
-    _, zr = dob_step(zr, r, f_r, k_ob, dt)
-    return SmcAttitudeOut(tau_p, tau_r, tau_y, zp, zq, zr, s_phi, s_theta, s_psi, d_p, d_q, d_r)
+    _, z_p = dob_step(z_p, p, f_p, k_ob, dt)  # eq. (42), second line: z_in at t + dt
+    _, z_q = dob_step(z_q, q, f_q, k_ob, dt)
+    _, z_r = dob_step(z_r, r, f_r, k_ob, dt)
+    return SmcAttitudeOut(tau_p, tau_r, tau_y, z_p, z_q, z_r, s_phi, s_theta, s_psi, d_p, d_q, d_r)
 
 
 # The compiled rollout keeps the SMC's state (:class:`SmcPositionState`, :class:`SmcAttitudeState`) in
-# one float array ``cs``: each loop's three observers' z_in from its offset, then its started flag.
+# one float array ``cs``: each loop's three observers' z_in from its offset, then its started flag
+# (read back with :func:`~px4_smc.control.observer.force_observers_from` / ``torque_observers_from``).
 SMC_CS_OUTER, SMC_CS_OUTER_STARTED = 0, 3  # z_in x, y, z (m/s^2); started (1.0 / 0.0)
 SMC_CS_INNER, SMC_CS_INNER_STARTED = 4, 7  # z_in p, q, r (rad/s^2); started
 SMC_CS_SIZE = 8
+assert SMC_CS_OUTER_STARTED == SMC_CS_OUTER + 3 and SMC_CS_INNER_STARTED == SMC_CS_INNER + 3  # *_observers_from
 
 
 def _smc_kernel(gk, vp, cs, eo, sp, est, dt):
@@ -513,10 +516,9 @@ def _smc_kernel(gk, vp, cs, eo, sp, est, dt):
     Returns the clipped :class:`~px4_smc.control.base.Tau`.
     """
     zo, zi = SMC_CS_OUTER, SMC_CS_INNER
-    o = _smc_position_kernel(gk, vp, cs[zo], cs[zo + 1], cs[zo + 2], cs[SMC_CS_OUTER_STARTED] != 0.0,
-                             kinematics_from(eo), reference_from(sp), dt)
-    a = _smc_attitude_kernel(gk, vp, cs[zi], cs[zi + 1], cs[zi + 2], cs[SMC_CS_INNER_STARTED] != 0.0,
-                             body_attitude_from(est), attitude_reference_from(o.des_phi, o.des_theta, sp), dt)
+    o = _smc_position_kernel(gk, vp, force_observers_from(cs, zo), kinematics_from(eo), reference_from(sp), dt)
+    a = _smc_attitude_kernel(gk, vp, torque_observers_from(cs, zi), body_attitude_from(est),
+                             attitude_reference_from(o.des_phi, o.des_theta, sp), dt)
     cs[zo], cs[zo + 1], cs[zo + 2], cs[SMC_CS_OUTER_STARTED] = o.z_x, o.z_y, o.z_z, 1.0
     cs[zi], cs[zi + 1], cs[zi + 2], cs[SMC_CS_INNER_STARTED] = a.z_p, a.z_q, a.z_r, 1.0
     # CascadeController clips the assembled command once more

@@ -48,6 +48,8 @@ SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _base.sat,
     _frames.wrap_pi,
     _observer.dob_step,
+    _observer.force_observers_from,
+    _observer.torque_observers_from,
     _mixer._forces_kernel,
     _mixer._mixer_kernel,
     _dyn._eq1_kernel,

@@ -46,6 +46,7 @@ import numpy as np
 
 from ..control import asmc as _asmc
 from ..control import base as _base
+from ..control import observer as _observer
 from ..control import pid as _pid
 from ..control import px4_attitude as _att
 from ..control import smc as _smc
@@ -364,6 +365,7 @@ def _make_px4_loop() -> Callable[..., Any]:
     plant_step, has_diverged = _step.plant_step, _step.diverged
     outer_law, inner_law = _smc._smc_position_kernel, _att._px4_attitude_kernel
     rate_state = _att.Px4RateState
+    observers = _observer.ForceObservers
     kinematics, reference = _base.kinematics_from, _base.reference_from
     allocate, drag = _airframe._allocate_kernel, _airframe._drag_kernel
     e2q = euler_to_quat
@@ -383,8 +385,7 @@ def _make_px4_loop() -> Callable[..., Any]:
         env_const = env_tab.shape[0] == 1
         has_drag = kdv != 0.0 or kdw != 0.0
         # the outer law as OuterAtRate holds it: its state, held target, clocks
-        zx = zy = zz = 0.0
-        started = False
+        obs = observers(0.0, 0.0, 0.0, False)
         have = False
         clock = last = next_due = 0.0
         des_phi = des_theta = des_psi = yaw_ff = 0.0
@@ -417,10 +418,9 @@ def _make_px4_loop() -> Callable[..., Any]:
                         for i in range(9):
                             eo[i] = S[jd, i] + noise[jd, i] if noisy else S[jd, i]
                     so = sp_tab[jd]
-                    o = outer_law(gk, vpo, zx, zy, zz, started, kinematics(eo), reference(so), law_dt)
+                    o = outer_law(gk, vpo, obs, kinematics(eo), reference(so), law_dt)
                     des_phi, des_theta, tau_t = o.des_phi, o.des_theta, o.tau_thrust
-                    zx, zy, zz = o.z_x, o.z_y, o.z_z
-                    started = True
+                    obs = observers(o.z_x, o.z_y, o.z_z, True)
                     des_psi, yaw_ff = so[9], so[10]
                     last = clock
                     next_due = (math.floor(clock / period + 1e-6) + 1.0) * period
