@@ -63,6 +63,7 @@ from px4_smc.model.mixer import hover_tau_thrust, motors_from_virtual, pwm_from_
 from px4_smc.model.px4_airframe import Px4Airframe, load_airframe
 from px4_smc.model.sensors import TIME_TOL, SensorSuite, ned_to_geodetic
 from px4_smc.model.wind import WindModel, gust_step
+from px4_smc.sim.env import SteadySpans
 from px4_smc.sim.step import advance_held, is_diverged, reference_step
 from px4_smc.sim.timing import Timing
 
@@ -213,6 +214,13 @@ class VehicleCore:
         self._steady_wind = self.wind_model.steady
         self._env_profiles_zero = scenario is not None and not (
             self.wind_model.profile.terms or scenario.disturbances.force.terms or scenario.disturbances.torque.terms)
+        #: The airframe's linear drag (force m/s^2 NED, torque rad/s^2 body), taken at each control step
+        #: and held over the control period (as ``simulate --airframe`` holds it); None before the first.
+        self._drag: tuple[np.ndarray, np.ndarray] | None = None
+        self._has_drag = airframe is not None and bool(airframe.linear_drag or airframe.linear_rot_drag)
+        self._profiles_run = scenario is not None and not self._env_profiles_zero
+        self._env_spans = SteadySpans((self.wind_model.profile, scenario.disturbances.force,
+                                       scenario.disturbances.torque)) if scenario is not None else None
         self._rng = np.random.default_rng(self.seed)
         self.force_dist = np.zeros(3)
         self.torque_dist = np.zeros(3)
@@ -232,7 +240,8 @@ class VehicleCore:
         self._prev = np.zeros(12)
         self._vp_src = None
         self._vp = np.zeros(12)
-        self._env = np.zeros(9)
+        self._env = np.zeros((1, 9))  # the chunk's environment when it is one row (advance_held's table)
+        self._env_row = self._env[0]
         self.est = self.estimator.estimate(0.0)
 
         # the command and parameter services, and what comes in
@@ -336,7 +345,7 @@ class VehicleCore:
                 arr[:] = [float(x) for x in val]
                 for n, x in zip(names, arr):
                     self.params.set(n, x)
-        self._update_env(self.t)
+        self._update_env(self.t, control=True)
 
     def say(self, severity: int, text: str) -> None:
         """Send a STATUSTEXT (and log it): severity 0 (EMERGENCY) .. 7 (DEBUG)."""
@@ -406,9 +415,11 @@ class VehicleCore:
             k = self.k
             t = k * dt
             if k % ratio == 0:
-                self._update_env(t)
+                self._update_env(t, control=True)
                 self._supervise()
                 self._control(t)
+            elif self._has_gust or self._profiles_live():
+                self._update_env(t)  # at every physics step (px4_smc.sim.env.ENV_EVALUATED)
             state = self.state
             new = reference_step(state, self.motors, dt, v, g, self.wind, self.force_dist, self.torque_dist)
             if is_diverged(new, self.divergence_limit):
@@ -444,17 +455,13 @@ class VehicleCore:
             at_control = k % ratio == 0
             if at_control:
                 t = k * dt
-                self._update_env(t)
+                self._update_env(t, control=True)
                 self._supervise()
                 self._control(t)
             # what the last control step, a command or the control API set (held over the chunk)
             if self._vp_src is not self.vehicle:
                 self._vp = np.array(pack_vehicle(self.vehicle, self.g))
                 self._vp_src = self.vehicle
-            env = self._env
-            env[0:3] = self.wind
-            env[3:6] = self.force_dist
-            env[6:9] = self.torque_dist
             motors = self.motors = np.asarray(self.motors, dtype=float)
             # the chunk ends at the next event that reads or changes the state: control step,
             # sensor sample, log sample (streams read only what those set, see below)
@@ -463,53 +470,124 @@ class VehicleCore:
             if self.recorder.log is not None:
                 k_end = min(k_end, max(k + 1, -(-self.recorder.next_us // dt_us)))
             work[:] = self.state
-            took, diverged = advance_held(work, prev, motors, dt, self._vp, self._env, k_end - k,
-                                          self.divergence_limit)
+            # the environment of every step of the chunk: one row while it does not change over the
+            # chunk, else a row a step (and the gust after each), as the reference path evaluates it
+            rows = None
+            live = self._profiles_run and self._scenario_t0_us is not None  # _profiles_live, inlined
+            if self._has_gust or live:
+                still = not live or self._env_steady(k, k_end - 1)
+                if self._has_gust or not still:
+                    gust0, rng0 = self.gust, self._rng.bit_generator.state
+                    rows = self._env_rows(k, k_end - k, at_control, still)
+                elif not at_control:
+                    self._update_env(k * dt)
+            env = self._env_row
+            env[0:3] = self.wind
+            env[3:6] = self.force_dist
+            env[6:9] = self.torque_dist
+            took, diverged = advance_held(work, prev, motors, dt, self._vp, self._env if rows is None else rows,
+                                          k_end - k, self.divergence_limit)
             if diverged:  # the chunk ends at the diverged step (the reference path's step for step)
+                if rows is not None and k + took < k_end:  # the environment and gust of the steps taken only
+                    self.gust, self._rng.bit_generator.state = gust0, rng0
+                    rows = self._env_rows(k, took, at_control, still)
                 k_end = k + took
                 work[:] = self._on_diverged(prev, k_end * dt)
-            m = k_end - k
-            if self._has_gust:
-                for _ in range(m):
-                    self.gust = gust_step(self.gust, dt, self.wind_model, self._rng)
             self.state = work.copy()
             # streams due inside the chunk, at their own step times: their messages are built from
-            # the estimate, the sensor samples and the modes, none of which changes inside a chunk
+            # the estimate, the sensor samples and the modes, none of which changes inside a chunk,
+            # and the environment, that of the step before them
             while True:
                 k_due = max(k + 1, -(-self.scheduler.next_due // dt_us))  # the step after which it goes out
                 if k_due >= k_end:
                     break
+                if rows is not None:
+                    self._set_env_row(rows[k_due - 1 - k])
                 self._streams(k_due * dt_us)
+            if rows is not None:
+                self._set_env_row(rows[k_end - 1 - k])
             self.k = k_end
             estimator.step(k_end * dt, prev, self.state, self.motors, (self.wind, self.force_dist, self.torque_dist))
             self._after_step()
 
-    def _update_env(self, t: float) -> None:
+    def _profiles_live(self) -> bool:
+        """True while the scenario's wind and disturbance profiles run (their clock started, terms there)."""
+        return self._profiles_run and self._scenario_t0_us is not None
+
+    def _env_steady(self, k_a: int, k_b: int) -> bool:
+        """True when the scenario's profiles take one value at every physics step ``k_a`` .. ``k_b``
+        (:class:`px4_smc.sim.env.SteadySpans`, at the times :meth:`_env_base` uses)."""
+        t0, dt = self._scenario_t0_us * 1e-6, self.dt
+        return self._env_spans.covers(k_a * dt - t0, k_b * dt - t0)
+
+    def _env_rows(self, k: int, m: int, at_control: bool, still: bool) -> np.ndarray:
+        """The environment of physics steps ``k`` .. ``k + m - 1``, a row each (wind, force, torque), as the
+        reference path evaluates it step by step (:meth:`_update_env`, the gust stepped after each step);
+        ``still``: the profiles hold one value over the steps (:meth:`_env_steady`), so only the gust
+        moves and the rows are one sum. ``wind``, ``force_dist``, ``torque_dist`` are left at the last
+        step's, ``gust`` after it. At a control step the first row is the one just set."""
+        rows = np.empty((m, 9))
+        dt = self.dt
+        if still:  # at a control step, the base _update_env has just evaluated at step k
+            w, force, torque = self._base if at_control else self._env_base(k * dt)
+            gusts = np.empty((m, 3))
+            for i in range(m):
+                gusts[i] = self.gust
+                self.gust = gust_step(self.gust, dt, self.wind_model, self._rng)
+            rows[:, 0:3] = (w + gusts) + self.extra_wind  # (w + gust) + extra, as _update_env adds them
+            rows[:, 3:6], rows[:, 6:9] = self._add_drag(force, torque, False)
+            self._set_env_row(rows[m - 1])
+            return rows
+        for i in range(m):
+            if i > 0 or not at_control:
+                self._update_env((k + i) * dt)
+            rows[i, 0:3] = self.wind
+            rows[i, 3:6] = self.force_dist
+            rows[i, 6:9] = self.torque_dist
+            if self._has_gust:
+                self.gust = gust_step(self.gust, dt, self.wind_model, self._rng)
+        return rows
+
+    def _set_env_row(self, row: np.ndarray) -> None:
+        self.wind, self.force_dist, self.torque_dist = row[0:3], row[3:6], row[6:9]
+
+    def _update_env(self, t: float, control: bool = False) -> None:
+        """The environment at time ``t`` (s): the scenario's wind and disturbance profiles (their clock
+        starts when the vehicle first enters OFFBOARD armed), the gust, the injected ``SIM_*`` terms, and
+        the airframe's linear drag, taken anew when ``control`` (a control step, a command) and held
+        between."""
+        self._base = w, force, torque = self._env_base(t)
+        self.wind = (w + self.gust if self._has_gust else w) + self.extra_wind
+        self.force_dist, self.torque_dist = self._add_drag(force, torque, control)
+
+    def _env_base(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The wind at ``t`` (s) without the gust and the injected wind, and the force and torque
+        disturbances with the injected ones (the airframe's drag not yet added)."""
         sc = self.scenario
-        ts = None if self._scenario_t0_us is None else t - self._scenario_t0_us * 1e-6
-        gust = self.gust if self._has_gust else None
-        if sc is not None and ts is not None:
+        if sc is not None and self._scenario_t0_us is not None:
             if self._env_profiles_zero:
                 # what WindModel.at and the profiles' at() return for profiles without terms (zeros
-                # added: the same sums), without building them 250 times a second
-                w = self._steady_wind + _ZERO3
-                self.wind = (w if gust is None else w + gust) + self.extra_wind
-                self.force_dist = _ZERO3 + self.extra_force
-                self.torque_dist = _ZERO3 + self.extra_torque
-            else:
-                self.wind = self.wind_model.at(ts, gust) + self.extra_wind
-                self.force_dist = np.asarray(sc.disturbances.force.at(ts), dtype=float) + self.extra_force
-                self.torque_dist = np.asarray(sc.disturbances.torque.at(ts), dtype=float) + self.extra_torque
-        else:
-            self.wind = self.wind_model.at(0.0, gust) + self.extra_wind if sc is None else \
-                self.wind_model.steady + (gust if gust is not None else 0.0) + self.extra_wind
-            self.force_dist = self.extra_force.copy()
-            self.torque_dist = self.extra_torque.copy()
-        if self.airframe is not None and (self.airframe.linear_drag or self.airframe.linear_rot_drag):
-            # the airframe's linear drag (SIH), held over the control period like the disturbances
-            acc, ang = self.airframe.drag(self.state, self.wind)
-            self.force_dist = self.force_dist + acc
-            self.torque_dist = self.torque_dist + ang
+                # added: the same sums), without building them at every physics step
+                return self._steady_wind + _ZERO3, _ZERO3 + self.extra_force, _ZERO3 + self.extra_torque
+            ts = t - self._scenario_t0_us * 1e-6
+            return (self.wind_model.at(ts), np.asarray(sc.disturbances.force.at(ts), dtype=float) + self.extra_force,
+                    np.asarray(sc.disturbances.torque.at(ts), dtype=float) + self.extra_torque)
+        if sc is None:
+            w = self.wind_model.at(0.0)
+        else:  # the scenario's clock not started: its steady wind (+ 0.0 where no gust is added, as before)
+            w = self.wind_model.steady if self._has_gust else self.wind_model.steady + 0.0
+        return w, self.extra_force.copy(), self.extra_torque.copy()
+
+    def _add_drag(self, force: np.ndarray, torque: np.ndarray, control: bool) -> tuple[np.ndarray, np.ndarray]:
+        """``force``, ``torque`` with the airframe's linear drag (SIH) added: taken from the state and
+        the wind when ``control``, else the one taken last, held over the control period (as
+        ``simulate --airframe`` holds it)."""
+        if not self._has_drag:
+            return force, torque
+        if control or self._drag is None:
+            self._drag = self.airframe.drag(self.state, self.wind)
+        acc, ang = self._drag
+        return force + acc, torque + ang
 
     # ------------------------------------------------------------- control
     def _rebuild_position_law(self) -> None:
@@ -720,7 +798,7 @@ class VehicleCore:
             self.extra_force[:] = (P["SIM_DIST_FX"], P["SIM_DIST_FY"], P["SIM_DIST_FZ"])
             self.extra_torque[:] = (P["SIM_DIST_TX"], P["SIM_DIST_TY"], P["SIM_DIST_TZ"])
             self.extra_wind[:] = (P["SIM_WIND_N"], P["SIM_WIND_E"], P["SIM_WIND_D"])
-            self._update_env(self.t)
+            self._update_env(self.t, control=True)
         elif name in ("SIM_MASS", "SIM_JX", "SIM_JY", "SIM_JZ", "SIM_K1", "SIM_T_MAX"):
             self.vehicle = replace(self.vehicle, mass=P["SIM_MASS"], Jx=P["SIM_JX"], Jy=P["SIM_JY"],
                                    Jz=P["SIM_JZ"], K1=P["SIM_K1"], T_max=P["SIM_T_MAX"])

@@ -34,6 +34,11 @@ class Ramp:
         if self.until is not None and not self.until >= self.t0 + self.rise:
             raise ValueError("until: expected a time >= t0 + rise")
 
+    def edges(self) -> tuple[float, ...]:
+        """The times (s) where the term starts and ends its rise (and its fall): linear between them."""
+        up = (self.t0, self.t0 + self.rise)
+        return up if self.until is None else up + (self.until, self.until + self.rise)
+
     def fraction(self, t: float) -> float:
         """How much of ``value`` is on at time ``t`` (s), in [0, 1]."""
         up = _edge(t - self.t0, self.rise)
@@ -64,6 +69,21 @@ class Profile:
             if f:
                 out += f * np.asarray(term.value)
         return out
+
+    def steady_over(self, t_a: float, t_b: float) -> bool:
+        """True when :meth:`at` returns one value, bit for bit, at every time of ``[t_a, t_b]`` (s).
+
+        Each term's fraction is linear between its edges (start and end of the rise and of the
+        fall) and flat outside them; it is the same over the interval when no edge lies inside it
+        and it is the same at both ends. A caller that steps through time can then evaluate the
+        profile once for the interval (the fake vehicle, between two of its events).
+        """
+        for term in self.terms:
+            if term.fraction(t_a) != term.fraction(t_b):
+                return False
+            if any(t_a < e < t_b for e in term.edges()):
+                return False
+        return True
 
     @property
     def is_zero(self) -> bool:

@@ -11,9 +11,9 @@ It owns:
   number of physics steps, the step counts of a flight, written once;
 * the zero-order hold: motor commands are computed at a control step and held, unchanged, over the
   physics steps until the next one (:func:`~px4_smc.sim.loop.run`, :func:`~px4_smc.sim.step.advance_held`);
-* when wind and disturbances are evaluated (:mod:`px4_smc.sim.env`): at every physics step in
-  ``simulate`` and the rollouts; the fake vehicle holds them over a control period (see
-  :data:`~px4_smc.sim.env.ENV_HOLD`);
+* when wind and disturbances are evaluated (:mod:`px4_smc.sim.env`, :data:`~px4_smc.sim.env.ENV_EVALUATED`):
+  at every physics step in every loop, ``simulate``, the rollouts and the fake vehicle (an
+  airframe's linear drag, which depends on the state, at every control step and held);
 * the divergence policy (:mod:`px4_smc.sim.step`): a flight has diverged when its state stops
   being finite or the vehicle is farther than a limit from the origin
   (:data:`~px4_smc.model.dynamics.DIVERGENCE_LIMIT` for a flight of known length, none for the fake

@@ -8,17 +8,22 @@ the flight's seed), and the scenario's force and torque profiles. It depends on 
 the vehicle, so ``simulate`` and the compiled rollouts (which share it across particles) fly the same
 environment.
 
-:data:`ENV_HOLD` names the one exception: the fake vehicle, a run of open length whose environment
-also changes by command (``SIM_WIND_*``, ``SIM_DIST_*`` parameters, the control API) and whose
-scenario clock starts with the offboard stream, evaluates it at each control step and holds it over
-the control period (as it holds the airframe's linear drag; ``simulate --airframe`` holds the drag
-too). docs/paper-deviations.md ("Fake vehicle") says what that changes.
+:data:`ENV_EVALUATED` is the one policy every loop follows. The fake vehicle, a run of open length
+whose environment also changes by command (``SIM_WIND_*``, ``SIM_DIST_*`` parameters, the control
+API) and whose scenario clock starts with the offboard stream, cannot tabulate it ahead: it evaluates
+the same terms at every physics step as it goes (``sitl.core.VehicleCore._update_env``; at the
+control step alone while nothing in it changes from step to step, the same numbers). An airframe's
+linear drag depends on the state, not on time alone: every loop that flies an airframe
+(``simulate --airframe``, its rollout, the fake vehicle) takes it at a control step and holds it over
+the control period.
 """
 
 from __future__ import annotations
 
 import functools
-from typing import Any
+import math
+from bisect import bisect_right
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -26,11 +31,12 @@ from ..model import wind as _wind
 from ..model.wind import WindModel
 from . import kernels as _kernels
 
-__all__ = ["ENV_HOLD", "environment_table", "scenario_table"]
+__all__ = ["ENV_EVALUATED", "environment_table", "scenario_table", "SteadySpans"]
 
-#: Where the environment is evaluated: at every physics step (``simulate``, the rollouts) or once per
-#: control step and held (the fake vehicle).
-ENV_HOLD = {"simulate": "physics", "rollout": "physics", "fake vehicle": "control"}
+#: When each term of the environment is evaluated, in every closed loop (``simulate``, the rollouts, the
+#: fake vehicle): the wind (steady, profile, gust) and the force and torque disturbances at every
+#: physics step; an airframe's linear drag at every control step, held over the control period.
+ENV_EVALUATED = {"wind": "physics step", "disturbances": "physics step", "airframe drag": "control step"}
 
 
 def environment_table(scenario: Any, wind_params: Any, n_phys: int, dt: float,
@@ -90,6 +96,28 @@ def scenario_table(scenario: Any, n_phys: int, dt: float) -> np.ndarray:
                 env_tab[k, 6:9] = scenario.disturbances.torque.at(tk)
     env_tab.flags.writeable = False
     return env_tab
+
+
+class SteadySpans:
+    """Where a set of profiles (a scenario's wind, force and torque) holds one value, for a loop that
+    evaluates them as it goes (the fake vehicle) and can then evaluate them once for a run of steps.
+
+    The profiles' edges (:meth:`px4_smc.model.profiles.Ramp.edges`) cut time into spans ``[e_i, e_i+1)``
+    in which every term is linear; a span is steady when no term changes across it
+    (:meth:`~px4_smc.model.profiles.Profile.steady_over`). Built once per scenario; a query is a bisection.
+    """
+
+    def __init__(self, profiles: Sequence[Any]):
+        edges = sorted({e for p in profiles for term in p.terms for e in term.edges()})
+        bounds = [-math.inf, *edges, math.inf]
+        self._starts, self._ends = bounds[:-1], bounds[1:]
+        self._steady = [all(p.steady_over(a, b) for p in profiles) for a, b in zip(self._starts, self._ends)]
+
+    def covers(self, t_a: float, t_b: float) -> bool:
+        """True when every profile takes one value at every time of ``[t_a, t_b]`` (s, ``t_a <= t_b``):
+        both lie in one steady span (its end excluded, where a step may come on)."""
+        i = bisect_right(self._starts, t_a) - 1
+        return self._steady[i] and t_b < self._ends[i]
 
 
 def _profile_is_zero(profile: Any) -> bool:

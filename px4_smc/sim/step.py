@@ -78,12 +78,13 @@ def is_diverged(state: np.ndarray, limit: float = DIVERGENCE_LIMIT) -> bool:
 
 
 def _make_advance(key: str) -> Callable[..., Any]:
-    def advance_held(state, prev, motors, dt, vp, env, n, limit):
+    def advance_held(state, prev, motors, dt, vp, env_tab, n, limit):
         key  # noqa: B018 - the kernels' sources, for numba's cache index (px4_smc.sim.kernels.entry)
+        env_const = env_tab.shape[0] == 1
         for i in range(n):
             for j in range(12):
                 prev[j] = state[j]
-            plant_step(state, motors, dt, vp, env)
+            plant_step(state, motors, dt, vp, env_tab[0] if env_const else env_tab[i])
             if diverged(state, limit):
                 return i + 1, True
         return n, False
@@ -114,7 +115,8 @@ def _entry(name: str) -> Callable[..., Any]:
 
 def advance_held(state: np.ndarray, prev: np.ndarray, motors: np.ndarray, dt: float, vp: np.ndarray,
                  env: np.ndarray, n: int, limit: float = DIVERGENCE_LIMIT) -> tuple[int, bool]:
-    """``n`` physics steps with the motors and the environment held (compiled when numba is there).
+    """``n`` physics steps with the motors held (compiled when numba is there), the environment of each
+    step its row of ``env`` (as :func:`px4_smc.sim.loop.run` reads ``env_tab``).
 
     Parameters
     ----------
@@ -127,8 +129,9 @@ def advance_held(state: np.ndarray, prev: np.ndarray, motors: np.ndarray, dt: fl
         Physics step (s).
     vp : numpy.ndarray, shape (12,)
         :func:`~px4_smc.model.dynamics.pack_vehicle`.
-    env : numpy.ndarray, shape (9,)
-        Wind, force and torque disturbance.
+    env : numpy.ndarray, shape (9,), (1, 9) or (n, 9)
+        Wind (m/s NED), force (m/s^2 NED) and torque (rad/s^2 body) disturbance: one row for every
+        step, or a row per step.
     n : int
         Steps.
     limit : float
@@ -140,7 +143,11 @@ def advance_held(state: np.ndarray, prev: np.ndarray, motors: np.ndarray, dt: fl
         Steps taken and whether the last one diverged (:func:`diverged`): the steps stop at the first
         diverged state, which ``state`` then holds (``prev`` the last one before it).
     """
-    taken, div = _entry("advance")(state, prev, motors, float(dt), vp, env, int(n), float(limit))
+    env_tab = env.reshape(1, 9) if env.ndim == 1 else env
+    rows = env_tab.shape[0]
+    if rows != 1 and rows != n:
+        raise ValueError(f"advance_held: env has {rows} rows for {n} steps")
+    taken, div = _entry("advance")(state, prev, motors, float(dt), vp, env_tab, int(n), float(limit))
     return int(taken), bool(div)
 
 
