@@ -47,6 +47,7 @@ import numpy as np
 
 from ..control import asmc as _asmc
 from ..control import base as _base
+from ..control import observer as _observer
 from ..control import pid as _pid
 from ..control import px4_attitude as _att
 from ..control import smc as _smc
@@ -360,14 +361,14 @@ def _make_loop(ctrl: Callable[..., Any]) -> Callable[..., Any]:
     return loop
 
 
-def _px4_outer_smc(gk, vp, zx, zy, zz, started, kh, est, ref, dt):
+def _px4_outer_smc(gk, vp, obs, kh, est, ref, dt):
     """The outer SMC (:func:`px4_smc.control.smc._smc_position_kernel`) in the adaptive SMC's calling
     convention (:func:`px4_smc.control.asmc._asmc_position_kernel`): ``kh`` passed through unused, so
     one PX4 loop steps either law."""
-    return _smc._smc_position_kernel(gk, vp, zx, zy, zz, started, est, ref, dt), kh
+    return _smc._smc_position_kernel(gk, vp, obs, est, ref, dt), kh
 
 
-#: controller -> its outer law as PX4's inner loop steps it: (gk, vp, zx, zy, zz, started, kh, est, ref, dt)
+#: controller -> its outer law as PX4's inner loop steps it: (gk, vp, obs, kh, est, ref, dt)
 #: -> (SmcPositionOut, AsmcPositionGains) (the SMC carries ``kh`` unused)
 PX4_OUTER_LAWS: dict[str, Callable[..., Any]] = {"smc": _px4_outer_smc, "asmc": _asmc._asmc_position_kernel}
 _register_jitable(_px4_outer_smc)
@@ -387,6 +388,7 @@ def _make_px4_loop(controller: str = "smc") -> Callable[..., Any]:
     outer_law, inner_law = PX4_OUTER_LAWS[controller], _att._px4_attitude_kernel
     gains0 = _asmc.AsmcPositionGains
     rate_state = _att.Px4RateState
+    observers = _observer.ForceObservers
     kinematics, reference = _base.kinematics_from, _base.reference_from
     allocate, drag = _airframe._allocate_kernel, _airframe._drag_kernel
     e2q = euler_to_quat
@@ -406,9 +408,8 @@ def _make_px4_loop(controller: str = "smc") -> Callable[..., Any]:
         env_const = env_tab.shape[0] == 1
         has_drag = kdv != 0.0 or kdw != 0.0
         # the outer law as OuterAtRate holds it: its state, held target, clocks
-        zx = zy = zz = 0.0
+        obs = observers(0.0, 0.0, 0.0, False)
         kh = gains0(0.0, 0.0, 0.0, 0.0, 0.0)  # the ASMC's adapted gains (the law starts them on its floors)
-        started = False
         have = False
         clock = last = next_due = 0.0
         des_phi = des_theta = des_psi = yaw_ff = 0.0
@@ -441,10 +442,9 @@ def _make_px4_loop(controller: str = "smc") -> Callable[..., Any]:
                         for i in range(9):
                             eo[i] = S[jd, i] + noise[jd, i] if noisy else S[jd, i]
                     so = sp_tab[jd]
-                    o, kh = outer_law(gk, vpo, zx, zy, zz, started, kh, kinematics(eo), reference(so), law_dt)
+                    o, kh = outer_law(gk, vpo, obs, kh, kinematics(eo), reference(so), law_dt)
                     des_phi, des_theta, tau_t = o.des_phi, o.des_theta, o.tau_thrust
-                    zx, zy, zz = o.z_x, o.z_y, o.z_z
-                    started = True
+                    obs = observers(o.z_x, o.z_y, o.z_z, True)
                     des_psi, yaw_ff = so[9], so[10]
                     last = clock
                     next_due = (math.floor(clock / period + 1e-6) + 1.0) * period
