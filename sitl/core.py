@@ -70,7 +70,7 @@ from px4_smc.sim.timing import Timing
 from . import modes
 from .commander import Commander
 from .commands import DUPLICATE_WINDOW_US, MAV_RESULT, CommandService
-from .estimation import Ekf2PositionError, TruthEstimator, make_estimator
+from .estimation import Ekf2Error, Ekf2ErrorEmulation, Ekf2PositionError, TruthEstimator, make_estimator
 from .flightlog import FlightRecorder
 from .ftp import FtpServer
 from .logserver import LogServer
@@ -125,10 +125,12 @@ class VehicleCore:
         and linear drag. Default: the paper's plant and mixer.
     local_offset : sequence of 3 float
         The local frame's position of the vehicle at rest (NED, m), added to the reported position.
-    ekf_position_error : PositionErrorModel, optional
-        PX4 EKF2's horizontal position error to put into the estimate the vehicle reports and its
-        PX4-like position controller flies on (:class:`sitl.estimation.Ekf2PositionError`; the
-        jmavsim_iris profile's, fitted on jMAVSim SITL). Default: none.
+    ekf_position_error : Ekf2ErrorEmulation or PositionErrorModel, optional
+        PX4 EKF2's error to put into the estimate the vehicle reports and its PX4-like position
+        controller flies on: an :class:`sitl.estimation.Ekf2ErrorEmulation` (driven by the true
+        motion, position and velocity: :class:`sitl.estimation.Ekf2Error`; ``configs/px4_ekf2/``), or a
+        node's PositionErrorModel taken the other way (:class:`sitl.estimation.Ekf2PositionError`).
+        Default: none.
     """
 
     def __init__(self, cfg=None, *, inner: str = "px4", scenario=None, seed: int | None = None,
@@ -234,8 +236,12 @@ class VehicleCore:
                                         airframe.estimator_overrides if airframe is not None else None)
         self._truth = isinstance(self.estimator, TruthEstimator)
         # PX4 EKF2's position error (a PositionErrorModel, e.g. jMAVSim's): what this vehicle reports and flies on
-        self._ekf2_error = (Ekf2PositionError(ekf_position_error)
-                            if ekf_position_error is not None and ekf_position_error.active else None)
+        if ekf_position_error is None or not ekf_position_error.active:
+            self._ekf2_error = None
+        elif isinstance(ekf_position_error, Ekf2ErrorEmulation):
+            self._ekf2_error = Ekf2Error(ekf_position_error)
+        else:
+            self._ekf2_error = Ekf2PositionError(ekf_position_error)
         self._work = np.zeros(12)
         self._prev = np.zeros(12)
         self._vp_src = None

@@ -17,13 +17,17 @@ GPS_RAW_INT) and the log, so those always carry what the vehicle's sensors read.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
+
 import numpy as np
 
 from px4_smc.estimate import StateEstimate, estimate_from_state
 from px4_smc.estimation import EstimationChain, make_estimation_chain
 from px4_smc.estimation.consistency import PositionErrorModel, PositionErrorState, correct_position
 
-__all__ = ["TruthEstimator", "SensorsOnly", "Ekf2PositionError", "make_estimator"]
+__all__ = ["TruthEstimator", "SensorsOnly", "Ekf2PositionError", "Ekf2ErrorEmulation", "Ekf2Error",
+           "load_ekf2_emulation", "make_estimator"]
 
 
 class _NoFusion:
@@ -125,6 +129,85 @@ class Ekf2PositionError:
         corrected, self._state = correct_position(self.model, self._state, est.t, p, est.velocity)
         return StateEstimate(t=est.t, position=p - (corrected - p), velocity=est.velocity, euler=est.euler,
                              rates=est.rates)
+
+
+@dataclass(frozen=True)
+class Ekf2ErrorEmulation:
+    """PX4 EKF2's error as a response to the vehicle's true motion, fitted on PX4 SITL logs against the
+    ground truth (:func:`px4_smc.logs.estimate_error.fit_truth_driven_error`).
+
+    Attributes
+    ----------
+    position : PositionErrorModel
+        True less EKF2's position = sum gain x L(v_true) on north and east, ``down_*`` on down (m; the
+        model's form, driven by the true velocity).
+    vel_gain_s, vel_wn_rad_s, vel_zeta : float
+        True less EKF2's north and east velocity = ``vel_gain_s`` x d/dt L(v_true; wn, zeta) (s, rad/s, -):
+        EKF2's velocity trails a manoeuvre as its position does.
+    """
+
+    position: PositionErrorModel
+    vel_gain_s: float = 0.0
+    vel_wn_rad_s: float = 1.0
+    vel_zeta: float = 0.8
+
+    @property
+    def active(self) -> bool:
+        """Anything is emulated."""
+        return self.position.active or self.vel_gain_s != 0.0
+
+
+#: The fake vehicle's EKF2 emulations, one file per PX4 airframe name.
+EKF2_EMULATION_DIR = Path(__file__).resolve().parent.parent / "configs" / "px4_ekf2"
+
+
+def load_ekf2_emulation(airframe_name: str) -> Ekf2ErrorEmulation | None:
+    """The airframe's ``configs/px4_ekf2/<name>.yaml`` (None when there is none)."""
+    import yaml
+
+    path = EKF2_EMULATION_DIR / f"{airframe_name}.yaml"
+    if not path.is_file():
+        return None
+    raw = yaml.safe_load(path.read_text()) or {}
+    try:
+        vel = raw.get("velocity", {}) or {}
+        return Ekf2ErrorEmulation(PositionErrorModel(**raw["position"]), float(vel.get("gain_s", 0.0)),
+                                  float(vel.get("wn_rad_s", 1.0)), float(vel.get("zeta", 0.8)))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: {exc}") from None
+
+
+class Ekf2Error:
+    """What PX4's EKF2 would report for the fake vehicle's true state (:class:`Ekf2ErrorEmulation`).
+
+    Unlike :class:`Ekf2PositionError` (the node's model inverted on the reported velocity, so the node's
+    correction undoes it exactly) this is driven by the true velocity and also puts EKF2's velocity error
+    into the report: the node's correction, a model on EKF2's velocity, then leaves the residual it
+    leaves on PX4.
+
+    Parameters
+    ----------
+    model : Ekf2ErrorEmulation
+    """
+
+    def __init__(self, model: Ekf2ErrorEmulation):
+        self.model = model
+        self._vel_filter = PositionErrorModel(1.0, model.vel_wn_rad_s, model.vel_zeta)
+        self._pos_state = PositionErrorState()
+        self._vel_state = PositionErrorState()
+
+    def apply(self, est: StateEstimate) -> StateEstimate:
+        """``est`` (the true state) with EKF2's modelled position and velocity error in it (m, m/s)."""
+        v = np.asarray(est.velocity, dtype=float)
+        zero = np.zeros(3)
+        err, self._pos_state = correct_position(self.model.position, self._pos_state, est.t, zero, v)
+        _, self._vel_state = correct_position(self._vel_filter, self._vel_state, est.t, zero, v)
+        rate = self._vel_state.yd[0]  # d/dt of the low-passed true velocity, north and east (m/s^2)
+        vel = v.copy()
+        vel[0] -= self.model.vel_gain_s * rate[0]
+        vel[1] -= self.model.vel_gain_s * rate[1]
+        return StateEstimate(t=est.t, position=np.asarray(est.position, dtype=float) - err, velocity=vel,
+                             euler=est.euler, rates=est.rates)
 
 
 class _Never:

@@ -113,6 +113,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--allow-unstable-gains", action="store_true")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--out", metavar="DIR", help="write the node's ULog and the metrics JSON here")
+    p.add_argument("--vehicle-log", metavar="DIR",
+                   help="the fake vehicle writes its own PX4-style ULog here (its estimate and ground truth)")
     add_config_args(p)
     p.set_defaults(func=_cmd)
 
@@ -194,7 +196,7 @@ def delay_compensation_for(args: argparse.Namespace) -> str:
 async def start_fake_vehicle(cfg, scenario, *, seed: int, lockstep: bool, inner: str | None,
                              lockstep_period: float = 0.01, signing: Any = None,
                              smc_gains: Any = None, airframe: Any = None,
-                             ekf_position_error: Any = None) -> tuple[Any, str]:
+                             ekf_position_error: Any = None, log_dir: Any = None) -> tuple[Any, str]:
     """Start ``sitl.FakeVehicle`` on a free loopback UDP port (it listens, the node sends first).
 
     ``lockstep_period`` (s) is the vehicle's frame: one frame per telemetry period
@@ -202,7 +204,8 @@ async def start_fake_vehicle(cfg, scenario, *, seed: int, lockstep: bool, inner:
     the vehicle's link with the node's key. ``smc_gains`` (SmcGains): the attitude
     law's gains with ``inner="smc"`` (None: Table 7's). ``airframe``: a PX4 airframe to fly
     instead of the paper's plant (name, file or Px4Airframe). ``ekf_position_error``: PX4 EKF2's
-    position error the vehicle puts into what it reports (a PositionErrorModel; None: none).
+    error the vehicle puts into what it reports (an Ekf2ErrorEmulation or a PositionErrorModel; None: none).
+    ``log_dir``: where the vehicle writes its own PX4-style ULog (its estimate beside its ground truth).
 
     Returns
     -------
@@ -222,14 +225,14 @@ async def start_fake_vehicle(cfg, scenario, *, seed: int, lockstep: bool, inner:
     vehicle = FakeVehicle(cfg, urls=["udpin://127.0.0.1:0"], speed="lockstep" if lockstep else 1.0,
                           inner=inner or "px4", scenario=scenario, seed=seed, lockstep_period=lockstep_period,
                           signing=signing, smc_gains=smc_gains, airframe=airframe,
-                          ekf_position_error=ekf_position_error)
+                          ekf_position_error=ekf_position_error, log_dir=log_dir)
     await vehicle.start()
     port = vehicle.local_addresses[0][1]
     return vehicle, f"udpout://127.0.0.1:{port}"
 
 
 async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None = None,
-                           airframe: Any = None, emulate_ekf_error: bool = True):
+                           airframe: Any = None, emulate_ekf_error: bool = True, vehicle_log_dir: Any = None):
     """Fly ``req`` (a :class:`~px4_smc.offboard.flight.FlightRequest`) against the bundled fake vehicle.
 
     The vehicle runs in this event loop on a free loopback port with the scenario's wind and
@@ -245,12 +248,17 @@ async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None
         file's own gains when ``req.controller`` is ``smc``, as ``simulate --inner smc``).
     airframe : str, Px4Airframe, optional
         A PX4 airframe to fly instead of the paper's plant. A shipped airframe whose profile models
-        EKF2's position error (jmavsim_iris) reports its estimate with that error in it, as PX4 SITL
-        does (:class:`sitl.estimation.Ekf2PositionError`), and the node's correction follows
+        EKF2's position error (jmavsim_iris) reports its estimate with EKF2's error in it, as PX4 SITL
+        does: its ``configs/px4_ekf2/`` emulation (:class:`sitl.estimation.Ekf2Error`, position and
+        velocity driven by the true motion) or else the profile's model taken the other way
+        (:class:`sitl.estimation.Ekf2PositionError`), and the node's correction follows
         ``req.node.position_correction`` as on PX4; otherwise the vehicle reports its state without
         that error and the correction is off unless asked for.
     emulate_ekf_error : bool
         False: never put EKF2's error into the report (the loop as ``simulate --airframe`` flies it).
+    vehicle_log_dir : path-like, optional
+        The vehicle's own ULog goes there (``vehicle_local_position`` and its ground truth, as PX4 SITL
+        logs them: ``scripts/compare_fake_sitl_step.py`` reads it). Default: none.
 
     Returns
     -------
@@ -271,11 +279,15 @@ async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None
         af = airframe if isinstance(airframe, Px4Airframe) else load_airframe(airframe)
         airframe = af
         if emulate_ekf_error and af.name in AIRFRAME_PROFILES:
-            model = load_profile(AIRFRAME_PROFILES[af.name]).ekf_position_error
+            from sitl.estimation import load_ekf2_emulation
+
+            # EKF2's error as a response to the true motion (configs/px4_ekf2/), else the node's model inverted
+            model = load_ekf2_emulation(af.name) or load_profile(AIRFRAME_PROFILES[af.name]).ekf_position_error
             ekf_error = model if model.active else None
     vehicle, url = await start_fake_vehicle(cfg, req.scenario, seed=req.seed, lockstep=lockstep, inner=inner,
                                             lockstep_period=1.0 / node.telemetry_rate_hz, signing=node.signing,
-                                            smc_gains=inner_gains, airframe=airframe, ekf_position_error=ekf_error)
+                                            smc_gains=inner_gains, airframe=airframe, ekf_position_error=ekf_error,
+                                            log_dir=vehicle_log_dir)
     node = replace(node, url=url, lockstep_answer=lockstep)
     if node.position_correction is None and ekf_error is None:  # no EKF2 error in what it reports: nothing to add
         node = replace(node, position_correction=False)
@@ -358,7 +370,7 @@ def _cmd(args: argparse.Namespace) -> int:
     try:
         if fake:
             result, scored = asyncio.run(fly_fake_vehicle(req, cfg, lockstep=args.lockstep, inner=args.inner,
-                                                          airframe=airframe))
+                                                          airframe=airframe, vehicle_log_dir=args.vehicle_log))
         else:
             result, scored = asyncio.run(flight.run_flight(req, cfg))
     except RuntimeError as exc:

@@ -21,7 +21,7 @@ from ..estimation.consistency import PositionErrorModel, PositionErrorState, cor
 from .reader import ULog
 
 __all__ = ["MOVING_SPEED", "PositionErrorFit", "truth_z_up_positive", "position_error_window", "model_rms",
-           "fit_position_error", "fit_down_error"]
+           "fit_position_error", "fit_down_error", "TruthDrivenFit", "truth_error_window", "fit_truth_driven_error"]
 
 #: m/s: the manoeuvre starts where the true speed on the axis first exceeds this.
 MOVING_SPEED = 0.5
@@ -196,3 +196,94 @@ def fit_position_error(logs, axes: tuple[str, ...] = ("x", "y"), terms: int = 1,
     fits = [PositionErrorFit(ax, model, float(np.sqrt(np.mean(e * e))), model_rms(w, ax, model), int(w.t.size))
             for (_, ax, w), e in zip(wins, errs)]
     return model, fits
+
+
+@dataclass(frozen=True)
+class TruthDrivenFit:
+    """EKF2's horizontal error as a response to the vehicle's *true* motion (what a simulator has).
+
+    ``position``: true less EKF2's position = sum gain x L(v_true) (the :class:`PositionErrorModel` form,
+    on the ground truth's velocity instead of EKF2's); true less EKF2's velocity = ``vel_gain_s`` x the rate
+    of L(v_true; ``vel_wn_rad_s``, ``vel_zeta``), a low-passed true acceleration (s; rad/s; -). RMS over the
+    windows of every log and axis: position (m) and velocity (m/s), raw and with the model.
+    """
+
+    position: PositionErrorModel
+    vel_gain_s: float
+    vel_wn_rad_s: float
+    vel_zeta: float
+    pos_rms_raw_m: float
+    pos_rms_model_m: float
+    vel_rms_raw_m_s: float
+    vel_rms_model_m_s: float
+
+
+def truth_error_window(log, axis: str):
+    """(t, true - EKF2 position, true - EKF2 velocity, true velocity) on ``axis`` around its first manoeuvre,
+    EKF2's position offset before it removed as in :func:`position_error_window`."""
+    e, g = _topics(log)
+    te, tg = e["timestamp"] * 1e-6, g["timestamp"] * 1e-6
+    vt, pt = np.interp(te, tg, g["v" + axis]), np.interp(te, tg, g[axis])
+    moving = np.flatnonzero(np.abs(vt) > MOVING_SPEED)
+    if moving.size == 0:
+        raise ValueError(f"{log}: the vehicle never moved on {axis} (|v| > {MOVING_SPEED} m/s)")
+    t0 = te[moving[0]]
+    w = (te >= t0 + WINDOW[0]) & (te <= t0 + WINDOW[1])
+    before = (te > t0 - 3.0) & (te < t0 - 0.5)
+    off = float(np.median((pt - e[axis])[before])) if before.any() else 0.0
+    return te[w], (pt - e[axis] - off)[w], (vt - e["v" + axis])[w], vt[w]
+
+
+def _lowpass_of(t, v, wn: float, zeta: float) -> tuple[np.ndarray, np.ndarray]:
+    """L(v) and its rate over ``t``: the node's own low-pass (:func:`correct_position`, unit gain, north)."""
+    m, st = PositionErrorModel(1.0, wn, zeta), PositionErrorState()
+    y, yd = np.empty(t.size), np.empty(t.size)
+    for k in range(t.size):
+        p, st = correct_position(m, st, float(t[k]), (0.0, 0.0, 0.0), (float(v[k]), 0.0, 0.0))
+        y[k], yd[k] = p[0], st.yd[0][0]
+    return y, yd
+
+
+def fit_truth_driven_error(logs, axes: tuple[str, ...] = ("x", "y"),
+                           down: PositionErrorModel = PositionErrorModel()) -> TruthDrivenFit:
+    """Fit EKF2's horizontal position and velocity error on the ground truth's velocity (see
+    :class:`TruthDrivenFit`): the grid over (wn, zeta) of :func:`fit_position_error`, two position terms
+    and one velocity term, gains by least squares. What the fake vehicle emulates: it knows its true
+    state, not EKF2's velocity, so :func:`fit_position_error`'s model (a response to EKF2's velocity,
+    which the node inverts) run on the true velocity would make the node's correction exact by
+    construction. ``down``: the model whose ``down_*`` terms are kept (EKF2's vertical error is not
+    refitted here).
+    """
+    from dataclasses import replace
+
+    logs = [logs] if isinstance(logs, (str, Path, ULog)) else list(logs)
+    wins = [truth_error_window(log, ax) for log in logs for ax in axes]
+    ep = np.concatenate([w[1] for w in wins])
+    ev = np.concatenate([w[2] for w in wins])
+    grid = [(wn, z) for wn in _WN for z in _ZETA]
+    units = {g: [_lowpass_of(w[0], w[3], *g) for w in wins] for g in grid}
+    y_of = {g: np.concatenate([u[0] for u in units[g]]) for g in grid}
+    yd_of = {g: np.concatenate([u[1] for u in units[g]]) for g in grid}
+    best = None
+    for i, a in enumerate(grid):
+        for b in grid[i + 1:]:
+            a_mat = np.column_stack([y_of[a], y_of[b]])
+            gains, *_ = np.linalg.lstsq(a_mat, ep, rcond=None)
+            rms = float(np.sqrt(np.mean((ep - a_mat @ gains) ** 2)))
+            if best is None or rms < best[0]:
+                best = (rms, (a, b), gains)
+    pos_rms, combo, gains = best
+    k = int(np.argmax(np.abs(gains)))
+    (wn0, z0), (wn1, z1) = combo[k], combo[1 - k]
+    position = replace(down, gain_s=float(min(max(gains[k], 0.0), 1.0)), wn_rad_s=wn0, zeta=z0,
+                       slow_gain_s=float(max(min(gains[1 - k], 1.0), -1.0)), slow_wn_rad_s=wn1, slow_zeta=z1)
+    vbest = None
+    for g in grid:
+        a = yd_of[g]
+        gain = float(a @ ev / (a @ a))
+        rms = float(np.sqrt(np.mean((ev - gain * a) ** 2)))
+        if vbest is None or rms < vbest[0]:
+            vbest = (rms, gain, g)
+    vel_rms, vgain, (vwn, vz) = vbest
+    return TruthDrivenFit(position, vgain, vwn, vz, float(np.sqrt(np.mean(ep * ep))), pos_rms,
+                          float(np.sqrt(np.mean(ev * ev))), vel_rms)

@@ -131,3 +131,35 @@ def test_vertical_term_fits_the_climb_of_both_shared_logs(jmavsim_logs):
         assert fit.rms_raw_m > 0.3 and fit.rms_model_m < 0.2 * fit.rms_raw_m, fit
         assert model_rms(position_error_window(log, "z"), "z", prof) < 0.07
         assert (model.gain_s, model.wn_rad_s) == (prof.gain_s, prof.wn_rad_s)  # north and east kept
+
+
+@pytest.mark.parametrize("axis", ["x", "y"])
+def test_fake_vehicles_emulation_reproduces_ekf2s_error_on_the_shared_logs(jmavsim_logs, axis):
+    """The fake jMAVSim's EKF2 (sitl.estimation.Ekf2Error, configs/px4_ekf2/jmavsim_iris.yaml, fitted on the
+    five campaign flights of 2026-12-22 04:33-04:47 UTC) run on these two older logs' ground truth (other
+    gains): the position it reports is EKF2's to well under the raw error, and its velocity error takes
+    some of EKF2's off, most on the flight that flew the step as intended (delay compensation off, x 2.3 %;
+    the default one swung out 51 %). Measured (default, delaycomp off): position x 0.183 -> 0.031,
+    0.133 -> 0.023 m, y 0.136 -> 0.048, 0.104 -> 0.020 m; velocity x 0.146 -> 0.099, 0.100 -> 0.034 m/s,
+    y 0.123 -> 0.111, 0.062 -> 0.032 m/s."""
+    from px4_smc.estimate import StateEstimate
+    from px4_smc.logs.estimate_error import truth_error_window
+    from sitl.estimation import Ekf2Error, load_ekf2_emulation
+
+    model = load_ekf2_emulation("jmavsim_iris")
+    assert model is not None and model.active
+    i = "xy".index(axis)
+    for path in jmavsim_logs:
+        t, err_p, err_v, v_true = truth_error_window(path, axis)
+        emu, got_p, got_v = Ekf2Error(model), np.empty(t.size), np.empty(t.size)
+        for k in range(t.size):
+            vel = np.zeros(3)
+            vel[i] = v_true[k]
+            rep = emu.apply(StateEstimate(t=float(t[k]), position=np.zeros(3), velocity=vel, euler=np.zeros(3),
+                                          rates=np.zeros(3)))
+            got_p[k], got_v[k] = -rep.position[i], vel[i] - rep.velocity[i]  # true less reported
+        rms = lambda a: float(np.sqrt(np.mean(a * a)))  # noqa: E731
+        assert rms(err_p - got_p) < rms(err_p) / 2.5, (path.name, rms(err_p), rms(err_p - got_p))
+        bound = 0.6 if "delaycomp_off" in path.name else 0.95
+        assert rms(err_v - got_v) < bound * rms(err_v), (path.name, rms(err_v), rms(err_v - got_v))
+

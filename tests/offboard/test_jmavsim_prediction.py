@@ -1,6 +1,7 @@
 """The fake vehicle as a predictor of PX4 jMAVSim SITL: the step flown on the jMAVSim airframe, which reports
-EKF2's modelled position error as PX4 does (sitl.estimation.Ekf2PositionError), with the node's defaults
-(the profile's correction and blend on), against the SITL campaign's medians.
+its state with EKF2's modelled position and velocity error in it, as responses to its true motion
+(sitl.estimation.Ekf2Error, configs/px4_ekf2/jmavsim_iris.yaml), with the node's defaults (the profile's
+correction and blend on), against the SITL campaign's medians.
 
 The SITL figures are measured data (docs/px4-sitl.md, "Measured on PX4 SITL"): PX4 f2471861 jMAVSim iris,
 lockstep, ``scripts/px4_sitl_campaign.py --flights 5 --band 0.02``, every ``fly`` default, fresh boot per
@@ -20,9 +21,11 @@ import pytest
 from campaign_script import load_campaign_script
 
 SITL_JMAVSIM_2026_12_22 = {"x": (0.75, 2.67), "y": (0.59, 2.69), "z": (0.00, 3.55), "yaw": (1.85, 2.43)}
-#: Issue 13's 15 % on Ts. Mp: 0.3 percentage points (the fake's x / y overshoot is 0.93 / 0.81 %, 0.18 / 0.22
-#: points above the SITL's: EKF2's error is a 2.5 cm-RMS model of it; without it the fake read 0.00 %).
-TS_REL, MP_ABS = 0.15, 0.3
+#: Issue 13's 15 % per axis, on Ts and on Mp (Mp with a floor of 0.05 points: z's is 0.00 on both). Measured:
+#: x 0.70 % / 2.35 s, y 0.64 % / 2.54 s, z 0.00 % / 3.51 s, yaw 1.73 % / 2.42 s. With the node's model inverted
+#: on the true velocity as the report (sitl.estimation.Ekf2PositionError, the emulation before this one) the fake
+#: read x 0.93 %, y 0.81 %: the node's correction undid it exactly and the reported velocity had no EKF2 error.
+TS_REL, MP_REL, MP_FLOOR = 0.15, 0.15, 0.05
 
 
 def test_fake_jmavsim_predicts_the_sitl_step(tmp_path):
@@ -35,6 +38,6 @@ def test_fake_jmavsim_predicts_the_sitl_step(tmp_path):
         mp, ts = got[ax]["overshoot_pct"], got[ax]["settling_time_s"]
         assert ts is not None, f"{ax}: never settles in 2 %"
         assert ts == pytest.approx(ts_sitl, rel=TS_REL), (ax, ts, ts_sitl)
-        assert (mp or 0.0) == pytest.approx(mp_sitl, abs=MP_ABS), (ax, mp, mp_sitl)
+        assert (mp or 0.0) == pytest.approx(mp_sitl, rel=MP_REL, abs=MP_FLOOR), (ax, mp, mp_sitl)
     # the overshoot the estimate shows is EKF2's: the emulation puts it where PX4's is (0.00 % without it)
     assert got["x"]["overshoot_pct"] > 0.4 and got["y"]["overshoot_pct"] > 0.4

@@ -142,3 +142,38 @@ def test_ekf2_position_error_is_the_node_models_inverse():
     assert worst < 1e-12
     # 2 s into a constant 4 m/s both low-passes have followed most of the way: about (0.135 - 0.036 x 0.7) x 4
     assert 0.40 < lag[-1] < 0.52 and lag[99] == 0.0  # 0.464 m
+
+
+def test_ekf2_error_emulation_trails_a_dash_and_the_node_correction_leaves_a_residual():
+    """sitl.estimation.Ekf2Error (configs/px4_ekf2/jmavsim_iris.yaml) on a synthetic dash: the reported
+    position trails the true one by about the main gain x the speed, the reported velocity trails the true
+    one while accelerating and reads high while braking, both settle at rest; the node's correction (the
+    profile's model on the *reported* velocity) gives the truth back to centimetres, not exactly (on PX4 it
+    leaves 2-5 cm through the stop)."""
+    from px4_smc.estimate import StateEstimate
+    from px4_smc.estimation.consistency import PositionErrorState, correct_position
+    from px4_smc.offboard.profile import load_profile
+    from sitl.estimation import Ekf2Error, load_ekf2_emulation
+
+    emu_model = load_ekf2_emulation("jmavsim_iris")
+    emu, node_model, st = Ekf2Error(emu_model), load_profile("jmavsim_iris").ekf_position_error, PositionErrorState()
+    lag, verr, resid = [], [], []
+    for k in range(1000):  # 10 s at 100 Hz: 1 s at rest, 1 s ramp to 4 m/s, 1 s at 4 m/s, 1 s ramp down, rest
+        t = 0.01 * k
+        v = 4.0 * (min(max(t - 1.0, 0.0), 1.0) - min(max(t - 3.0, 0.0), 1.0))
+        p = (2.0 * min(max(t - 1.0, 0.0), 1.0) ** 2 + 4.0 * min(max(t - 2.0, 0.0), 1.0)
+             + 4.0 * min(max(t - 3.0, 0.0), 1.0) - 2.0 * min(max(t - 3.0, 0.0), 1.0) ** 2)
+        rep = emu.apply(StateEstimate(t=t, position=np.array([p, 0.0, -5.0]), velocity=np.array([v, 0.0, 0.0]),
+                                      euler=np.zeros(3), rates=np.zeros(3)))
+        back, st = correct_position(node_model, st, t, rep.position, rep.velocity)
+        lag.append(p - rep.position[0])
+        verr.append(v - rep.velocity[0])
+        resid.append(back[0] - p)
+        assert rep.position[1] == 0.0 and rep.velocity[1] == 0.0 and rep.velocity[2] == 0.0
+    lag, verr, resid = map(np.asarray, (lag, verr, resid))
+    assert lag[99] == 0.0 and 0.35 < lag[299] < 0.5  # ~ (0.126 - 0.043 x L_slow) x 4 m/s
+    # EKF2's velocity behind the acceleration (0.19 m/s at its end), then reading high after the braking (it
+    # trails by 1 rad/s: -0.19 m/s about 1 s after the stop; PX4 logged +0.1 to +0.16 m/s for seconds)
+    assert verr[199] > 0.15 and np.min(verr[400:700]) < -0.15
+    assert abs(verr[-1]) < 0.01 and abs(lag[-1]) < 0.05
+    assert 0.005 < np.max(np.abs(resid)) < 0.1  # the node's model is not the emulation's inverse
