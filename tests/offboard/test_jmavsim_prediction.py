@@ -30,7 +30,8 @@ TS_REL, MP_REL, MP_FLOOR = 0.15, 0.15, 0.05
 
 def test_fake_jmavsim_predicts_the_sitl_step(tmp_path):
     r = subprocess.run([sys.executable, "-m", "px4_smc.cli", "fly", "--airframe", "jmavsim_iris", "--json",
-                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+                        "--out", str(tmp_path), "--vehicle-log", str(tmp_path / "veh")],
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     assert json.loads(r.stdout)["extras"]["reason"] == "completed"
     got = load_campaign_script().rescore(next(tmp_path.glob("*node*.ulg")), 0.02)
@@ -41,3 +42,23 @@ def test_fake_jmavsim_predicts_the_sitl_step(tmp_path):
         assert (mp or 0.0) == pytest.approx(mp_sitl, rel=MP_REL, abs=MP_FLOOR), (ax, mp, mp_sitl)
     # the overshoot the estimate shows is EKF2's: the emulation puts it where PX4's is (0.00 % without it)
     assert got["x"]["overshoot_pct"] > 0.4 and got["y"]["overshoot_pct"] > 0.4
+
+    # the fake's own log beside the node's, as PX4's px4.ulg (scripts/compare_fake_sitl_step.py): EKF2's
+    # velocity reads high for seconds after the stop, as PX4's did (+0.08 to +0.16 m/s at 17.5-19 s, mean of
+    # the five flights; the fake +0.08 to +0.11), and its position trails the dash by about 0.4 m (PX4 0.46)
+    import importlib.util
+    from pathlib import Path
+
+    import numpy as np
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "compare_fake_sitl_step.py"
+    spec = importlib.util.spec_from_file_location("compare_fake_sitl_step", path)
+    cmp = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cmp)
+    f = cmp._load(next(tmp_path.glob("*node*.ulg")), next((tmp_path / "veh").glob("*.ulg")))
+    t = f["t"]
+    for ax in "xy":
+        verr = np.interp([17.5, 18.0, 18.5, 19.0], t, f["est"]["v" + ax] - f["true_v" + ax])
+        assert np.all((verr > 0.05) & (verr < 0.2)), (ax, verr)
+        lag = np.interp(16.5, t, f["true_" + ax] - f["est"][ax])
+        assert 0.3 < lag < 0.55, (ax, lag)
