@@ -7,6 +7,8 @@
 # (fly --airframe jmavsim_iris) a1 1.3247 / 1.37 / 1.40 / 1.42 / 1.45 / 1.6 gave x Ts 2.57 / 2.41 / 2.36 / 2.29 / 2.15 / 3.68 s
 # at Mp 0.77 / 0.88 / 0.93 / 1.02 / 1.54 / 3.76 % (y alike, 0.2 s slower); the PSO's loop has no EKF2 error and
 # could not buy that margin (targets at 2.3 s: score 1988 against 2065, the same a1). On PX4 SITL y Ts 3.03 -> 2.55 s.
+# (That sweep was on the fake's first EKF2 emulation, the node's model inverted; with sitl.estimation.Ekf2Error,
+# fitted on PX4's logs against the truth, a1 1.40 flies x 0.70 % / 2.35 s, y 0.64 % / 2.54 s: docs/px4-sitl.md.)
 controller: smc
 source: 'PSO (px4-smc tune): 100 iterations x 30 particles, seed 0, on step (39.5
   s) + step (39.5 s, outer loop 0.03 s late), ekf-like noise, PX4 airframe jmavsim_iris
