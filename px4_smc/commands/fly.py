@@ -319,6 +319,8 @@ def _cmd(args: argparse.Namespace) -> int:
             raise UserError("--duration: expected a value > 0")
         sc = replace(sc, duration=args.duration)
     fake = args.connect is None
+    if args.vehicle_log is not None and not fake:
+        raise UserError("--vehicle-log: the fake vehicle's own log; with --connect the vehicle (PX4) writes its own")
     airframe = None
     if args.airframe is not None:
         if not fake:

@@ -62,6 +62,7 @@ def _cli(*args):
     (("--airframe", "no_such_airframe"), "no_such_airframe"),
     (("--airframe", "sih_quadx", "--connect", "udpin://127.0.0.1:14599"), "--airframe"),
     (("--airframe", "sih_quadx", "--inner", "smc"), "--airframe"),
+    (("--vehicle-log", "never-written", "--connect", "udpin://127.0.0.1:14599"), "--vehicle-log"),
 ])
 def test_fly_airframe_bad_input_is_one_line_exit_2(args, what):
     out = _cli(*args, "--duration", "1")
