@@ -8,7 +8,9 @@
 # at Mp 0.77 / 0.88 / 0.93 / 1.02 / 1.54 / 3.76 % (y alike, 0.2 s slower); the PSO's loop has no EKF2 error and
 # could not buy that margin (targets at 2.3 s: score 1988 against 2065, the same a1). On PX4 SITL y Ts 3.03 -> 2.55 s.
 # (That sweep was on the fake's first EKF2 emulation, the node's model inverted; with sitl.estimation.Ekf2Error,
-# fitted on PX4's logs against the truth, a1 1.40 flies x 0.70 % / 2.35 s, y 0.64 % / 2.54 s: docs/px4-sitl.md.)
+# fitted on PX4's logs against the truth, a1 1.3247 / 1.37 / 1.40 / 1.45 fly x 0.62 / 0.67 / 0.70 / 0.92 % at
+# 2.61 / 2.43 / 2.35 / 2.15 s and y 0.58 / 0.62 / 0.64 / 0.72 % at 2.89 / 2.62 / 2.54 / 2.35 s (2026-12-22, lockstep,
+# rescored in the 2 % band): the same order; 1.40 kept, flown on PX4 since (docs/px4-sitl.md).)
 controller: smc
 source: 'PSO (px4-smc tune): 100 iterations x 30 particles, seed 0, on step (39.5
   s) + step (39.5 s, outer loop 0.03 s late), ekf-like noise, PX4 airframe jmavsim_iris
