@@ -270,7 +270,7 @@ def _profile_main_job(estimator: str | None, duration: float | None, log: bool =
             (getattr(sensors_mod, "SensorSuite", None), "update")],
         "vehicle: EKF (estimation/estimator.py: Python wrapper + numba kernels)": [
             (getattr(ekf_mod, "Estimator", None), "update"), (getattr(ekf_mod, "Estimator", None), "estimate")],
-        "node: yaw reference (control/, Python RK4)": [(node_mod, "shaped_setpoint")],
+        "node: yaw reference (SMC yaw law on an RK4 yaw model, px4_smc.sim.laws)": [(node_mod, "shaped_setpoint")],
         "node: SMC position law + supervisor": [(node_mod, "control_step")],
         "node: step bookkeeping (checks, estimate, record, log)": [
             (node_mod.OffboardNode, "_on_position"), (node_mod.OffboardNode, "_on_local_position"),

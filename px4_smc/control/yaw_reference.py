@@ -18,19 +18,44 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from ..estimate import StateEstimate
 from ..frames import wrap_pi
-from ..model.dynamics import initial_state, rk4_step
-from ..model.mixer import hover_tau_thrust, motors_from_virtual
+from ..model.dynamics import VP_PMAX, VP_PMIN, _rk4_kernel, pack_vehicle
+from ..model.mixer import _mixer_kernel, hover_tau_thrust
 from ..params import VehicleParams
-from .base import AttitudeTarget, Setpoint
-from .smc import SmcAttitudeLaw
+from .base import AttitudeReference, BodyAttitude, Setpoint
+from .observer import TorqueObservers
+from .smc import SmcAttitudeLaw, SmcAttitudeState, _smc_attitude_kernel
 
-__all__ = ["YawReference", "YawReferenceState", "shaped_setpoint"]
+__all__ = ["YawReference", "YawReferenceState", "shaped_setpoint", "YAW_MODEL_OUT"]
+
+#: What :func:`_yaw_reference_kernel` returns, in order: the model's yaw (rad, not wrapped) and yaw
+#: rate (rad/s) at t + dt, and the yaw law's observers' z_in p, q, r.
+YAW_MODEL_OUT = ("psi", "r", "z_p", "z_q", "z_r")
+
+
+def _yaw_reference_kernel(gk, vp_law, vp, obs, psi, r, psi_d, rate_d, acc_d, dt, tau_thrust):
+    """One step of the yaw law flying the level model of the yaw axis, in scalar form.
+
+    ``gk``: :func:`~px4_smc.control.smc.pack_smc_gains`; ``vp_law``: the law's packed vehicle (gravity 0,
+    as :class:`~px4_smc.control.smc.SmcAttitudeLaw` packs it); ``vp``: the model's
+    (:func:`~px4_smc.model.dynamics.pack_vehicle` with g); ``obs``: the law's
+    :data:`~px4_smc.control.observer.TorqueObservers`; angles in rad, rates in rad/s, ``acc_d`` in
+    rad/s^2, ``dt`` in s, ``tau_thrust`` the model's hover tau_T (eq. 5). Returns :data:`YAW_MODEL_OUT`.
+    Plain floats and tuples, so :class:`YawReference` and the compiled adapter
+    (:mod:`px4_smc.sim.laws`) run this same function.
+    """
+    a = _smc_attitude_kernel(gk, vp_law, obs, BodyAttitude(0.0, 0.0, psi, 0.0, 0.0, r),
+                             AttitudeReference(0.0, 0.0, psi_d, 0.0, 0.0, rate_d, 0.0, 0.0, acc_d), dt)
+    # only tau_Y: the model is level and hovers (roll and pitch torque 0, tau_T at hover), eq. (4)
+    m = _mixer_kernel(tau_thrust, 0.0, 0.0, a.tau_yaw, vp[VP_PMIN], vp[VP_PMAX], True)
+    s = _rk4_kernel((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, psi, 0.0, 0.0, r), m, dt, vp,
+                    (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    return s[8], s[11], a.z_p, a.z_q, a.z_r
 
 
 @dataclass(frozen=True)
@@ -76,18 +101,27 @@ class YawReference:
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             return state.psi, state.r, state
-        est = StateEstimate(t=0.0, position=np.zeros(3), velocity=np.zeros(3),
-                            euler=np.array([0.0, 0.0, state.psi]), rates=np.array([0.0, 0.0, state.r]))
-        target = AttitudeTarget((0.0, 0.0, float(psi_d)), 1.0, (0.0, 0.0, float(rate_d)), (0.0, 0.0, float(acc_d)))
-        (_, _, tau_y), law_state, _ = self.law.step(state.law, est, target, dt)
-        tau = (hover_tau_thrust(self.vehicle, self.gravity), 0.0, 0.0, tau_y)
-        s = initial_state(yaw=state.psi)
-        s[11] = state.r
-        s = rk4_step(s, motors_from_virtual(np.array(tau), self.vehicle), dt, self.vehicle, self.gravity)
-        psi, r = wrap_pi(float(s[8])), float(s[11])
+        gk, vp_law = self.law._packed
+        z = state.law
+        o = _yaw_reference_kernel(gk, vp_law, self._vp, TorqueObservers(*z.z_in, z.started), state.psi, state.r,
+                                  float(psi_d), float(rate_d), float(acc_d), float(dt), self._tau_thrust)
+        return self.advanced(state, o)
+
+    def advanced(self, state: YawReferenceState, o) -> tuple[float, float, YawReferenceState]:
+        """:meth:`step`'s result from the kernel's output ``o`` (:data:`YAW_MODEL_OUT`): the yaw wrapped,
+        and the state kept as it was where the model left the finite numbers."""
+        psi, r = wrap_pi(float(o[0])), float(o[1])
         if not (math.isfinite(psi) and math.isfinite(r)):
             return state.psi, state.r, state
-        return psi, r, YawReferenceState(psi, r, law_state)
+        return psi, r, YawReferenceState(psi, r, SmcAttitudeState((float(o[2]), float(o[3]), float(o[4])), True))
+
+    @cached_property
+    def _vp(self) -> tuple[float, ...]:
+        return pack_vehicle(self.vehicle, self.gravity)
+
+    @cached_property
+    def _tau_thrust(self) -> float:
+        return hover_tau_thrust(self.vehicle, self.gravity)
 
 
 def shaped_setpoint(yaw_reference: YawReference, state: YawReferenceState | None, sp: Setpoint, psi_now: float,

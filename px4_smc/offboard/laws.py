@@ -20,6 +20,7 @@ from ..estimate import StateEstimate
 from ..frames import tilt_at_yaw
 from ..gains import controllers, make_controller
 from ..params import Config, VehicleParams
+from ..sim.laws import compiled_yaw_reference
 from .profile import VehicleProfile, force_to_thrust, smc_gains_for, tau_to_force
 from .supervisor import FLAG_ON_GROUND, SafeAttitude, SafetyLimits, supervise_attitude
 
@@ -103,7 +104,9 @@ def build_yaw_reference(controller: str, loaded_gains, cfg: Config, profile: Veh
     if controller not in YAW_REFERENCE_LAWS:
         return None
     gains = smc_gains_for(loaded_gains.gains, profile.vehicle)
-    return YawReference(SmcAttitudeLaw(gains, profile.vehicle), profile.vehicle, cfg.home.gravity)
+    # stepped at every control step of the node: on the compiled kernel (the same numbers)
+    return compiled_yaw_reference(YawReference(SmcAttitudeLaw(gains, profile.vehicle), profile.vehicle,
+                                               cfg.home.gravity))
 
 
 _isfinite = math.isfinite

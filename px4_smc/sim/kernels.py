@@ -26,6 +26,7 @@ from ..control import observer as _observer
 from ..control import pid as _pid
 from ..control import px4_attitude as _att
 from ..control import smc as _smc
+from ..control import yaw_reference as _yaw
 from ..model import dynamics as _dyn
 from ..model import ground as _ground
 from ..model import mixer as _mixer
@@ -93,12 +94,14 @@ SHARED_KERNELS: tuple[Callable[..., Any], ...] = (
     _pid._pid_position_controller_kernel,
     _pid._pid_rate_controller_kernel,
     _frames.euler_to_quat,
+    _yaw._yaw_reference_kernel,
     *_att.KERNELS,
     *_airframe.KERNELS,
 )
 
 #: The modules whose kernels a compiled entry point inlines (its disk cache is keyed on their sources).
-KERNEL_MODULES = (_frames, _jit, _dyn, _ground, _mixer, _airframe, _base, _observer, _smc, _asmc, _pid, _att)
+KERNEL_MODULES = (_frames, _jit, _dyn, _ground, _mixer, _airframe, _base, _observer, _smc, _asmc, _pid, _att,
+                  _yaw)
 
 
 def register(fn: Callable[..., Any]) -> Callable[..., Any]:
