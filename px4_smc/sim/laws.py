@@ -55,6 +55,9 @@ class CompiledYawReference:
         self._gk, self._vp_law = np.array(gk), np.array(vp_law)
         self._vp = np.array(reference._vp)
         self._tau_thrust = float(reference._tau_thrust)
+        # compile (or load from numba's cache) now, not in the first control step of a flight, where a
+        # compile of a second or more would look like silent telemetry to the node's watchdog
+        self.step(self.initial_state(0.0), 0.0, 0.0, 0.0, 1e-3)
 
     def initial_state(self, psi: float) -> YawReferenceState:
         return self.reference.initial_state(psi)
