@@ -64,6 +64,8 @@ class StreamScheduler:
         self._enabled: list[tuple[str, LinkStreams, list[str]]] = []
         #: The earliest time (us) a stream is due on any link.
         self.next_due = 1 << 62
+        #: The shortest interval (us) of an enabled stream on any link (1 << 62 when none is on).
+        self.min_interval_us = 1 << 62
 
     def add_link(self, name: str, rates: dict[str, float], t_us: int) -> None:
         """Register a link with its default stream rates (Hz), every stream due from ``t_us``."""
@@ -77,6 +79,8 @@ class StreamScheduler:
         """
         self._enabled = [(lname, ln, [name for name, iv in ln.interval.items() if iv > 0])
                          for lname, ln in self.links.items()]
+        ivs = [ln.interval[name] for _, ln, names in self._enabled for name in names]
+        self.min_interval_us = min(ivs) if ivs else 1 << 62
         self._refresh_next_due()
 
     def _refresh_next_due(self) -> None:

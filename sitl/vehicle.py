@@ -330,7 +330,7 @@ class FakeVehicle:
         and after free-running, by the clock task.
         """
         core = self.core
-        core.advance(self.frame_steps)
+        core.advance(self.frame_length())
         core.service()
         self.frames += 1
         self._await_ms = core.time_boot_ms
@@ -344,6 +344,18 @@ class FakeVehicle:
             self._loop.call_soon(self._answered, self.frames)
         else:
             self._awaiting = True
+
+    def frame_length(self) -> int:
+        """Physics steps of the next lockstep frame: ``lockstep_period``, or the whole multiple of it
+        (up to :data:`MAX_FRAME_S`) that still lets every enabled stream out at its own rate.
+
+        A client that asks for slower telemetry (e.g. the node while PX4 lands the vehicle, which it
+        only watches) gets fewer, longer frames: the same physics steps, far fewer round trips.
+        """
+        base = self.frame_steps
+        step_us = max(1, int(round(self.core.dt * 1e6)))
+        m = self.core.scheduler.min_interval_us // (base * step_us)
+        return base * int(max(1, min(m, MAX_FRAME_S * 1e6 // (base * step_us))))
 
     def _answered(self, frame: int) -> None:
         """Frame ``frame`` was answered: the next one (unless stopped, free-running or already run)."""
@@ -394,3 +406,5 @@ class FakeVehicle:
 
 
 _EPOCH_US = 1735689600 * 1_000_000
+#: The longest lockstep frame (s): at most this much vehicle time between two answers.
+MAX_FRAME_S = 1.0

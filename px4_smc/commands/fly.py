@@ -294,6 +294,9 @@ async def fly_fake_vehicle(req, cfg, *, lockstep: bool = True, inner: str | None
     if lockstep and not node.stop_streams:
         # nothing reads them: they would only cost the vehicle and the node time per frame
         node = replace(node, stop_streams=UNUSED_STREAMS)
+    if lockstep and not node.landing_telemetry_hz:
+        # the landing is the vehicle's (AUTO.LAND): 10 Hz to watch it, in frames 10x as long
+        node = replace(node, landing_telemetry_hz=10.0)
     try:
         result, scored = await flight.run_flight(replace(req, node=node), cfg)
     finally:

@@ -135,6 +135,11 @@ class NodeConfig:
         Telemetry the node does not read, asked off at start-up (SET_MESSAGE_INTERVAL 0 Hz) so
         that neither side spends time on it; empty (default) leaves the vehicle's streams as they
         are. ``px4-smc fly`` stops :data:`UNUSED_STREAMS` on the bundled lockstep fake vehicle.
+    landing_telemetry_hz : float
+        While the vehicle lands itself (AUTO.LAND at the end, which the node only watches), ask the
+        attitude and position streams down to this rate (Hz; 0, the default: leave them). ``px4-smc
+        fly`` asks 10 Hz of the bundled lockstep fake vehicle, whose frames then lengthen to match
+        (:meth:`sitl.vehicle.FakeVehicle.frame_length`): the same landing in a tenth of the round trips.
     gc_after_send : bool
         While flying, CPython's automatic garbage collection is off and the young
         generations are collected right after a setpoint has gone out (when enough
@@ -213,6 +218,7 @@ class NodeConfig:
     lockstep_answer: bool = False
     signing: Any = None
     stop_streams: tuple[str, ...] = ()
+    landing_telemetry_hz: float = 0.0
     gc_after_send: bool = True
     delay_compensation: str = "off"
     timesync_rate_hz: float = 10.0
@@ -234,6 +240,9 @@ class NodeConfig:
             raise ValueError(f"yaw_law: expected one of {', '.join(YAW_LAWS)}, got {self.yaw_law!r}")
         if not (math.isfinite(self.liftoff_height_m) and self.liftoff_height_m >= 0.0):
             raise ValueError(f"liftoff_height_m: expected a height >= 0, got {self.liftoff_height_m!r}")
+        if not (math.isfinite(self.landing_telemetry_hz) and self.landing_telemetry_hz >= 0.0):
+            raise ValueError(f"landing_telemetry_hz: expected a rate >= 0 (0: unchanged), "
+                             f"got {self.landing_telemetry_hz!r}")
 
 
 @dataclass(repr=False)
@@ -544,6 +553,16 @@ class OffboardNode:
             res = "no ack" if ack is None else mavlink.enums["MAV_RESULT"][ack.result].name
             self._event(f"SET_MESSAGE_INTERVAL {name} {hz:g} Hz: {res}")
 
+    async def _stream_rates(self, hz: float) -> None:
+        """The attitude and position streams the node reads, asked to ``hz``."""
+        pos = "ODOMETRY" if self.config.position_source == "odometry" else "LOCAL_POSITION_NED"
+        names = ("ATTITUDE_QUATERNION", pos)
+        acks = await asyncio.gather(*(set_message_interval(self._conn, self._target, name, hz,
+                                                           timeout=self.config.command_timeout_s) for name in names))
+        for name, ack in zip(names, acks):
+            res = "no ack" if ack is None else mavlink.enums["MAV_RESULT"][ack.result].name
+            self._event(f"SET_MESSAGE_INTERVAL {name} {hz:g} Hz: {res}")
+
     async def _read_params(self) -> None:
         names = list(dict.fromkeys(n for n in ("MPC_THR_HOVER", "COM_OF_LOSS_T", self.profile.hover_param) if n))
         for name in names:
@@ -742,6 +761,8 @@ class OffboardNode:
         self._event(f"NAV_LAND: {self._ack_name(ack)}")
         if ack is None or ack.result != mavlink.MAV_RESULT_ACCEPTED:
             self._event(f"DO_SET_MODE AUTO.LAND: {await self._set_mode(px4.MODE_LAND)}")
+        if self.config.landing_telemetry_hz > 0.0:  # the node only watches the landing: less telemetry
+            await self._stream_rates(self.config.landing_telemetry_hz)
         landed = await self._wait_until(
             lambda: not self._hb_armed or self._landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND,
             self.config.land_timeout_s, abort_on_finish=False)

@@ -115,3 +115,35 @@ def test_inner_smc_flies_the_gain_files_own_attitude_law(monkeypatch):
                               gains=load_gains(gain_path("pid-rate", "tuned")))
     asyncio.run(fly_fake_vehicle(pid, cfg, inner="smc"))
     assert seen[-1] is None  # the vehicle falls back to Table 7's attitude SMC
+
+
+def test_lockstep_landing_is_watched_at_10_hz_in_frames_ten_times_as_long(monkeypatch):
+    """While PX4 lands the vehicle (AUTO.LAND, which the node only watches) ``fly`` asks the position and
+    attitude streams down to 10 Hz, and the lockstep fake vehicle's frames grow to 100 ms to match:
+    10 ms frames while the node flies, 100 ms ones after, none longer, and the landing still ends
+    on the ground, disarmed."""
+    import sitl.vehicle as veh
+
+    lengths = []
+    orig = veh.FakeVehicle.frame_length
+
+    def frame_length(self):
+        n = orig(self)
+        lengths.append((self.core.t, n))
+        return n
+
+    monkeypatch.setattr(veh.FakeVehicle, "frame_length", frame_length)
+    cfg = load_config()
+    result, _ = asyncio.run(asyncio.wait_for(fly_fake_vehicle(_req(cfg, duration=8.0), cfg, inner="px4"), 60))
+    assert result.completed, result.reason
+    assert result.final_mode == "AUTO.LAND" and not result.armed
+    asked = [text for _, text in result.events if text.startswith("SET_MESSAGE_INTERVAL") and " 10 Hz" in text]
+    assert sorted(asked) == ["SET_MESSAGE_INTERVAL ATTITUDE_QUATERNION 10 Hz: MAV_RESULT_ACCEPTED",
+                             "SET_MESSAGE_INTERVAL LOCAL_POSITION_NED 10 Hz: MAV_RESULT_ACCEPTED"]
+    t = [t for t, _ in lengths]
+    n = [n for _, n in lengths]
+    assert set(n) == {10, 100}
+    first_long = n.index(100)
+    assert all(k == 10 for k in n[:first_long]) and all(k == 100 for k in n[first_long:])
+    assert t[first_long] > 8.0  # after the scenario (it starts at the first setpoint, a second or so in)
+    assert n.count(100) > 20  # a landing from the climb, seconds of it

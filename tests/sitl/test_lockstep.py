@@ -102,3 +102,25 @@ def test_held_clock_greets_a_new_client_at_once():
     hb, waited = asyncio.run(main())
     assert hb.autopilot == 12  # MAV_AUTOPILOT_PX4
     assert waited < 0.5, waited  # was 0.95 s (the next wall second)
+
+
+def test_frames_lengthen_only_when_every_stream_is_slower():
+    """A lockstep frame is ``lockstep_period`` while any stream is due that often, the whole multiple of
+    it the fastest stream allows when all are slower, and at most MAX_FRAME_S when none is on."""
+    from sitl.vehicle import MAX_FRAME_S, FakeVehicle
+
+    fv = FakeVehicle(urls=["udpout://127.0.0.1:9"], speed="lockstep", lockstep_period=0.01)
+    sch, t = fv.core.scheduler, fv.core.t_us
+    assert fv.frame_length() == 10  # PX4's onboard defaults: ATTITUDE at 96 Hz
+    for name in list(next(iter(sch.links.values())).interval):
+        sch.set_interval(name, -1, None, t)
+    assert fv.frame_length() == int(MAX_FRAME_S * 1000)  # nothing to send: the longest frame
+    sch.set_interval("HEARTBEAT", 1e6, None, t)
+    assert fv.frame_length() == 1000
+    sch.set_interval("LOCAL_POSITION_NED", 1e5, None, t)  # 10 Hz: 100 ms frames
+    assert fv.frame_length() == 100
+    sch.set_interval("EXTENDED_SYS_STATE", 2.5e4, None, t)  # 40 Hz: 25 ms, two whole 10 ms frames
+    assert fv.frame_length() == 20
+    sch.set_interval("ATTITUDE_QUATERNION", 4e3, None, t)  # 250 Hz, faster than the frame: the frame
+    assert fv.frame_length() == 10
+    fv.core.close()
