@@ -313,11 +313,13 @@ def _profile_main_job(estimator: str | None, duration: float | None, log: bool =
     total = time.perf_counter() - t0
     ex = scored["extras"]
     n_frames = frames[-1].frames if len(frames) > 1 else 0
+    sim_s = frames[-1].core.t if len(frames) > 1 else 0.0  # frames lengthen while the vehicle lands
     print(f"\n## where the main job's time goes ({estimator or 'config'} estimator, {sc.duration:g} s scenario, "
           f"{'node ULog written, ' if log else 'no ULog (as shipped), '}perf_counter wrappers; {l0} -> {_load()})")
     print(f"  vehicle start + flight + landing + scoring: {total:.2f} s wall; node.run {ex['wall_time_s']:.2f} s "
           f"-> {ex['speed_vs_real_time']:.1f}x real time (instrumented); {len(result.record.t)} control steps, "
-          f"{n_frames} lockstep frames of 10 ms ({n_frames / 100:.1f} s simulated: start-up, flight, landing)")
+          f"{n_frames} lockstep frames ({sim_s:.1f} s simulated: start-up, flight, landing; 10 ms frames, 100 ms "
+          f"while it lands)")
     covered = sum(tm.excl.values())
     rows = sorted(tm.excl.items(), key=lambda kv: -kv[1]) + [
         ("asyncio loop (its turns, handles, call_soon), vehicle start, clock, rest", total - covered)]
