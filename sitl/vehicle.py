@@ -14,7 +14,9 @@ Clock modes (``speed``):
   ``tick`` (2 ms) of wall time to catch up with the wall clock;
 * ``N``: N times faster than real time, the same way;
 * ``"lockstep"``: the simulation advances in frames of ``lockstep_period``
-  (20 ms = 20 physics steps). After each frame the vehicle sends the telemetry
+  (20 ms = 20 physics steps), or of the whole multiple of it that the fastest enabled
+  stream allows when every stream is slower (:meth:`FakeVehicle.frame_length`, at most
+  :data:`MAX_FRAME_S`: a client that asks for 10 Hz telemetry gets 100 ms frames). After each frame the vehicle sends the telemetry
   due in it and then a SYSTEM_TIME whose ``time_boot_ms`` marks the end of the
   frame; it runs the next frame only when a SET_ATTITUDE_TARGET or
   SET_POSITION_TARGET_LOCAL_NED with ``time_boot_ms >=`` that mark has arrived
