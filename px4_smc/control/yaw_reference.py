@@ -6,10 +6,11 @@ is PX4's own P-loop response (16-21 % overshoot on SIH and jMAVSim). What the no
 is a yaw *trajectory* with its rate as feed-forward (SET_ATTITUDE_TARGET ``body_yaw_rate``,
 which PX4 adds to its rate setpoint as ``yaw_sp_move_rate``). :class:`YawReference` makes that
 trajectory with the SMC yaw law itself: the law (:class:`~px4_smc.control.smc.SmcAttitudeLaw`,
-unchanged) flies a level model of the vehicle's yaw axis (the plant's own RK4,
-:func:`px4_smc.model.dynamics.rk4_step`, through the mixer with its tau_Y range), and the
+unchanged) flies a level model of the vehicle's yaw axis (the plant's own RK4 step,
+:func:`px4_smc.model.dynamics._rk4_kernel`, through the mixer with its tau_Y range), and the
 model's yaw and yaw rate are the setpoint. PX4 then tracks a trajectory the SMC shaped; its
-yaw-rate loop only corrects the difference.
+yaw-rate loop only corrects the difference. One step is one scalar kernel,
+:func:`_yaw_reference_kernel`, which the node runs compiled (:mod:`px4_smc.sim.laws`).
 
 Angles in rad, rates in rad/s, time in s.
 """
@@ -20,8 +21,6 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
-
-import numpy as np
 
 from ..frames import wrap_pi
 from ..model.dynamics import VP_PMAX, VP_PMIN, _rk4_kernel, pack_vehicle
