@@ -537,29 +537,27 @@ class OffboardNode:
             self._finish()
 
     # --------------------------------------------------------------- start-up
+    @property
+    def _position_stream(self) -> str:
+        """The message the node takes its position from."""
+        return "ODOMETRY" if self.config.position_source == "odometry" else "LOCAL_POSITION_NED"
+
     async def _request_streams(self) -> None:
-        conn, rate = self._conn, self.config.telemetry_rate_hz
-        pos = "ODOMETRY" if self.config.position_source == "odometry" else "LOCAL_POSITION_NED"
+        rate, pos = self.config.telemetry_rate_hz, self._position_stream
         stop = self.config.stop_streams
         needed = {"ATTITUDE_QUATERNION", pos, "EXTENDED_SYS_STATE", "HEARTBEAT", "SYSTEM_TIME", "STATUSTEXT"}
         wanted = tuple((name, hz) for name, hz in (("ATTITUDE_QUATERNION", rate), (pos, rate),
                                                    ("HIGHRES_IMU", rate), ("EXTENDED_SYS_STATE", 5.0))
                        if name in needed or name not in stop)
         wanted += tuple((name, 0.0) for name in stop if name not in needed)
-        acks = await asyncio.gather(*(set_message_interval(conn, self._target, name, hz,
+        await self._ask_rates(wanted)
+
+    async def _ask_rates(self, wanted) -> None:
+        """SET_MESSAGE_INTERVAL for each (stream, Hz) of ``wanted``, at once; each ack an event."""
+        acks = await asyncio.gather(*(set_message_interval(self._conn, self._target, name, hz,
                                                            timeout=self.config.command_timeout_s)
                                       for name, hz in wanted))
         for (name, hz), ack in zip(wanted, acks):
-            res = "no ack" if ack is None else mavlink.enums["MAV_RESULT"][ack.result].name
-            self._event(f"SET_MESSAGE_INTERVAL {name} {hz:g} Hz: {res}")
-
-    async def _stream_rates(self, hz: float) -> None:
-        """The attitude and position streams the node reads, asked to ``hz``."""
-        pos = "ODOMETRY" if self.config.position_source == "odometry" else "LOCAL_POSITION_NED"
-        names = ("ATTITUDE_QUATERNION", pos)
-        acks = await asyncio.gather(*(set_message_interval(self._conn, self._target, name, hz,
-                                                           timeout=self.config.command_timeout_s) for name in names))
-        for name, ack in zip(names, acks):
             res = "no ack" if ack is None else mavlink.enums["MAV_RESULT"][ack.result].name
             self._event(f"SET_MESSAGE_INTERVAL {name} {hz:g} Hz: {res}")
 
@@ -761,8 +759,9 @@ class OffboardNode:
         self._event(f"NAV_LAND: {self._ack_name(ack)}")
         if ack is None or ack.result != mavlink.MAV_RESULT_ACCEPTED:
             self._event(f"DO_SET_MODE AUTO.LAND: {await self._set_mode(px4.MODE_LAND)}")
-        if self.config.landing_telemetry_hz > 0.0:  # the node only watches the landing: less telemetry
-            await self._stream_rates(self.config.landing_telemetry_hz)
+        hz = self.config.landing_telemetry_hz
+        if hz > 0.0:  # the node only watches the landing: less telemetry
+            await self._ask_rates((("ATTITUDE_QUATERNION", hz), (self._position_stream, hz)))
         landed = await self._wait_until(
             lambda: not self._hb_armed or self._landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND,
             self.config.land_timeout_s, abort_on_finish=False)
