@@ -39,3 +39,12 @@ ekf_position_error:
   down_gain_s: 0.105
   down_wn_rad_s: 2.0
   down_zeta: 1.0
+# How PX4 follows the SMC yaw reference (px4_smc.offboard.laws.build_yaw_reference; docs/px4-sitl.md):
+# the reference's model may use PX4's whole yaw authority at hover, (1 - MPC_THR_HOVER) / tau_Y's 0.1 = 5 times
+# the paper's range, and the yaw-rate feed-forward leads the model's rate by what PX4's P-only yaw-rate loop
+# needs for the model's acceleration: 1 / (MC_YAWRATE_P 0.2 x 19.6 rad/s^2 per unit of yaw torque on this
+# allocation) = 0.26 s, plus the 2 Hz yaw-torque filter's 0.08 s. Chosen by scripts/tune_yaw_reference.py
+# (--authority 3.5 5 4 --rate-lead 0.2 0.35 4 --a4 2 2.8 5, Mp <= 1 %, margin 0.6) at a grid point whose
+# neighbours all pass: Mp 0.00 % Ts 2.117 s on the 90 deg step on the fake jMAVSim (2.420 s before).
+yaw_authority: 5.0
+yaw_rate_lead_s: 0.3

@@ -103,13 +103,14 @@ def _at_rate_and_delay(outer, outer_rate: float | None, outer_delay: float | Non
 
 def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: float | None = 100.0,
                         outer_delay: float | None = None, allow_unstable: bool = False,
-                        yaw_feedforward: bool = True, node_setpoints: bool = True):
+                        yaw_feedforward: bool = True, node_setpoints: bool = True, profile=None):
     """What ``fly --airframe`` flies, as one in-process controller: (CascadeController, thrust scale).
 
     The outer law of ``controller`` built for the node's profile of the airframe (as the node builds
     it, :func:`px4_smc.offboard.laws.build_position_law`), at ``outer_rate`` Hz, and PX4's attitude
     + rate loop with the airframe's logged parameters; the thrust scale is the node's thrust model
-    with the airframe's MPC_THR_HOVER (what the node reads from the fake vehicle).
+    with the airframe's MPC_THR_HOVER (what the node reads from the fake vehicle). ``profile``: the
+    node's vehicle profile (default :func:`~px4_smc.offboard.profile.profile_for_airframe`'s).
     """
     from ..control.base import CascadeController
     from ..control.px4_attitude import Px4AttitudeLaw, airframe_attitude_params
@@ -117,7 +118,7 @@ def airframe_controller(controller: str, loaded, cfg, airframe, *, outer_rate: f
     from ..offboard.laws import build_position_law, build_yaw_reference
     from ..offboard.profile import profile_for_airframe, thrust_scale
 
-    profile = profile_for_airframe(airframe)
+    profile = profile_for_airframe(airframe) if profile is None else profile
     outer = build_position_law(controller, loaded, cfg, profile, allow_unstable=allow_unstable)
     # the setpoints the node sends PX4 (tilt at the setpoint's yaw, the SMC yaw reference); without
     # ``node_setpoints`` the law's attitude as it is (what the compiled PX4 rollout flies)

@@ -79,11 +79,18 @@ class YawReference:
         The model flown (the node's vehicle profile).
     gravity : float
         m/s^2 (the model hovers at its hover thrust; only its yaw axis is used).
+    rate_lead_s : float
+        s. :func:`shaped_setpoint`'s yaw rate is the model's plus this times the model's yaw
+        acceleration: PX4's yaw-rate loop is P-only for a feed-forward (MC_YAWRATE_FF 0), so it
+        turns a rate error into torque, and the error it needs for the model's acceleration is
+        that acceleration / (MC_YAWRATE_P x yaw acceleration per unit of PX4's torque). 0: the
+        model's rate alone.
     """
 
     law: SmcAttitudeLaw
     vehicle: VehicleParams
     gravity: float = 9.81
+    rate_lead_s: float = 0.0
 
     def initial_state(self, psi: float) -> YawReferenceState:
         """At rest at yaw ``psi`` (the vehicle's yaw when the scenario starts)."""
@@ -128,10 +135,15 @@ def shaped_setpoint(yaw_reference: YawReference, state: YawReferenceState | None
     """``sp`` with its yaw replaced by the yaw reference's after one step (started at ``psi_now``, rad).
 
     The one place the node and the in-process PX4 structure (``control.wrappers.Px4Setpoint``) shape a
-    setpoint's yaw: yaw = the model's (rad), yaw_rate = its rate (rad/s), yaw_accel = 0.
+    setpoint's yaw: yaw = the model's (rad), yaw_rate = its rate plus ``yaw_reference.rate_lead_s`` times
+    its acceleration over the step (rad/s; PX4's yaw-rate feed-forward), yaw_accel = 0.
     """
     if state is None:
         state = yaw_reference.initial_state(psi_now)
+    r_before = state.r
     psi_m, r_m, state = yaw_reference.step(state, sp.yaw, sp.yaw_rate, sp.yaw_accel, dt)
+    lead = yaw_reference.rate_lead_s
+    # the model's mean acceleration over the step (0 where the step was refused: r_m == r_before)
+    rate = r_m + lead * (r_m - r_before) / dt if (lead > 0.0 and dt > 0.0 and math.isfinite(dt)) else r_m
     return Setpoint(position=sp.position, velocity=sp.velocity, acceleration=sp.acceleration, yaw=psi_m,
-                    yaw_rate=r_m, yaw_accel=0.0), state
+                    yaw_rate=rate, yaw_accel=0.0), state

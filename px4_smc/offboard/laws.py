@@ -100,13 +100,22 @@ def build_yaw_reference(controller: str, loaded_gains, cfg: Config, profile: Veh
     model is noise-free and exact, so there is nothing for the adaptation to adapt to, and on jmavsim_iris
     its adapted k7 settled the 90 deg yaw step no faster than 2.84 s over a4 2-4, k7 0.1-0.4 against the
     SMC law's 2.42 s (docs/adaptive-smc.md, "Through PX4").
+
+    The profile says how PX4 follows it (docs/paper-deviations.md): ``yaw_authority`` scales the
+    model's rotor yaw torque (Q_max), so that the law's +-0.1 tau_Y range spans the yaw acceleration
+    PX4's allocator has rather than the paper's; k8 is re-derived for that model (a4 = 4 Q_max k8 / Jz),
+    so the reaching rate k7 / k8 and the clip scale together. ``yaw_rate_lead_s`` becomes the
+    reference's ``rate_lead_s``. The defaults (1, 0) fly the profile's own vehicle and send its rate.
     """
     if controller not in YAW_REFERENCE_LAWS:
         return None
-    gains = smc_gains_for(loaded_gains.gains, profile.vehicle)
+    model = profile.vehicle
+    if profile.yaw_authority != 1.0:
+        model = replace(model, Q_max=model.Q_max * profile.yaw_authority)
+    gains = smc_gains_for(loaded_gains.gains, model)
     # stepped at every control step of the node: on the compiled kernel (the same numbers)
-    return compiled_yaw_reference(YawReference(SmcAttitudeLaw(gains, profile.vehicle), profile.vehicle,
-                                               cfg.home.gravity))
+    return compiled_yaw_reference(YawReference(SmcAttitudeLaw(gains, model), model, cfg.home.gravity,
+                                               rate_lead_s=profile.yaw_rate_lead_s))
 
 
 _isfinite = math.isfinite

@@ -52,6 +52,16 @@ class VehicleProfile:
     velocity_blend_s: float = quantity(
         "s", ge=0.0, le=10.0, default=0.0,
         doc="time constant of the node's velocity blend (NodeConfig.velocity_blend_s); 0: velocity as reported")
+    yaw_authority: float = quantity(
+        "-", ge=1.0, le=10.0, default=1.0,
+        doc="the yaw reference model's yaw torque per unit tau_Y, as a multiple of the vehicle's (its Q_max "
+            "scaled): the paper's +-0.1 tau_Y range then spans the yaw acceleration PX4's allocator has at hover; "
+            "1: the paper's")
+    yaw_rate_lead_s: float = quantity(
+        "s", ge=0.0, le=1.0, default=0.0,
+        doc="yaw-rate feed-forward sent as the yaw reference's rate plus this times its acceleration: the rate "
+            "error PX4's P-only yaw-rate loop needs to give that acceleration, 1 / (MC_YAWRATE_P x yaw "
+            "acceleration per unit of PX4's yaw torque); 0: the rate alone")
     ekf_position_error: PositionErrorModel = field(
         default_factory=PositionErrorModel,
         metadata={"unit": "-", "doc": "EKF2's horizontal position error, which the node adds back "

@@ -44,13 +44,14 @@ class CompiledYawReference:
     Parameters
     ----------
     reference : YawReference
-        The law, model and gravity flown (kept as ``reference``; ``law``, ``vehicle`` and ``gravity``
-        read through).
+        The law, model and gravity flown (kept as ``reference``; ``law``, ``vehicle``, ``gravity`` and
+        ``rate_lead_s`` read through).
     """
 
     def __init__(self, reference: YawReference):
         self.reference = reference
         self.law, self.vehicle, self.gravity = reference.law, reference.vehicle, reference.gravity
+        self.rate_lead_s = reference.rate_lead_s
         gk, vp_law = reference.law._packed
         self._gk, self._vp_law = np.array(gk), np.array(vp_law)
         self._vp = np.array(reference._vp)
