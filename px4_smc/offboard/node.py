@@ -170,13 +170,15 @@ class NodeConfig:
         ``controller`` (default): when the node is given a yaw reference (the SMC's yaw law on a
         model of the vehicle's yaw axis, :class:`~px4_smc.control.yaw_reference.YawReference`),
         the attitude setpoint carries that model's yaw and, as ``body_yaw_rate``, its yaw rate
-        (PX4's ``yaw_sp_move_rate`` feed-forward); ``px4``: the scenario's yaw as it is, to PX4's
+        (PX4's ``yaw_sp_move_rate`` feed-forward; with the profile's ``yaw_rate_lead_s``, plus that times
+        the model's acceleration); ``px4``: the scenario's yaw as it is, to PX4's
         own yaw loop. Laws without a yaw reference (the PIDs) always do the latter.
     yaw_feedforward : bool
         Also send the yaw reference's rate as ``body_yaw_rate`` (PX4's yaw-rate feed-forward; default).
         PX4's P-only yaw loop lags a shaped yaw by its rate / MC_YAW_P: without the feed-forward no
         yaw reference settles a 90 deg step on jMAVSim in under 3.16 s (scripts/tune_yaw_reference.py);
-        with it and the PX4 gain files' a4, k7 (tuned for it) 2.24 s at 0.6 % on the calibrated fake.
+        with it and the PX4 gain files' a4, k7 (tuned for it) 2.42 s at 1.7 % on the calibrated fake, and
+        with jmavsim_iris's yaw authority and rate lead 2.12 s at 0.0 % (PX4 SITL: 2.10 s at 0.24 %).
     velocity_blend_s : float or None
         None (default): the vehicle profile's ``velocity_blend_s`` (PX4 profiles: on; the paper
         profile: off). > 0: the law sees the estimate's velocity with its slow offset from the position's own rate

@@ -169,7 +169,7 @@ def test_asmc_px4_set_meets_the_px4_targets_on_the_fake(tmp_path, airframe, band
     """fly --airframe A --controller asmc with every default (its asmc_px4_<airframe>.yaml, the SMC yaw
     reference): issue 13's step targets on the fake vehicle (Ts in the airframe's band, scored from the
     node's log as scripts/px4_sitl_campaign.py scores PX4 SITL), no clipped setpoint. Measured: jMAVSim
-    x 0.56 % / 2.47 s, y 0.50 % / 2.63 s, z 0.01 % / 3.45 s, yaw 1.73 % / 2.42 s; SIH (5 %) x 0.00 / 2.15,
+    x 0.56 % / 2.47 s, y 0.50 % / 2.63 s, z 0.01 % / 3.45 s, yaw 0.00 % / 2.12 s; SIH (5 %) x 0.00 / 2.15,
     y 0.72 / 2.08, z 0.13 / 3.23, yaw 1.89 / 1.85 (docs/adaptive-smc.md, "Through PX4")."""
     from campaign_script import load_campaign_script
 

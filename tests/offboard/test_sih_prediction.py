@@ -3,8 +3,9 @@ and EKF2's figures (configs/px4_sensors/sih.yaml, the project's EKF) against the
 
 The SITL figures are measured data (docs/px4-sitl.md, "Measured on PX4 SITL"): PX4 f2471861 SIH quadx,
 ``scripts/px4_sitl_campaign.py --flights 5 --band 0.05``, every ``fly`` default, fresh boot per flight,
-flown 2026-12-18 02:36 - 03:05 and again 2026-12-22 01:15 - 01:27 (after the typed kernels, the
-jMAVSim correction and the SIH sensors landed; SIH's node path unchanged); medians of 5, Mp % / Ts s in
+flown 2026-12-18 02:36 - 03:05, again 2026-12-22 01:15 - 01:27 (after the typed kernels, the
+jMAVSim correction and the SIH sensors landed; SIH's node path unchanged) and 2026-12-22 10:39 - 10:48
+(the campaign of record); medians of 5, Mp % / Ts s in
 a 5 % band, scored on the node's log. Between the two campaigns the SITL's own x Ts moved 7 %.
 """
 
@@ -24,11 +25,13 @@ from px4_smc.model.px4_airframe import load_airframe
 SITL_SIH_2026_12_18 = {"x": (1.25, 2.57), "y": (2.17, 2.10), "z": (0.24, 3.58), "yaw": (2.21, 1.85)}
 #: The same, 2026-12-22 (per flight x Ts 2.12-2.80 s, Mp 1.04-1.65 %).
 SITL_SIH_2026_12_22 = {"x": (1.28, 2.40), "y": (2.28, 2.11), "z": (0.34, 3.73), "yaw": (1.47, 1.85)}
+#: The same, 2026-12-22 10:39-10:48 (per flight x Ts 2.08-2.27 s, y 2.12-2.81 s; docs/px4-sitl.md's record).
+SITL_SIH_2026_12_22_B = {"x": (1.12, 2.19), "y": (2.35, 2.12), "z": (0.21, 3.40), "yaw": (2.13, 1.85)}
 #: The margins this test holds the prediction to, per campaign. Ts: issue 13's 15 % against the later
 #: campaign (seed 1: x -8 %, z -9 %), 20 % against the earlier (x -14 %). Mp: 1 percentage point (the values
 #: are 0.2-2.3 %, where 15 % of the value is below the flight-to-flight spread of either side: SITL x 1.04-1.65 %
 #: in one campaign; the truth estimator's x 0.00 % and y 0.13 % are 1.25 / 2.04 points off).
-CAMPAIGNS = ((SITL_SIH_2026_12_18, 0.20), (SITL_SIH_2026_12_22, 0.15))
+CAMPAIGNS = ((SITL_SIH_2026_12_18, 0.20), (SITL_SIH_2026_12_22, 0.15), (SITL_SIH_2026_12_22_B, 0.15))
 MP_ABS = 1.0
 
 
