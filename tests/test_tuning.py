@@ -156,6 +156,68 @@ def test_dask_local_cluster_gives_the_local_result(cfg, short_space):
     assert d.state.history == ref.state.history and np.array_equal(d.state.gbest, ref.state.gbest)
 
 
+def test_dask_map_puts_one_chunk_on_each_worker(cfg, short_space):
+    """Every worker thread gets one chunk of the swarm, asked of it by address: none is left idle."""
+    distributed = pytest.importorskip("distributed")
+    from px4_smc.scenarios import load_scenario
+    from px4_smc.tuning.executor import DaskExecutor, FlightJob
+    from px4_smc.tuning.rollout import pack_gains, prepare_flight
+
+    s = short_space
+    job = FlightJob("smc", prepare_flight(load_scenario(s.scenario), cfg, 2.0), 2.0)
+    gains = [pack_gains("smc", s.gains(s.low + (s.high - s.low) * f, cfg.vehicle)) for f in (0.2, 0.4, 0.6, 0.8)]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        ex = DaskExecutor(job, cluster.scheduler_address, client=client)
+        slots = ex.slots()
+        assert len(slots) == 2 and len(set(slots)) == 2
+        for _ in range(3):
+            with distributed.get_task_stream(client) as ts:
+                out = ex.map(gains)
+            ran_on = sorted(t["worker"] for t in ts.data if "evaluate_chunk" in str(t["key"]))
+            assert len(out) == 4 and ran_on == sorted(slots), (ran_on, slots)
+
+
+def test_dask_map_asks_each_chunk_of_its_own_worker_thread():
+    """The map's contract with the scheduler, on a recording client: chunk k is submitted restricted to
+    thread slot k's worker (loosely: allow_other_workers), slots sorted by address, nthreads each."""
+    from px4_smc.tuning import executor as ex_mod
+
+    class Future:
+        def __init__(self, value):
+            self.value = value
+
+    class RecordingClient:
+        def __init__(self):
+            self.calls = []
+
+        def nthreads(self):
+            return {"tcp://b:2": 2, "tcp://a:1": 1}
+
+        def scheduler_info(self):
+            return {"workers": {"tcp://b:2": {"nthreads": 2}, "tcp://a:1": {"nthreads": 1}}}
+
+        def scatter(self, obj, broadcast=False):
+            return obj
+
+        def submit(self, fn, job, chunk, **kw):
+            self.calls.append((list(chunk), kw))
+            return Future([("scored", g) for g in chunk])
+
+        def gather(self, futs):
+            return [f.value for f in futs]
+
+    client = RecordingClient()
+    ex = ex_mod.DaskExecutor(job=None, address="tcp://x:0", client=client)
+    assert ex.slots() == ["tcp://a:1", "tcp://b:2", "tcp://b:2"]
+    out = ex.map([(i,) for i in range(7)])
+    assert out == [("scored", (i,)) for i in range(7)]  # in the swarm's order
+    assert [c for c, _ in client.calls] == [[(0,), (1,), (2,)], [(3,), (4,)], [(5,), (6,)]]
+    assert [kw["workers"] for _, kw in client.calls] == [["tcp://a:1"], ["tcp://b:2"], ["tcp://b:2"]]
+    assert all(kw["allow_other_workers"] and kw["pure"] is False for _, kw in client.calls)
+
+
 def test_cli_help():
     r = subprocess.run([sys.executable, "-m", "px4_smc.cli", "tune", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "--controller" in r.stdout and "--resume" in r.stdout

@@ -249,9 +249,22 @@ class DaskExecutor:
         self.name = f"dask:{address} ({self.workers} threads)"
         self._job = self.client.scatter(job, broadcast=True)
 
+    def slots(self) -> list[str]:
+        """One entry per worker thread: the worker's address, repeated nthreads times (sorted, so a map's
+        chunk k always goes to the same thread slot)."""
+        info = self.client.scheduler_info().get("workers", {})
+        return [addr for addr, w in sorted(info.items()) for _ in range(max(1, int(w.get("nthreads", 1))))]
+
     def map(self, gains: Sequence[tuple]) -> list[dict[str, Any]]:
-        chunks = _chunks(list(gains), self.workers)
-        futs = self.client.map(evaluate_chunk, [self._job] * len(chunks), chunks, pure=False)
+        slots = self.slots()
+        chunks = _chunks(list(gains), max(1, len(slots)))
+        # one chunk per worker thread, each asked of its own worker: with one task per thread the
+        # scheduler may otherwise queue two on one worker and leave another idle for the whole map
+        # (bench_pso.py, 2 workers: 1.88x, 1.96x and then 0.98x in three runs); allow_other_workers keeps a
+        # chunk alive when its worker leaves
+        futs = [self.client.submit(evaluate_chunk, self._job, c, pure=False,
+                                   workers=[slots[k]] if k < len(slots) else None, allow_other_workers=True)
+                for k, c in enumerate(chunks)]
         parts = self.client.gather(futs)
         return [r for p in parts for r in p]
 
