@@ -128,6 +128,9 @@ def main(argv=None) -> int:
     except (UserError, ValueError, OSError) as exc:
         _usage(str(exc))
     profile = profile_for_airframe(airframe)
+    if args.profile_out and not (PROFILE_DIR / f"{profile.name}.yaml").exists():
+        _usage(f"--profile-out: airframe {airframe.name} has no shipped vehicle profile to copy "
+               f"(configs/vehicles/{profile.name}.yaml)")
     authorities = _grid(args.authority) if args.authority else [profile.yaw_authority]
     leads = _grid(args.rate_lead) if args.rate_lead else [profile.yaw_rate_lead_s]
     cfg = load_config()

@@ -109,9 +109,7 @@ def build_yaw_reference(controller: str, loaded_gains, cfg: Config, profile: Veh
     """
     if controller not in YAW_REFERENCE_LAWS:
         return None
-    model = profile.vehicle
-    if profile.yaw_authority != 1.0:
-        model = replace(model, Q_max=model.Q_max * profile.yaw_authority)
+    model = replace(profile.vehicle, Q_max=profile.vehicle.Q_max * profile.yaw_authority)
     gains = smc_gains_for(loaded_gains.gains, model)
     # stepped at every control step of the node: on the compiled kernel (the same numbers)
     return compiled_yaw_reference(YawReference(SmcAttitudeLaw(gains, model), model, cfg.home.gravity,
