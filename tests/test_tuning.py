@@ -156,16 +156,19 @@ def test_dask_local_cluster_gives_the_local_result(cfg, short_space):
     assert d.state.history == ref.state.history and np.array_equal(d.state.gbest, ref.state.gbest)
 
 
-def test_dask_map_puts_one_chunk_on_each_worker(cfg, short_space):
-    """Every worker thread gets one chunk of the swarm, asked of it by address: none is left idle."""
+def test_dask_map_feeds_every_worker_and_keeps_the_order(cfg, short_space):
+    """On a real cluster: every worker thread gets pieces of the swarm, asked of it by address, and the
+    scores come back in the swarm's order, as the serial executor gives them."""
     distributed = pytest.importorskip("distributed")
     from px4_smc.scenarios import load_scenario
-    from px4_smc.tuning.executor import DaskExecutor, FlightJob
+    from px4_smc.tuning.executor import DaskExecutor, FlightJob, SerialExecutor
     from px4_smc.tuning.rollout import pack_gains, prepare_flight
 
     s = short_space
     job = FlightJob("smc", prepare_flight(load_scenario(s.scenario), cfg, 2.0), 2.0)
-    gains = [pack_gains("smc", s.gains(s.low + (s.high - s.low) * f, cfg.vehicle)) for f in (0.2, 0.4, 0.6, 0.8)]
+    gains = [pack_gains("smc", s.gains(s.low + (s.high - s.low) * f, cfg.vehicle))
+             for f in np.linspace(0.05, 0.95, 8)]
+    ref = SerialExecutor(job).map(gains)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp",
                                   host="127.0.0.1", dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
@@ -175,18 +178,24 @@ def test_dask_map_puts_one_chunk_on_each_worker(cfg, short_space):
         for _ in range(3):
             with distributed.get_task_stream(client) as ts:
                 out = ex.map(gains)
-            ran_on = sorted(t["worker"] for t in ts.data if "evaluate_chunk" in str(t["key"]))
-            assert len(out) == 4 and ran_on == sorted(slots), (ran_on, slots)
+            ran_on = [t["worker"] for t in ts.data if "evaluate_chunk" in str(t["key"])]
+            assert len(ran_on) == 8 and set(ran_on) == set(slots), (ran_on, slots)  # 8 pieces of one
+            assert out == ref
 
 
-def test_dask_map_asks_each_chunk_of_its_own_worker_thread():
-    """The map's contract with the scheduler, on a recording client: chunk k is submitted restricted to
-    thread slot k's worker (loosely: allow_other_workers), slots sorted by address, nthreads each."""
+def test_dask_map_asks_the_next_piece_of_the_thread_that_freed_up(monkeypatch):
+    """The map's contract with the scheduler, on a recording client: about PIECES_PER_SLOT pieces a
+    thread slot (slots sorted by address, nthreads each), DEPTH of them asked of each slot's worker
+    (loosely: allow_other_workers) before any finishes, then the next piece of whichever slot's piece
+    finished; the scores in the swarm's order whatever order the pieces finish in."""
     from px4_smc.tuning import executor as ex_mod
 
     class Future:
         def __init__(self, value):
             self.value = value
+
+        def result(self):
+            return self.value
 
     class RecordingClient:
         def __init__(self):
@@ -202,20 +211,36 @@ def test_dask_map_asks_each_chunk_of_its_own_worker_thread():
             return obj
 
         def submit(self, fn, job, chunk, **kw):
-            self.calls.append((list(chunk), kw))
+            self.calls.append((list(chunk), kw["workers"]))
+            assert kw["allow_other_workers"] and kw["pure"] is False
             return Future([("scored", g) for g in chunk])
 
-        def gather(self, futs):
-            return [f.value for f in futs]
+    class LastFirst:
+        """Finishes the newest piece first: the worst order for a map that assumed submission order."""
 
+        def __init__(self):
+            self.pending = []
+
+        def add(self, fut):
+            self.pending.append(fut)
+
+        def __iter__(self):
+            while self.pending:
+                yield self.pending.pop()
+
+    monkeypatch.setattr(ex_mod, "_as_completed", LastFirst)
     client = RecordingClient()
     ex = ex_mod.DaskExecutor(job=None, address="tcp://x:0", client=client)
+    monkeypatch.setattr(ex, "PIECES_PER_SLOT", 3)
     assert ex.slots() == ["tcp://a:1", "tcp://b:2", "tcp://b:2"]
-    out = ex.map([(i,) for i in range(7)])
-    assert out == [("scored", (i,)) for i in range(7)]  # in the swarm's order
-    assert [c for c, _ in client.calls] == [[(0,), (1,), (2,)], [(3,), (4,)], [(5,), (6,)]]
-    assert [kw["workers"] for _, kw in client.calls] == [["tcp://a:1"], ["tcp://b:2"], ["tcp://b:2"]]
-    assert all(kw["allow_other_workers"] and kw["pure"] is False for _, kw in client.calls)
+    out = ex.map([(i,) for i in range(14)])  # 3 slots x 3 pieces: pieces of ceil(14 / 9) = 2
+    assert out == [("scored", (i,)) for i in range(14)]
+    a, b = ["tcp://a:1"], ["tcp://b:2"]
+    assert client.calls == [
+        ([(0,), (1,)], a), ([(2,), (3,)], b), ([(4,), (5,)], b),  # DEPTH 2: two rounds over the slots
+        ([(6,), (7,)], a), ([(8,), (9,)], b), ([(10,), (11,)], b),
+        ([(12,), (13,)], b),  # piece 10 finished first: its slot (b's second thread) is asked, not a
+    ]
 
 
 def test_cli_help():

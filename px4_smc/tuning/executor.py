@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+from collections import deque
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any, Sequence
@@ -236,6 +237,10 @@ class BatchExecutor:
 class DaskExecutor:
     """Flights on an existing dask.distributed scheduler."""
 
+    #: About this many pieces of a map per worker thread, and this many in flight on each (:meth:`map`).
+    PIECES_PER_SLOT = 8
+    DEPTH = 2
+
     def __init__(self, job: FlightJob, address: str, client: Any = None):
         try:
             from distributed import Client
@@ -250,27 +255,61 @@ class DaskExecutor:
         self._job = self.client.scatter(job, broadcast=True)
 
     def slots(self) -> list[str]:
-        """One entry per worker thread: the worker's address, repeated nthreads times (sorted, so a map's
-        chunk k always goes to the same thread slot)."""
+        """One entry per worker thread: the worker's address, repeated nthreads times (sorted, so every map
+        asks its first pieces of the same slots in the same order)."""
         info = self.client.scheduler_info().get("workers", {})
         return [addr for addr, w in sorted(info.items()) for _ in range(max(1, int(w.get("nthreads", 1))))]
 
     def map(self, gains: Sequence[tuple]) -> list[dict[str, Any]]:
-        slots = self.slots()
-        chunks = _chunks(list(gains), max(1, len(slots)))
-        # one chunk per worker thread, each asked of its own worker: with one task per thread the
-        # scheduler may otherwise queue two on one worker and leave another idle for the whole map
-        # (bench_pso.py, 2 workers: 1.88x, 1.96x and then 0.98x in three runs); allow_other_workers keeps a
-        # chunk alive when its worker leaves
-        futs = [self.client.submit(evaluate_chunk, self._job, c, pure=False,
-                                   workers=[slots[k]] if k < len(slots) else None, allow_other_workers=True)
-                for k, c in enumerate(chunks)]
-        parts = self.client.gather(futs)
-        return [r for p in parts for r in p]
+        """Score ``gains`` in pieces fed to the worker threads as they free up (results in ``gains``' order).
+
+        One chunk per thread left the map waiting on the slowest chunk: flights cost what their gains
+        make them (a diverging one stops early), and two halves of 480 random particles differed by
+        10-20 % of CPU (bench_pso.py, 2 workers). So the swarm is cut into about :attr:`PIECES_PER_SLOT`
+        pieces a thread, :attr:`DEPTH` of them in flight on each (one running, the next already
+        there), and a thread that finishes a piece is asked for the next; a piece is asked of its
+        thread's worker by address (with one task per thread the scheduler may otherwise queue two on
+        one worker and leave another idle), loosely (allow_other_workers keeps it alive when its
+        worker leaves). Every flight is a pure function of its gains, so the order pieces finish in
+        changes nothing.
+        """
+        gains = list(gains)
+        slots = self.slots() or [None]
+        size = max(1, -(-len(gains) // (len(slots) * self.PIECES_PER_SLOT)))
+        pieces = deque(range(0, len(gains), size))
+        out: list[Any] = [None] * len(gains)
+        done = _as_completed()
+        where: dict[Any, tuple[int, Any]] = {}
+
+        def ask(slot: Any) -> None:
+            i = pieces.popleft()
+            fut = self.client.submit(evaluate_chunk, self._job, gains[i:i + size], pure=False,
+                                     workers=[slot] if slot is not None else None, allow_other_workers=True)
+            where[fut] = (i, slot)
+            done.add(fut)
+
+        for _ in range(self.DEPTH):
+            for slot in slots:
+                if pieces:
+                    ask(slot)
+        for fut in done:
+            i, slot = where.pop(fut)
+            part = fut.result()
+            out[i:i + len(part)] = part
+            if pieces:
+                ask(slot)
+        return out
 
     def close(self) -> None:
         if self._own:
             self.client.close()
+
+
+def _as_completed() -> Any:
+    """An empty ``distributed.as_completed`` (futures are added to it and come out as they finish)."""
+    from distributed import as_completed
+
+    return as_completed()
 
 
 def _count(spec: str) -> int:
