@@ -303,7 +303,7 @@ def test_per_axis_noise_of_px4_sih_sensor_file(cfg):
     pos = np.array([geodetic_to_ned(s.lat, s.lon, s.alt, h.lat, h.lon, h.alt) for s in out[GpsSample]])
     vel = np.array([s.vel_ned for s in out[GpsSample]])
     for x, want in ((acc, (0.5, 1.7, 1.4)), (gyr, (0.14, 0.07, 0.03)), (mag, (0.02, 0.02, 0.03)),
-                    (pos, (0.2, 0.2, 0.5)), (vel, (0.06, 0.077, 0.158))):
+                    (pos, (0.2, 0.135, 0.5)), (vel, (0.06, 0.077, 0.158))):
         assert np.allclose(x.std(axis=0), want, rtol=0.03)
     alt = np.array([s.altitude for s in out[BaroSample]])
     assert alt.std() == pytest.approx(0.087, rel=0.03)

@@ -23,8 +23,10 @@ sensors:
   gps_delay: 0.0        # s: SensorGpsSim.cpp stamps the fix with the ground truth's own timestamp_sample
   gps_start: 0.0        # s
   gps_pos_noise: 1.0    # m, times gps_pos_noise_axes
-  gps_pos_noise_axes: [0.2, 0.2, 0.5]  # m std N E D: SensorGpsSim.cpp, generate_wgn() * 0.2 on lat and
-                                       #   lon (as metres on the Earth's radius), * 0.5 on the altitude
+  gps_pos_noise_axes: [0.2, 0.135, 0.5]  # m std N E D: SensorGpsSim.cpp, generate_wgn() * 0.2 / R on the
+                                       #   latitude and on the longitude (radians), * 0.5 m on the altitude; a radian of
+                                       #   longitude is R cos(lat) metres, so east is 0.2 cos(SIH_LOC_LAT0 47.3977 deg)
+                                       #   = 0.135 m (on SIH logs sensor_gps less the ground truth: 0.198 m N, 0.134 m E)
   gps_vel_noise: 1.0    # m/s, times gps_vel_noise_axes
   gps_vel_noise_axes: [0.06, 0.077, 0.158]  # m/s std N E D: SensorGpsSim.cpp, noiseGauss3f(0.06f, 0.077f, 0.158f)
   accel_bias: 0.0       # SIH draws no bias and no walk (sih.cpp)
