@@ -24,6 +24,7 @@ import numpy as np
 from .estimate import StateEstimate, estimate_from_state
 from .model.dynamics import DIVERGENCE_LIMIT, initial_state
 from .model.mixer import motors_from_virtual
+from .model.px4_airframe import CommandDelay
 from .params import Config
 from .scenarios import Scenario, reference
 from .sim.env import environment_table
@@ -143,6 +144,7 @@ def simulate(
         # the estimator's model is the airframe's too, and its sensors are the simulator's when it names them
         cfg = airframe.configure(cfg)
         alpha = airframe.motor_alpha(dt_ctrl)
+        delay = CommandDelay(airframe.command_delay_steps(dt_ctrl))
         has_drag = bool(airframe.linear_drag or airframe.linear_rot_drag)
     home = (cfg.home.init_north, cfg.home.init_east, cfg.home.init_down)
     state = initial_state(tuple(a + b for a, b in zip(home, scenario.start)))
@@ -182,7 +184,7 @@ def simulate(
         if airframe is None:
             motors = motors_from_virtual(cmd.tau, vehicle)
         else:
-            motors, cstate = _airframe_motors(airframe, cmd, cstate, motors, alpha, thrust_scale)
+            motors, cstate = _airframe_motors(airframe, cmd, cstate, motors, alpha, thrust_scale, delay)
             if has_drag:  # held over the control period, as the fake vehicle holds it
                 held = airframe.drag(state, wind)
         T[j] = t
@@ -217,8 +219,9 @@ def simulate(
 
 
 def _airframe_motors(airframe: Any, cmd: Any, cstate: Any, motors: np.ndarray, alpha: float,
-                     thrust_scale: float) -> tuple[np.ndarray, Any]:
-    """PX4's allocation of the inner law's torques and the thrust, the saturation fed back, the rotor lag."""
+                     thrust_scale: float, delay: Any) -> tuple[np.ndarray, Any]:
+    """PX4's allocation of the inner law's torques and the thrust, the saturation fed back, the airframe's
+    command delay, the rotor lag."""
     out = cmd.outputs
     try:
         u = (out["u_roll"], out["u_pitch"], out["u_yaw"])
@@ -231,7 +234,7 @@ def _airframe_motors(airframe: Any, cmd: Any, cstate: Any, motors: np.ndarray, a
         from dataclasses import replace as _replace
 
         cstate = _replace(cstate, inner=_replace(inner, saturation=sat))
-    return motors + alpha * (m_cmd - motors), cstate
+    return motors + alpha * (delay(m_cmd) - motors), cstate
 
 
 def finite_or(x: float, default: float) -> float:

@@ -166,6 +166,9 @@ def main(argv=None) -> int:
     p.add_argument("--vehicle", help="vehicle profile (configs/vehicles/NAME.yaml) for a simulator without "
                                      "SIH_* parameters (jMAVSim)")
     p.add_argument("--motor-tau", type=float, help="rotor time constant (s) with --vehicle")
+    p.add_argument("--command-delay", type=float,
+                   help="the inner loop's latency the fake's PX4 emulation lacks on this simulator (s), written as "
+                        "motor.command_delay (docs/px4-sitl.md, jMAVSim: 0.008)")
     p.add_argument("--description", default="")
     p.add_argument("--sensors", help="the simulator's sensor file (configs/px4_sensors/NAME.yaml, e.g. sih): "
                                      "written as the airframe's sensors key (the log holds no noise figures)")
@@ -187,6 +190,8 @@ def _run(args) -> int:
         raise UsageError(f"{args.log}: no such file")
     if args.motor_tau is not None and not (math.isfinite(args.motor_tau) and args.motor_tau >= 0):
         raise UsageError(f"--motor-tau: expected a number >= 0 (s), got {args.motor_tau!r}")
+    if args.command_delay is not None and not (math.isfinite(args.command_delay) and args.command_delay >= 0):
+        raise UsageError(f"--command-delay: expected a number >= 0 (s), got {args.command_delay!r}")
     try:
         from pyulog import ULog
 
@@ -213,6 +218,9 @@ def _run(args) -> int:
     else:
         vehicle, motor = sih_vehicle(params)
         vsrc = "the log's SIH_* parameters"
+    if args.command_delay:
+        motor = {"time_constant": motor["time_constant"], "command_delay": float(args.command_delay),
+                 **{k: v for k, v in motor.items() if k != "time_constant"}}
     name = args.name or Path(args.out).stem
     info = ulog.msg_info_dict
     data = {
@@ -230,11 +238,13 @@ def _run(args) -> int:
     cmd = "python scripts/px4_airframe_from_ulog.py " + " ".join(
         [path.name] + ([f"--vehicle {args.vehicle}"] if args.vehicle else [])
         + ([f"--motor-tau {args.motor_tau}"] if args.motor_tau is not None else [])
+        + ([f"--command-delay {args.command_delay}"] if args.command_delay else [])
         + ([f"--sensors {args.sensors}"] if args.sensors else []) + [f"--out {args.out}"])
     text = (f"# PX4 airframe {name}: written by scripts/px4_airframe_from_ulog.py, do not edit by hand.\n"
             f"#   {cmd}\n"
             "# px4: PX4's parameters as logged; vehicle: the simulator's model in the plant's terms\n"
-            "# (arm_length = rotor moment arm * sqrt(2), quad X); motor: rotor lag (s) and linear drag;\n"
+            "# (arm_length = rotor moment arm * sqrt(2), quad X); motor: rotor lag (s), command delay (s)\n"
+            "# and linear drag;\n"
             "# identified: measured on the log, for the record; sensors: the simulator's sensor file\n"
             "# (configs/px4_sensors/), when given.\n")
     text += yaml.safe_dump(data, sort_keys=False, default_flow_style=False)

@@ -60,7 +60,7 @@ from px4_smc.gains import gain_path
 from px4_smc.model.dynamics import initial_state, pack_vehicle
 from px4_smc.model.ground import apply_ground
 from px4_smc.model.mixer import hover_tau_thrust, motors_from_virtual, pwm_from_virtual
-from px4_smc.model.px4_airframe import Px4Airframe, load_airframe
+from px4_smc.model.px4_airframe import CommandDelay, Px4Airframe, load_airframe
 from px4_smc.model.sensors import TIME_TOL, SensorSuite, ned_to_geodetic
 from px4_smc.model.wind import WindModel, gust_step
 from px4_smc.sim.env import SteadySpans
@@ -173,6 +173,8 @@ class VehicleCore:
         if self.local_offset.shape != (3,) or not np.all(np.isfinite(self.local_offset)):
             raise ValueError(f"local_offset: expected 3 finite numbers (m), got {local_offset!r}")
         self.motors = np.zeros(4)
+        #: The airframe's command delay between the allocator and the rotors (Px4Airframe.command_delay)
+        self._cmd_delay = CommandDelay(self.airframe.command_delay_steps(self.dt_ctrl) if self.airframe else 0)
         self.tau = np.array([1.0, 0.0, 0.0, 0.0])
         self.hover = hover_tau_thrust(self.vehicle, self.g) - 1.0
         self.params = ParamTable(param_specs(cfg, self.hover, self._att_base, airframe))
@@ -408,6 +410,7 @@ class VehicleCore:
         """
         self.divergences += 1
         self.motors = np.zeros(4)
+        self._cmd_delay.reset()
         self.say(2, f"Simulator: plant diverged at t={t:.3f} s, reset to rest")
         if self.armed:
             self._disarm("Disarmed: simulation diverged")
@@ -630,6 +633,7 @@ class VehicleCore:
         if not self.armed:
             self.tau = np.array([1.0, 0.0, 0.0, 0.0])
             self.motors = np.zeros(4)
+            self._cmd_delay.reset()
             self.target = self.rate_sp = None
             return
         u_px4 = None
@@ -669,13 +673,13 @@ class VehicleCore:
             u_px4 = None
         self.target, self.rate_sp = target, rate_sp
         self.tau = tau
-        if self.airframe is not None:  # PX4's allocation for the airframe, then the rotors' lag
+        if self.airframe is not None:  # PX4's allocation for the airframe, its command delay, the rotors' lag
             u = u_px4 if u_px4 is not None else (0.0, 0.0, 0.0)
             cmd, sat = self.airframe.allocate(u[0], u[1], u[2], float(tau[0]) - 1.0)
             self._set_saturation(sat)
             a = self.airframe.motor_alpha(dt)
             m = np.asarray(self.motors, dtype=float)
-            self.motors = m + a * (cmd - m)
+            self.motors = m + a * (self._cmd_delay(cmd) - m)
         elif self._fast:  # the same mixer kernel, compiled
             motors = np.empty(4)
             self._phys.mix(tau, float(self.vehicle.pwm_min), float(self.vehicle.pwm_max), motors)

@@ -235,11 +235,13 @@ def test_a_batch_flies_every_lane_as_fly_does(cfg, controller, delay):
         R.fly_batch(prep, controller, swarm, R.NoiseSpec(), [1, 2])
 
 
-@pytest.mark.parametrize("controller", ["smc", "asmc"])
-def test_a_batch_on_a_px4_airframe_is_fly(cfg, controller):
+@pytest.mark.parametrize("controller, airframe", [("smc", "sih_quadx"), ("asmc", "sih_quadx"), ("smc", "jmavsim_iris")])
+def test_a_batch_on_a_px4_airframe_is_fly(cfg, controller, airframe):
+    """jmavsim_iris: with its command delay (2 control steps) in both."""
     from px4_smc.offboard.profile import smc_gains_for
 
-    prep = R.prepare_flight(load_scenario("tuning"), cfg, 2.0, outer_delay=0.02, airframe="sih_quadx")
+    prep = R.prepare_flight(load_scenario("tuning"), cfg, 2.0, outer_delay=0.02, airframe=airframe)
+    assert prep.px4.command_delay_steps == (2 if airframe == "jmavsim_iris" else 0)
     base = smc_gains_for(load_gains(gain_path(controller, "tuned")).gains, prep.px4.profile.vehicle)
     swarm = _swarm(controller, base, 3, seed=2, spread=0.2)
     for b, gk in zip(R.fly_batch(prep, controller, swarm, R.NoiseSpec(), 1), swarm):

@@ -1,7 +1,8 @@
 # PX4 airframe jmavsim_iris: written by scripts/px4_airframe_from_ulog.py, do not edit by hand.
-#   python scripts/px4_airframe_from_ulog.py sysid_jmavsim_px4.ulg --vehicle jmavsim_iris --motor-tau 0.005 --out configs/px4_airframes/jmavsim_iris.yaml
+#   python scripts/px4_airframe_from_ulog.py sysid_jmavsim_px4.ulg --vehicle jmavsim_iris --motor-tau 0.005 --command-delay 0.008 --out configs/px4_airframes/jmavsim_iris.yaml
 # px4: PX4's parameters as logged; vehicle: the simulator's model in the plant's terms
-# (arm_length = rotor moment arm * sqrt(2), quad X); motor: rotor lag (s) and linear drag;
+# (arm_length = rotor moment arm * sqrt(2), quad X); motor: rotor lag (s), command delay (s)
+# and linear drag;
 # identified: measured on the log, for the record.
 name: jmavsim_iris
 description: jMAVSim iris (airframe 10017), PX4 main f2471861; jMAVSim's built-in
@@ -105,6 +106,7 @@ vehicle:
   pwm_min: 1000.0
 motor:
   time_constant: 0.005
+  command_delay: 0.008
   linear_drag: 0.0
   linear_rot_drag: 0.0
 identified:

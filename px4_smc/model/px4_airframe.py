@@ -25,6 +25,7 @@ each on their own. On both SITL logs it reproduces the logged ``actuator_motors`
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -34,7 +35,7 @@ import numpy as np
 from ..config import CONFIG_DIR, ConfigError, build, read_yaml
 from ..params import EstimatorParams, SensorParams, VehicleParams
 
-__all__ = ["AIRFRAME_DIR", "AIRFRAMES", "SENSORS_DIR", "Px4Airframe", "allocation_matrix", "load_airframe",
+__all__ = ["AIRFRAME_DIR", "AIRFRAMES", "SENSORS_DIR", "Px4Airframe", "CommandDelay", "allocation_matrix", "load_airframe",
            "airframe_path", "load_px4_sensors", "KERNELS"]
 
 #: Where the shipped airframe files live.
@@ -138,6 +139,11 @@ class Px4Airframe:
         The simulator's vehicle in the plant's terms (eq. 1, 3).
     motor_time_constant : float
         First-order rotor lag (s); 0 = none.
+    command_delay : float
+        Latency of PX4's inner loop on this simulator that the fake vehicle's PX4 emulation does not
+        otherwise have (s), lumped between the allocator and the rotors: the motor commands of a control
+        step reach the rotors :meth:`command_delay_steps` control steps later (:class:`CommandDelay`).
+        0 = none.
     linear_drag, linear_rot_drag : float
         Linear drag, N/(m/s) and N m/(rad/s) (SIH's model); 0 for jMAVSim (its drag is quadratic:
         ``vehicle.K1``).
@@ -160,6 +166,7 @@ class Px4Airframe:
     px4: Mapping[str, float]
     vehicle: VehicleParams
     motor_time_constant: float = 0.0
+    command_delay: float = 0.0
     linear_drag: float = 0.0
     linear_rot_drag: float = 0.0
     identified: Mapping[str, Any] = field(default_factory=dict)
@@ -216,6 +223,10 @@ class Px4Airframe:
         tau = self.motor_time_constant
         return 1.0 if tau <= 0.0 else 1.0 - math.exp(-dt / tau)
 
+    def command_delay_steps(self, dt: float) -> int:
+        """:attr:`command_delay` in control steps of ``dt`` (s), to the nearest step."""
+        return int(round(self.command_delay / dt)) if self.command_delay > 0.0 else 0
+
     def drag(self, state: np.ndarray, wind) -> tuple[np.ndarray, np.ndarray]:
         """Linear drag as (acceleration NED m/s^2, angular acceleration body rad/s^2)."""
         v = self.vehicle
@@ -223,6 +234,30 @@ class Px4Airframe:
         d = _drag_kernel(self.linear_drag, self.linear_rot_drag, v.mass, v.Jx, v.Jy, v.Jz, st[3], st[4], st[5],
                          float(wind[0]), float(wind[1]), float(wind[2]), st[9], st[10], st[11])
         return np.array(d[0:3]), np.array(d[3:6])
+
+
+class CommandDelay:
+    """Motor commands held back ``steps`` control steps (:attr:`Px4Airframe.command_delay`).
+
+    Call it once a control step with the allocator's commands: it returns those of ``steps`` calls
+    before (the first call's until there are that many). ``steps`` 0 passes them through.
+    """
+
+    def __init__(self, steps: int):
+        self.steps = int(steps)
+        self._queue: deque[np.ndarray] = deque()
+
+    def __call__(self, cmd: np.ndarray) -> np.ndarray:
+        if self.steps <= 0:
+            return cmd
+        if not self._queue:
+            self._queue.extend(np.array(cmd, dtype=float) for _ in range(self.steps))
+        self._queue.append(np.array(cmd, dtype=float))
+        return self._queue.popleft()
+
+    def reset(self) -> None:
+        """Forget the held commands (a restart: the next call starts the queue anew)."""
+        self._queue.clear()
 
 
 def airframe_path(name: str | Path) -> Path:
@@ -288,7 +323,7 @@ def load_airframe(name: str | Path) -> Px4Airframe:
     if not isinstance(motor, dict):
         raise ConfigError(file, "motor", "a mapping")
     vals = {}
-    for key, lo in (("time_constant", 0.0), ("linear_drag", 0.0), ("linear_rot_drag", 0.0)):
+    for key, lo in (("time_constant", 0.0), ("command_delay", 0.0), ("linear_drag", 0.0), ("linear_rot_drag", 0.0)):
         v = motor.get(key, 0.0)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= lo):
             raise ConfigError(file, f"motor.{key}", "a finite number >= 0", v)
@@ -303,7 +338,8 @@ def load_airframe(name: str | Path) -> Px4Airframe:
         sensors, est = load_px4_sensors(sp)
     af = Px4Airframe(name=str(data["name"]), description=str(data.get("description", "")),
                      px4={str(k): float(v) for k, v in px4.items()}, vehicle=vehicle,
-                     motor_time_constant=vals["time_constant"], linear_drag=vals["linear_drag"],
+                     motor_time_constant=vals["time_constant"], command_delay=vals["command_delay"],
+                     linear_drag=vals["linear_drag"],
                      linear_rot_drag=vals["linear_rot_drag"], identified=data.get("identified") or {},
                      source=data.get("source") or {},
                      int_params=frozenset(str(k) for k, v in px4.items() if isinstance(v, int)),

@@ -200,6 +200,7 @@ class Px4Inner:
     thrust_scale: float  # the node's thrust model: u = scale * (tau_T - 1)
     outer_rate: float  # Hz, the node's telemetry rate
     profile: Any = None  # the VehicleProfile (dependent gains are derived for its vehicle)
+    command_delay_steps: int = 0  # the airframe's command delay, control steps (Px4Airframe.command_delay)
 
 
 @dataclass(frozen=True)
@@ -261,7 +262,8 @@ def px4_inner(airframe: Any, cfg: Config, outer_rate: float = 100.0) -> Px4Inner
                     np.ascontiguousarray(af.allocation_pinv, dtype=float), float(af.px4.get("THR_MDL_FAC", 0.0)),
                     af.motor_alpha(dt_ctrl), af.linear_drag, af.linear_rot_drag,
                     _dyn.pack_vehicle(profile.vehicle, cfg.home.gravity),
-                    thrust_scale(profile, cfg.home.gravity, hover), float(outer_rate), profile)
+                    thrust_scale(profile, cfg.home.gravity, hover), float(outer_rate), profile,
+                    command_delay_steps=af.command_delay_steps(dt_ctrl))
 
 
 def prepare_flight(scenario: Scenario, cfg: Config, duration: float | None = None,
@@ -396,10 +398,13 @@ def _make_px4_loop(controller: str = "smc") -> Callable[..., Any]:
     vm, vjx, vjy, vjz = _dyn.VP_M, _dyn.VP_JX, _dyn.VP_JY, _dyn.VP_JZ
 
     def loop(x0, n_phys, ratio, dt, gk, vp, sp_tab, env_tab, noise, S, TAU, pk, A, P, fac, alpha, kdv, kdw,
-             vpo, scale, period, delay_steps):
+             vpo, scale, period, delay_steps, cmd_delay):
         state = x0.copy()
         motors = np.zeros(4)
         mcmd = np.zeros(4)
+        # the airframe's command delay (px4_smc.model.px4_airframe.CommandDelay): a ring of the last
+        # cmd_delay + 1 allocations, the first one filling it
+        qbuf = np.empty((cmd_delay + 1, 4))
         est = np.zeros(12)
         eo = np.zeros(9)
         env = np.zeros(9)
@@ -462,8 +467,19 @@ def _make_px4_loop(controller: str = "smc") -> Callable[..., Any]:
                 thrust = scale * (tau_t - 1.0)
                 thrust = 0.0 if thrust < 0.0 else (1.0 if thrust > 1.0 else thrust)
                 s0, s1, s2 = allocate(A, P, a.u_roll, a.u_pitch, a.u_yaw, thrust, fac, mcmd)
-                for i in range(4):
-                    motors[i] += alpha * (mcmd[i] - motors[i])
+                if cmd_delay > 0:
+                    if j == 0:
+                        for r in range(cmd_delay + 1):
+                            for i in range(4):
+                                qbuf[r, i] = mcmd[i]
+                    for i in range(4):
+                        qbuf[j % (cmd_delay + 1), i] = mcmd[i]
+                    rd = (j + 1) % (cmd_delay + 1)
+                    for i in range(4):
+                        motors[i] += alpha * (qbuf[rd, i] - motors[i])
+                else:
+                    for i in range(4):
+                        motors[i] += alpha * (mcmd[i] - motors[i])
                 if has_drag:  # held over the control period
                     d = drag(kdv, kdw, vp[vm], vp[vjx], vp[vjy], vp[vjz], state[3], state[4], state[5],
                              row[0], row[1], row[2], state[9], state[10], state[11])
@@ -574,7 +590,7 @@ def fly(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpec | No
         j, diverged = px4_loop(controller)(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.sp_tab, prep.env_tab,
                                  nz, S, TAU, x.pk, x.alloc, x.alloc_pinv, x.thr_mdl_fac, x.motor_alpha,
                                  x.linear_drag, x.linear_rot_drag, x.vp_outer, x.thrust_scale, 1.0 / x.outer_rate,
-                                 int(prep.outer_delay_steps))
+                                 int(prep.outer_delay_steps), int(x.command_delay_steps))
         sp = prep.sp_tab[:j][:, [0, 1, 2, 9]]
         return FastResult(t=prep.t[:j].copy(), state=S[:j], tau=TAU[:j], setpoint=sp, diverged=bool(diverged))
     j, diverged = kern.loop(prep.x0, prep.n_phys, prep.ratio, prep.dt, gk, prep.vp, prep.law_vp, prep.sp_tab,
@@ -625,12 +641,12 @@ def _make_px4_batch(loop: Callable[..., Any]) -> Callable[..., Any]:
     guarded = _numba.njit(nogil=True)(_make_guard(loop))
 
     def batch(x0, n_phys, ratio, dt, GK, vp, sp_tab, env_tab, noise, S, TAU, pk, A, P, fac, alpha, kdv, kdw,
-              vpo, scale, period, delay_steps, J, D, E):
+              vpo, scale, period, delay_steps, cmd_delay, J, D, E):
         shared = noise.shape[0] == 1
         for i in _numba.prange(GK.shape[0]):
             nz = noise[0] if shared else noise[i]
             j, d, e = guarded(x0, n_phys, ratio, dt, GK[i], vp, sp_tab, env_tab, nz, S[i], TAU[i], pk, A, P, fac,
-                              alpha, kdv, kdw, vpo, scale, period, delay_steps)
+                              alpha, kdv, kdw, vpo, scale, period, delay_steps, cmd_delay)
             J[i], D[i], E[i] = j, d, e
 
     return _numba.njit(parallel=True, nogil=True)(batch)
@@ -709,7 +725,8 @@ def fly_batch(prep: PreparedFlight, controller: str, gains: Any, noise: NoiseSpe
             _batch_loop(controller, True)(prep.x0, prep.n_phys, prep.ratio, prep.dt, GK, prep.vp, prep.sp_tab,
                                           prep.env_tab, nz, S, TAU, x.pk, x.alloc, x.alloc_pinv, x.thr_mdl_fac,
                                           x.motor_alpha, x.linear_drag, x.linear_rot_drag, x.vp_outer,
-                                          x.thrust_scale, 1.0 / x.outer_rate, int(prep.outer_delay_steps), J, D, E)
+                                          x.thrust_scale, 1.0 / x.outer_rate, int(prep.outer_delay_steps),
+                                          int(x.command_delay_steps), J, D, E)
         else:
             _batch_loop(controller, False)(prep.x0, prep.n_phys, prep.ratio, prep.dt, GK, prep.vp, prep.law_vp,
                                            prep.sp_tab, prep.env_tab, nz, kern.n_state, S, TAU,

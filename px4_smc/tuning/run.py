@@ -78,7 +78,9 @@ def _meta(space: SearchSpace, cfg: Config, particles: int, seed: int, params: Ps
     if px4 is not None:  # the airframe's PX4 loop, plant and the node's profile instead of cfg.vehicle
         vehicle = json.dumps({"pk": list(px4.pk), "alloc": px4.alloc.tolist(), "fac": px4.thr_mdl_fac,
                               "alpha": px4.motor_alpha, "drag": [px4.linear_drag, px4.linear_rot_drag],
-                              "vp_outer": list(px4.vp_outer), "scale": px4.thrust_scale}, sort_keys=True)
+                              "vp_outer": list(px4.vp_outer), "scale": px4.thrust_scale,
+                              **({"cmd_delay": px4.command_delay_steps} if px4.command_delay_steps else {})},
+                             sort_keys=True)
     sim = (cfg.simulation.physics_rate, cfg.simulation.control_rate, cfg.home.gravity)
     return {"space": _space_id(space), "particles": particles, "seed": seed, "pso": asdict(params),
             "noise": None if noise is None else asdict(noise), "duration": duration,

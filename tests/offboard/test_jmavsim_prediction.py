@@ -23,14 +23,12 @@ from campaign_script import load_campaign_script
 
 SITL_JMAVSIM_2026_12_22 = {"x": (0.79, 2.61), "y": (0.59, 2.73), "z": (0.00, 3.54), "yaw": (0.24, 2.10)}
 #: Issue 13's 15 % per axis, on Ts and on Mp (Mp with a floor of 0.05 points: z's is 0.00 on both). Measured:
-#: x 0.70 % / 2.35 s, y 0.64 % / 2.54 s, z 0.00 % / 3.51 s, yaw 0.00 % / 2.12 s. With the node's model inverted
+#: x 0.71 % / 2.32 s, y 0.66 % / 2.50 s, z 0.00 % / 3.52 s, yaw 0.22 % / 2.10 s; before the airframe's command
+#: delay (configs/px4_airframes/jmavsim_iris.yaml, motor.command_delay 8 ms) yaw read 0.00 % (89.94 deg from below,
+#: where PX4 passes 90 deg by 0.16-0.32 deg), x 0.70 / 2.35, y 0.64 / 2.54, z 0.00 / 3.51. With the node's model inverted
 #: on the true velocity as the report (sitl.estimation.Ekf2PositionError, the emulation before this one) the fake
 #: read x 0.93 %, y 0.81 %: the node's correction undid it exactly and the reported velocity had no EKF2 error.
 TS_REL, MP_REL, MP_FLOOR = 0.15, 0.15, 0.05
-#: Yaw's overshoot is NOT predicted to 15 %: PX4 passes 90 deg by 0.16-0.32 deg (0.18-0.36 %, its ground truth
-#: 0.00-0.32 %), the fake comes to 89.94 deg from below (0.00 %). This holds the miss to where it was measured
-#: (0.24 points, an eighth of the 2 % band) so that it cannot grow unseen; docs/px4-sitl.md says so.
-YAW_MP_ABS = 0.3
 
 
 def test_fake_jmavsim_predicts_the_sitl_step(tmp_path):
@@ -44,9 +42,6 @@ def test_fake_jmavsim_predicts_the_sitl_step(tmp_path):
         mp, ts = got[ax]["overshoot_pct"], got[ax]["settling_time_s"]
         assert ts is not None, f"{ax}: never settles in 2 %"
         assert ts == pytest.approx(ts_sitl, rel=TS_REL), (ax, ts, ts_sitl)
-        if ax == "yaw":
-            assert abs((mp or 0.0) - mp_sitl) <= YAW_MP_ABS, (ax, mp, mp_sitl)
-            continue
         assert (mp or 0.0) == pytest.approx(mp_sitl, rel=MP_REL, abs=MP_FLOOR), (ax, mp, mp_sitl)
     # the overshoot the estimate shows is EKF2's: the emulation puts it where PX4's is (0.00 % without it)
     assert got["x"]["overshoot_pct"] > 0.4 and got["y"]["overshoot_pct"] > 0.4
