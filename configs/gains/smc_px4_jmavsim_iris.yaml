@@ -6,6 +6,9 @@
 # (fly --airframe jmavsim_iris) a1 1.3247 / 1.37 / 1.40 / 1.42 / 1.45 / 1.6 gave x Ts 2.57 / 2.41 / 2.36 / 2.29 / 2.15 / 3.68 s
 # at Mp 0.77 / 0.88 / 0.93 / 1.02 / 1.54 / 3.76 % (y alike, 0.2 s slower); the PSO's loop has no EKF2 error and
 # could not buy that margin (targets at 2.3 s: score 1988 against 2065, the same a1). On PX4 SITL y Ts 3.03 -> 2.55 s.
+# Tuned before the airframe got its command delay (configs/px4_airframes/jmavsim_iris.yaml motor.command_delay,
+# 8 ms, 2026-12-22): simulate --airframe jmavsim_iris step, truth, with it x 1.77 % / 2.25 s, y 1.45 / 2.51, z 0.01 / 2.85,
+# yaw 0.23 / 2.09; without it 1.70 / 2.33, 1.41 / 2.54, 0.00 / 2.84, 0.00 / 2.12. Not re-tuned: PX4 SITL flies it as before.
 # (That sweep was on the fake's first EKF2 emulation, the node's model inverted; with sitl.estimation.Ekf2Error,
 # fitted on PX4's logs against the truth, a1 1.3247 / 1.37 / 1.40 / 1.45 fly x 0.62 / 0.67 / 0.70 / 0.92 % at
 # 2.61 / 2.43 / 2.35 / 2.15 s and y 0.58 / 0.62 / 0.64 / 0.72 % at 2.89 / 2.62 / 2.54 / 2.35 s (2026-12-22, lockstep,
