@@ -218,7 +218,8 @@ def test_dask_map_asks_the_next_piece_of_the_thread_that_freed_up(monkeypatch):
     class LastFirst:
         """Finishes the newest piece first: the worst order for a map that assumed submission order."""
 
-        def __init__(self):
+        def __init__(self, client):
+            assert isinstance(client, RecordingClient)
             self.pending = []
 
         def add(self, fut):
@@ -236,6 +237,7 @@ def test_dask_map_asks_the_next_piece_of_the_thread_that_freed_up(monkeypatch):
     out = ex.map([(i,) for i in range(14)])  # 3 slots x 3 pieces: pieces of ceil(14 / 9) = 2
     assert out == [("scored", (i,)) for i in range(14)]
     a, b = ["tcp://a:1"], ["tcp://b:2"]
+    assert ex.map([]) == []
     assert client.calls == [
         ([(0,), (1,)], a), ([(2,), (3,)], b), ([(4,), (5,)], b),  # DEPTH 2: two rounds over the slots
         ([(6,), (7,)], a), ([(8,), (9,)], b), ([(10,), (11,)], b),

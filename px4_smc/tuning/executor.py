@@ -274,11 +274,13 @@ class DaskExecutor:
         changes nothing.
         """
         gains = list(gains)
+        if not gains:
+            return []
         slots = self.slots() or [None]
         size = max(1, -(-len(gains) // (len(slots) * self.PIECES_PER_SLOT)))
         pieces = deque(range(0, len(gains), size))
         out: list[Any] = [None] * len(gains)
-        done = _as_completed()
+        done = _as_completed(self.client)
         where: dict[Any, tuple[int, Any]] = {}
 
         def ask(slot: Any) -> None:
@@ -305,11 +307,12 @@ class DaskExecutor:
             self.client.close()
 
 
-def _as_completed() -> Any:
-    """An empty ``distributed.as_completed`` (futures are added to it and come out as they finish)."""
+def _as_completed(client: Any) -> Any:
+    """An empty ``distributed.as_completed`` on ``client``'s loop (futures are added to it and come out as
+    they finish); not the default client's, which a caller's own client need not be."""
     from distributed import as_completed
 
-    return as_completed()
+    return as_completed(loop=client.loop)
 
 
 def _count(spec: str) -> int:
