@@ -219,8 +219,7 @@ def _run(args) -> int:
         vehicle, motor = sih_vehicle(params)
         vsrc = "the log's SIH_* parameters"
     if args.command_delay:
-        motor = {"time_constant": motor["time_constant"], "command_delay": float(args.command_delay),
-                 **{k: v for k, v in motor.items() if k != "time_constant"}}
+        motor["command_delay"] = float(args.command_delay)
     name = args.name or Path(args.out).stem
     info = ulog.msg_info_dict
     data = {

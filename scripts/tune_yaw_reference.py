@@ -160,8 +160,8 @@ def main(argv=None) -> int:
     print(f"chosen a4 {best[0]:.3f} k7 {best[1]:.3f} authority {best[5]:.3f} lead {best[6]:.3f} s: Mp {best[2]:.2f} % "
           f"Ts {best[3]:.3f} s, excursion {best[4]:.2f} (shortest Ts with Mp <= {args.mp_max} % and excursion <= "
           f"{args.margin}, {len(rows)} points, airframe {airframe.name})")
-    note = (f"yaw reference a4, k7 (k8 from a4) by scripts/tune_yaw_reference.py on {airframe.name}"
-            + (f" with yaw_authority {best[5]:g}, yaw_rate_lead_s {best[6]:g}" if (best[5], best[6]) != (1.0, 0.0) else "")
+    how = f" with yaw_authority {best[5]:g}, yaw_rate_lead_s {best[6]:g}" if (best[5], best[6]) != (1.0, 0.0) else ""
+    note = (f"yaw reference a4, k7 (k8 from a4) by scripts/tune_yaw_reference.py on {airframe.name}" + how
             + f": Mp {best[2]:.2f} % Ts {best[3]:.3f} s on a 90 deg step in simulate --airframe, at most "
             f"{best[4]:.2f} of the band after coming within half of it")
     if args.out:

@@ -106,9 +106,9 @@ vehicle:
   pwm_min: 1000.0
 motor:
   time_constant: 0.005
-  command_delay: 0.008
   linear_drag: 0.0
   linear_rot_drag: 0.0
+  command_delay: 0.008
 identified:
   allocation_check:
     samples: 593

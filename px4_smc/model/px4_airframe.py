@@ -35,8 +35,8 @@ import numpy as np
 from ..config import CONFIG_DIR, ConfigError, build, read_yaml
 from ..params import EstimatorParams, SensorParams, VehicleParams
 
-__all__ = ["AIRFRAME_DIR", "AIRFRAMES", "SENSORS_DIR", "Px4Airframe", "CommandDelay", "allocation_matrix", "load_airframe",
-           "airframe_path", "load_px4_sensors", "KERNELS"]
+__all__ = ["AIRFRAME_DIR", "AIRFRAMES", "SENSORS_DIR", "Px4Airframe", "CommandDelay", "allocation_matrix",
+           "load_airframe", "airframe_path", "load_px4_sensors", "KERNELS"]
 
 #: Where the shipped airframe files live.
 AIRFRAME_DIR = CONFIG_DIR / "px4_airframes"

@@ -25,9 +25,9 @@ SITL_JMAVSIM_2026_12_22 = {"x": (0.79, 2.61), "y": (0.59, 2.73), "z": (0.00, 3.5
 #: Issue 13's 15 % per axis, on Ts and on Mp (Mp with a floor of 0.05 points: z's is 0.00 on both). Measured:
 #: x 0.71 % / 2.32 s, y 0.66 % / 2.50 s, z 0.00 % / 3.52 s, yaw 0.22 % / 2.10 s; before the airframe's command
 #: delay (configs/px4_airframes/jmavsim_iris.yaml, motor.command_delay 8 ms) yaw read 0.00 % (89.94 deg from below,
-#: where PX4 passes 90 deg by 0.16-0.32 deg), x 0.70 / 2.35, y 0.64 / 2.54, z 0.00 / 3.51. With the node's model inverted
-#: on the true velocity as the report (sitl.estimation.Ekf2PositionError, the emulation before this one) the fake
-#: read x 0.93 %, y 0.81 %: the node's correction undid it exactly and the reported velocity had no EKF2 error.
+#: where PX4 passes 90 deg by 0.16-0.32 deg), x 0.70 / 2.35, y 0.64 / 2.54, z 0.00 / 3.51. With the node's model
+#: inverted on the true velocity as the report (sitl.estimation.Ekf2PositionError, the emulation before this one) the
+#: fake read x 0.93 %, y 0.81 %: the node's correction undid it exactly and the reported velocity had no EKF2 error.
 TS_REL, MP_REL, MP_FLOOR = 0.15, 0.15, 0.05
 
 
