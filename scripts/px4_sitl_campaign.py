@@ -10,7 +10,7 @@ targets) and the medians printed beside the targets.
 
 Example::
 
-    python scripts/px4_sitl_campaign.py --flights 5 --band 0.05 --out out/sih \\
+    python scripts/px4_sitl_campaign.py --flights 5 --band 0.05 --stagger 7 --out out/sih \\
         --restart "my-px4 start sih" --stop "my-px4 stop" -- --vehicle px4_sih_quadx
 
     python scripts/px4_sitl_campaign.py --flights 5 --out out/jmavsim --restart ... --stop ... \\
@@ -21,6 +21,13 @@ supervisor clipped, and how many flights ended early or flipped (PX4's "Attitude
 disarm before the scenario's end). ``--json`` prints the per-flight figures too. With ``--px4-log-dir``
 (where your SITL writes its logs) each flight's PX4 log is kept, and PX4's ground truth is scored the
 same way beside the estimate: the node sees EKF2's estimate, and EKF2 can hide what the vehicle did.
+
+PX4 SIH draws its sensor noise from ``rand()`` seeded with 1234 at every boot (``sih.cpp``,
+``SensorBaroSim.cpp``), so fresh-boot flights that arm at the same time after boot fly on the same noise,
+and five of them are not five samples of it. ``--stagger S`` makes flight K wait K x S s longer after the
+boot: each flies on another stretch of the sequence. With the PX4 logs, each flight prints how much
+accelerometer noise it shares with flight 0 (:func:`imu_noise_correlation`: about 1 the same noise, about
+0 another).
 """
 
 from __future__ import annotations
@@ -199,6 +206,40 @@ def truth_rescore(log: Path, px4_log: Path, band: float) -> dict:
     return out
 
 
+def imu_noise_correlation(log_a: Path, log_b: Path, seconds: float = 20.0, max_lag: int = 50) -> float:
+    """How much of their accelerometer noise two PX4 SITL flights share, in [0, 1].
+
+    The accelerometer's y axis of ``sensor_combined`` from arming on, ``seconds`` long, differenced
+    (the noise is white, the vehicle's own specific force is not: the difference keeps the first and
+    removes the second), correlated at every lag up to ``max_lag`` samples; the largest |correlation|.
+    Two flights on the same stretch of SIH's noise read about 1, two on different stretches about 0
+    (by chance up to a few hundredths).
+    """
+    import numpy as np
+    from pyulog import ULog
+
+    def noise(path):
+        d = {x.name: x.data for x in ULog(str(path), ["sensor_combined", "actuator_armed"]).data_list}
+        sc, arm = d["sensor_combined"], d["actuator_armed"]
+        t_arm = arm["timestamp"][np.flatnonzero(arm["armed"])[0]]
+        i = int(np.searchsorted(sc["timestamp"], t_arm))
+        n = int(seconds * 250)
+        a = np.asarray(sc["accelerometer_m_s2[1]"][i:i + n + 1], dtype=float)
+        if len(a) < n + 1:
+            raise ValueError(f"{path}: fewer than {seconds:g} s of sensor_combined after arming")
+        return np.diff(a)
+
+    a, b = noise(log_a), noise(log_b)
+    m = max_lag
+    core = a[m:-m]
+    core = (core - core.mean()) / core.std()
+    best = 0.0
+    for lag in range(-m, m + 1):
+        seg = b[m + lag:len(b) - m + lag]
+        best = max(best, abs(float(np.mean(core * (seg - seg.mean()) / seg.std()))))
+    return best
+
+
 def _median(vals):
     v = [x for x in vals if x is not None and math.isfinite(x)]
     return statistics.median(v) if len(v) == len(vals) and v else None
@@ -221,6 +262,10 @@ def main(argv=None) -> int:
     ap.add_argument("--restart", help="your command that (re)starts PX4 SITL with a fresh boot")
     ap.add_argument("--stop", help="your command that stops it")
     ap.add_argument("--boot-wait", type=float, default=15.0, help="s after --restart before flying (default 15)")
+    ap.add_argument("--stagger", type=float, default=0.0,
+                    help="flight K waits K x this many s more after --boot-wait (default 0). PX4 SIH seeds its "
+                    "noise with srand(1234) at every boot, so fresh-boot flights flown at the same time after boot "
+                    "see the same noise; staggering them flies each on another stretch of it")
     ap.add_argument("--out", required=True, help="directory for the flights' logs and JSON")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--rescore", action="store_true", help="only score the node logs already in --out")
@@ -234,6 +279,8 @@ def main(argv=None) -> int:
         _usage("--flights: expected an integer >= 1")
     if not 0.0 < args.band < 1.0:
         _usage("--band: expected a fraction in (0, 1)")
+    if not (math.isfinite(args.stagger) and args.stagger >= 0.0):
+        _usage("--stagger: expected a number of seconds >= 0")
     out = Path(args.out)
     flights = []
     for k in range(args.flights):
@@ -241,7 +288,7 @@ def main(argv=None) -> int:
         if not args.rescore:
             if args.restart:
                 subprocess.run(args.restart, shell=True, check=False)
-                time.sleep(args.boot_wait)
+                time.sleep(args.boot_wait + k * args.stagger)
             d.mkdir(parents=True, exist_ok=True)
             cmd = [sys.executable, "-m", "px4_smc.cli", "fly", "--connect", args.connect, "--json", "--out", str(d),
                    *fly_args]
@@ -257,7 +304,7 @@ def main(argv=None) -> int:
                 if new:
                     shutil.copyfile(max(new, key=lambda f: f.stat().st_mtime), d / "px4.ulg")
         logs = sorted(d.glob("*node*.ulg"))
-        rec = {"flight": k, "dir": str(d)}
+        rec = {"flight": k, "dir": str(d), "stagger_s": k * args.stagger}
         try:
             res = json.loads((d / "fly.stdout.json").read_text() or "{}")
         except (OSError, ValueError):
@@ -276,6 +323,11 @@ def main(argv=None) -> int:
                     rec["truth"] = truth_rescore(logs[-1], d / "px4.ulg", args.band)
                 except (ValueError, KeyError) as exc:
                     rec["truth_error"] = str(exc)
+        if (d / "px4.ulg").exists() and flights and (out / "flight_0" / "px4.ulg").exists():
+            try:
+                rec["imu_noise_corr_flight_0"] = imu_noise_correlation(out / "flight_0" / "px4.ulg", d / "px4.ulg")
+            except (ValueError, KeyError) as exc:
+                rec["imu_noise_error"] = str(exc)
         flights.append(rec)
     table = {}
     for ax in AXES:
@@ -314,6 +366,8 @@ def main(argv=None) -> int:
                   f"{ax} {_fmt(truth[ax]['overshoot_pct'])} % / {_fmt(truth[ax]['settling_time_s'])} s" for ax in AXES))
     for f in flights:
         fell = f" (PX4 flew {f['fallback_s']:.1f} s)" if f["fallback_s"] else ""
+        if "imu_noise_corr_flight_0" in f and f["flight"]:
+            fell += f" (IMU noise shared with flight 0: {f['imu_noise_corr_flight_0']:.2f})"
         print(f"  flight {f['flight']}: {f['reason']}{fell}" + "".join(
             f"; {ax} {_fmt(f.get(ax, {}).get('overshoot_pct'))} % / {_fmt(f.get(ax, {}).get('settling_time_s'))} s"
             for ax in AXES) + ("" if "truth" not in f else "; truth " + ", ".join(
