@@ -87,7 +87,9 @@ class SensorParams:
                                     doc="GPS position noise std (not in Table 1)")
     gps_vel_noise: float = quantity("m/s", ge=0.0, default=0.0,
                                     doc="GPS velocity noise std (not in Table 1)")
-    imu_rate: float = quantity("Hz", gt=0.0, default=250.0, doc="IMU and magnetometer rate")
+    imu_rate: float = quantity("Hz", gt=0.0, default=250.0, doc="IMU rate (and the magnetometer's, mag_rate 0)")
+    mag_rate: float = quantity("Hz", ge=0.0, default=0.0,
+                               doc="magnetometer rate, sampled with the IMU sample due then; 0: every IMU sample")
     baro_rate: float = quantity("Hz", gt=0.0, default=50.0, doc="barometer rate")
     accel_bias: float = quantity("m/s^2", ge=0.0, default=0.0,
                                  doc="std of a constant accelerometer bias drawn at start")

@@ -56,3 +56,14 @@ def test_refuses_the_px4_structure(cfg):
     prep = R.prepare_flight(load_scenario("step"), cfg, 1.0, outer_delay=0.02)
     with pytest.raises(ValueError, match="paper's structure"):
         E.fly_ekf(prep, "smc", load_gains(gain_path("smc", "tuned")).gains, cfg, 0)
+
+
+def test_refuses_a_magnetometer_apart_from_the_imu(cfg):
+    """The compiled sensor chain samples the magnetometer with every IMU sample; a mag_rate is refused, not
+    flown at the wrong rate."""
+    from px4_smc.tuning import ekf_rollout as E
+
+    c = dataclasses.replace(cfg, sensors=dataclasses.replace(cfg.sensors, mag_rate=50.0))
+    prep = R.prepare_flight(load_scenario("step"), c, 1.0)
+    with pytest.raises(ValueError, match="mag_rate"):
+        E.ekf_inputs(prep, c, 0)

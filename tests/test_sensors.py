@@ -226,6 +226,26 @@ def test_rates_and_ordering_at_1khz(cfg):
     assert np.allclose(np.diff(imu_t), 0.004)
 
 
+def test_mag_rate_samples_the_magnetometer_apart_and_leaves_the_other_sensors_alone(cfg):
+    """``mag_rate`` 50 Hz (PX4 SIH's SensorMagSim): one magnetometer sample at each k / 50 s, with the IMU
+    sample due then; every other sample, noise included, as with the magnetometer at the IMU rate (each
+    sensor draws from its own stream)."""
+    every = SensorSuite.from_config(cfg, seed=4)
+    apart = SensorSuite(dataclasses.replace(cfg.sensors, mag_rate=50.0), cfg.magnetic_field, cfg.home, seed=4)
+    mags, others = [], {0: [], 1: []}
+    for i in range(2000):
+        t = i * 1e-3
+        for k, suite in enumerate((every, apart)):
+            out = suite.update(t, initial_state(), np.zeros(12))
+            others[k] += [s for s in out if not isinstance(s, MagSample)]
+            if k == 1:
+                mags += [s for s in out if isinstance(s, MagSample)]
+                if mags and mags[-1].t == t:
+                    assert isinstance(out[-1], ImuSample) and out[-1].t == t  # taken with the IMU sample
+    assert len(mags) == 100 and np.allclose([m.t for m in mags], np.arange(100) * 0.02)
+    assert others[0] == others[1]
+
+
 def test_state_dot_callable_is_only_called_when_the_imu_samples(cfg):
     suite = SensorSuite.from_config(cfg, seed=0)
     calls = []

@@ -12,10 +12,9 @@ sensors:
                                        #   noiseGauss3f(0.5f, 1.7f, 1.4f) while thrust is non-zero (armed)
   gyro_noise: 1.0       # rad/s, times gyro_noise_axes
   gyro_noise_axes: [0.14, 0.07, 0.03]  # rad/s std: sih.cpp, noiseGauss3f(0.14f, 0.07f, 0.03f) armed
+  mag_rate: 50.0        # Hz: simulation/sensor_mag_sim/SensorMagSim.cpp, ScheduleOnInterval(20_ms)
   mag_noise: 1.0        # Gauss, times mag_noise_axes
-  mag_noise_axes: [0.02, 0.02, 0.03]   # Gauss std: simulation/sensor_mag_sim/SensorMagSim.cpp,
-                                       #   noiseGauss3f(0.02f, 0.02f, 0.03f) (PX4 samples it at 50 Hz,
-                                       #   ScheduleOnInterval(20_ms); here at imu_rate)
+  mag_noise_axes: [0.02, 0.02, 0.03]   # Gauss std: SensorMagSim.cpp, noiseGauss3f(0.02f, 0.02f, 0.03f)
   baro_rate: 20.0       # Hz: simulation/sensor_baro_sim/SensorBaroSim.cpp, ScheduleOnInterval(50_ms)
   baro_noise: 0.087     # m: SensorBaroSim.cpp "1 Pa RMS noise" (no drift: _baro_drift_pa_per_sec 0),
                         #   1 Pa / (rho g) with the ISA density at SIH's home altitude (489 m, 1.17 kg/m^3)

@@ -17,8 +17,9 @@ GpsSample      lat/lon (deg, degE7), alt (m, mm),     GPS_RAW_INT, HIL_GPS
 Timing (Table 1 and the rates of :class:`~px4_smc.params.SensorParams`):
 
 * IMU and magnetometer at ``imu_rate`` (250 Hz, as jMAVSim), samples at
-  ``k / imu_rate``; barometer at ``baro_rate`` (50 Hz), samples at
-  ``k / baro_rate``;
+  ``k / imu_rate`` (the magnetometer at ``mag_rate`` instead when it is set, e.g. PX4 SIH's
+  50 Hz: with the first IMU sample at or after each ``k / mag_rate``); barometer at ``baro_rate``
+  (50 Hz), samples at ``k / baro_rate``;
 * GPS measured at ``gps_start + k * gps_interval`` (10 ms, then every 50 ms)
   and delivered ``gps_delay`` (300 ms) later; a :class:`GpsSample` carries both
   times.
@@ -519,6 +520,8 @@ class SensorSuite:
         self._x_acc, self._x_gyr, self._x_mag = axes(p.accel_noise_axes), axes(p.gyro_noise_axes), axes(p.mag_noise_axes)
         self._x_gps_p, self._x_gps_v = axes(p.gps_pos_noise_axes), axes(p.gps_vel_noise_axes)
         self._imu = _Schedule(0.0, 1.0 / p.imu_rate)
+        # the magnetometer's own schedule, or None: a sample with every IMU sample
+        self._mag = _Schedule(0.0, 1.0 / p.mag_rate) if p.mag_rate > 0.0 else None
         self._baro = _Schedule(0.0, 1.0 / p.baro_rate)
         self._gps = _Schedule(p.gps_start, p.gps_interval)
         self._gps_pending: list[GpsSample] = []
@@ -604,7 +607,12 @@ class SensorSuite:
             self._baro.advance(t)
         if imu_due:
             phi, theta, psi = float(state[6]), float(state[7]), float(state[8])
-            out.append(self._sample_mag(t, phi, theta, psi))
+            mag = self._mag
+            if mag is None:
+                out.append(self._sample_mag(t, phi, theta, psi))
+            elif t + TIME_TOL >= mag.next:
+                out.append(self._sample_mag(t, phi, theta, psi))
+                mag.advance(t)
             sd = state_dot() if callable(state_dot) else state_dot
             out.append(self._sample_imu(t, state, sd, phi, theta, psi))
             self._imu.advance(t)

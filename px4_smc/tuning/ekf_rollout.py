@@ -58,6 +58,9 @@ def ekf_inputs(prep: Any, cfg: Config, seed: int, params: EstimatorParams | None
         # the compiled sensor chain draws one std per sensor; flying another noise than asked is worse
         raise ValueError("sensors: the compiled EKF rollout takes isotropic noise only (*_noise_axes all 1); "
                          "fly per-axis noise (e.g. configs/px4_sensors/sih.yaml) with simulate or the fake vehicle")
+    if sn.mag_rate > 0.0:
+        raise ValueError("sensors: the compiled EKF rollout samples the magnetometer with every IMU sample "
+                         "(mag_rate 0 only); fly another mag_rate with simulate or the fake vehicle")
     duration = prep.n_phys * prep.dt
     n_imu = int(duration * sn.imu_rate) + 2
     n_baro = int(duration * sn.baro_rate) + 2
