@@ -7,6 +7,12 @@ flown 2026-12-18 02:36 - 03:05, again 2026-12-22 01:15 - 01:27 (after the typed 
 jMAVSim correction and the SIH sensors landed; SIH's node path unchanged) and 2026-12-22 10:39 - 10:48
 (the campaign of record); medians of 5, Mp % / Ts s in
 a 5 % band, scored on the node's log. Between the two campaigns the SITL's own x Ts moved 7 %.
+
+Those campaigns flew SIH's one noise sequence five times (SIH seeds rand() with 1234 at every boot;
+docs/px4-sitl.md, section 6). Ten flights on independent stretches of it (``--stagger``, 2026-12-22 15:51-16:23)
+read x 1.48 / 2.69, y 2.53 / 2.12, z 0.21 / 3.43, yaw 1.79 / 1.85: there this seed's x Ts (2.20 s) is 18 %
+short, past issue 13's 15 %, so that campaign is not one this test holds the fake to (docs/px4-sitl.md,
+"SIH on independent noise").
 """
 
 from __future__ import annotations
