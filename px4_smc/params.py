@@ -234,6 +234,9 @@ class EstimatorParams:
     mag_noise: float = quantity("Gauss", gt=0.0, default=0.005, doc="magnetometer noise per axis")
     baro_noise: float = quantity("m", gt=0.0, default=0.1, doc="barometer altitude noise")
     gps_pos_noise: float = quantity("m", gt=0.0, default=0.1, doc="GPS position noise per axis")
+    gps_hgt_noise: float = quantity("m", ge=0.0, default=0.0,
+                                    doc="GPS vertical position noise (EKF2: max(epv, 1.5 EKF2_GPS_P_NOISE)); "
+                                        "0: gps_pos_noise")
     gps_vel_noise: float = quantity("m/s", gt=0.0, default=0.05, doc="GPS velocity noise per axis")
     estimate_biases: bool = field(
         default=True, metadata={"unit": "-", "doc": "estimate gyro and accelerometer biases"})
@@ -255,6 +258,11 @@ class EstimatorParams:
         doc="the reported position integrates the reported velocity and is pulled to the filter's "
             "position with this time constant, as EKF2's output predictor (EKF2_TAU_POS); 0: the "
             "filter's position as it is (each fix's correction at once)")
+    output_tau_vel: float = quantity(
+        "s", ge=0.0, default=0.0,
+        doc="> 0: EKF2's output predictor instead (EstimationChain, Ekf2Output): the reported velocity and "
+            "position integrate the IMU and are pulled to the filter's by a PD+I with this (EKF2_TAU_VEL) and "
+            "output_tau_pos (EKF2_TAU_POS) as time constants, at every 10 ms filter update")
 
     @classmethod
     def from_sensors(cls, sensors: SensorParams, **overrides) -> "EstimatorParams":

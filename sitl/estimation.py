@@ -33,6 +33,8 @@ __all__ = ["TruthEstimator", "SensorsOnly", "Ekf2PositionError", "Ekf2ErrorEmula
 class _NoFusion:
     """An estimator that fuses nothing (the samples are for telemetry only)."""
 
+    initialised = False  # never starts: the chain's output stages stay idle
+
     def update(self, sample) -> None:
         pass
 

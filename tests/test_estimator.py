@@ -333,3 +333,52 @@ def test_output_position_filter_passes_a_consistent_pair_and_spreads_a_correctio
     assert 0.6 < gone < 0.65  # about one time constant
     # off (the default): the filter's position as it is
     assert EstimatorParams().output_tau_pos == 0.0
+
+
+def test_gps_height_has_its_own_variance():
+    """``gps_hgt_noise`` (EKF2's GNSS height: max(epv, 1.5 EKF2_GPS_P_NOISE)): one fix on a fresh filter of
+    position variance s0^2 leaves s0^2 R / (s0^2 + R) per axis, R the axis' own (0.9^2 north and east, 1.78^2
+    down); with the figure 0 all three take the horizontal one."""
+    from px4_smc.estimation.ekf import E_P, ErrorStateEkf
+
+    s0 = 2.0
+    for hgt, want_down in ((1.78, 1.78), (0.0, 0.9)):
+        p = EstimatorParams(gps_pos_noise=0.9, gps_hgt_noise=hgt, init_pos_std=s0)
+        ekf = ErrorStateEkf(p, 9.81, (0.2, 0.0, 0.4))
+        ekf.reset(0.0, (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, -9.81))
+        ekf.fuse_gps((0.3, -0.2, 0.1), (0.0, 0.0, 0.0), 0.0)
+        var = np.diag(ekf.P)[E_P:E_P + 3]
+        for v, r in zip(var, (0.9, 0.9, want_down)):
+            assert v == pytest.approx(s0 ** 2 * r ** 2 / (s0 ** 2 + r ** 2), rel=1e-9)
+
+
+def test_ekf2_output_passes_a_consistent_estimate_and_spreads_a_correction_as_ekf2():
+    """EKF2's output predictor (px4_smc.estimation.chain.Ekf2Output): an estimate that is the integral of the
+    IMU passes unchanged; a 0.5 m/s jump of the filter's velocity reaches the output as EKF2's PD+I shapes
+    it (output_predictor.cpp: "a PD feedback tuned to a 5% overshoot"), about 63 % in tau."""
+    from px4_smc.estimation.chain import Ekf2Output
+
+    g, dt, tau = 9.81, 0.004, 0.25
+    out = Ekf2Output(tau, tau, g)
+    accel = (0.5, -0.2, 0.0)  # NED, constant: level, specific force (a_n, a_e, -g)
+    imu_f = (accel[0], accel[1], accel[2] - g)
+    jump_at, jump = 2.0, 0.5
+    errs = []
+    for k in range(1500):
+        t = k * dt
+        v = np.array(accel) * t + (jump if t >= jump_at else 0.0) * np.array([1.0, 0.0, 0.0])
+        p = 0.5 * np.array(accel) * t * t + np.array([1.0, 0.0, 0.0]) * jump * max(t - jump_at, 0.0)
+        est = StateEstimate(t=t, position=p, velocity=v, euler=np.zeros(3), rates=np.zeros(3))
+        out.imu(ImuSample(t, imu_f, (0.0, 0.0, 0.0)), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), est)
+        if t < jump_at:
+            assert np.allclose(out.v, v, atol=1e-9) and np.allclose(out.p, p, atol=1e-9)
+        else:
+            errs.append((t - jump_at, (v[0] - out.v[0]) / jump))
+    e = np.array(errs)
+    t63 = e[np.argmax(e[:, 1] <= 1.0 - 0.632), 0]
+    assert 0.18 <= t63 <= 0.30, t63
+    overshoot = -e[:, 1].min()
+    assert 0.01 <= overshoot <= 0.10, overshoot
+    # the integral's slow mode (about 1 - g / 10 per update, a time constant near 2.5 s) then returns it
+    late = e[e[:, 0] >= 3.0, 1]
+    assert np.all(np.abs(late) < overshoot) and abs(late[-1]) < abs(late[0])

@@ -306,8 +306,10 @@ def test_per_axis_noise_of_px4_sih_sensor_file(cfg):
     sih, est = load_px4_sensors("sih")
     assert load_airframe("sih_quadx").sensors == sih  # the SIH airframe names it
     assert load_airframe("jmavsim_iris").sensors is None
-    assert est["horizon_delay"] == 0.0 and est["gps_pos_noise"] == pytest.approx(0.9)
-    assert est["output_tau_pos"] == 0.25  # EKF2_TAU_POS
+    assert est["horizon_delay"] == 0.152  # EKF2's fusion horizon (EKF2_DELAY_MAX's IMU buffer)
+    assert est["gps_pos_noise"] == pytest.approx(0.9) and est["gps_hgt_noise"] == pytest.approx(1.78)
+    assert est["output_tau_pos"] == 0.25 and est["output_tau_vel"] == 0.25  # EKF2_TAU_POS, EKF2_TAU_VEL
+    assert sih.mag_rate == 50.0  # SensorMagSim
     assert not sih.isotropic and cfg.sensors.isotropic
     n = 40_000
     sp = dataclasses.replace(sih, imu_rate=250.0, baro_rate=250.0, gps_interval=0.004)

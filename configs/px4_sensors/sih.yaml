@@ -40,7 +40,11 @@ sensors:
 # (ROMFS/px4fmu_common/init.d-posix/airframes/10040_sihsim_quadx) runs them, read from the SIH log
 # (configs/px4_params/sih_quadx.json), converted where the two filters differ in form.
 estimator:
-  horizon_delay: 0.0    # s: EKF2_GPS_DELAY 0 (10040_sihsim_quadx), EKF2_BARO_DELAY 0, EKF2_MAG_DELAY 0
+  # EKF2 fuses on a delayed horizon whatever the sensors' delays (EKF2_GPS_DELAY, _BARO_, _MAG_ are 0 here): the
+  # oldest sample of an IMU buffer of ceil(EKF2_DELAY_MAX 200 ms / EKF2_PREDICT_US 10 ms) = 20 down-sampled
+  # samples (ekf2/EKF/estimator_interface.cpp initialise_interface), 8 ms apart at SIH's 250 Hz: 19 x 8 ms.
+  # The SIH logs' estimator_states read timestamp - timestamp_sample = 152 ms (median).
+  horizon_delay: 0.152  # s
   # EKF2 adds (EKF2_ACC_NOISE dt)^2 per prediction at dt = EKF2_PREDICT_US 10 ms
   # (ekf2/EKF/covariance.cpp predictCovariance); this EKF adds (accel_noise dt)^2 per IMU sample at
   # 4 ms, so the same variance per second is accel_noise = EKF2_ACC_NOISE sqrt(10 / 4).
@@ -51,12 +55,13 @@ estimator:
   accel_bias_walk: 3.0e-4   # m/s^2/sqrt(s): EKF2_ACC_B_NOISE 0.003 m/s^3 x sqrt(0.01 s)
   # GNSS: EKF2 takes max(the receiver's accuracy, its parameter) (ekf2/EKF/aid_sources/gnss/
   # gps_control.cpp); SensorGpsSim.cpp reports eph 0.9 m, epv 1.78 m, s_variance_m_s 0.4 m/s.
-  gps_pos_noise: 0.9    # m: max(eph 0.9, EKF2_GPS_P_NOISE 0.5); one figure on all axes here (EKF2's
-                        #   vertical: max(epv 1.78, 1.5 x 0.5), gnss_height_control.cpp)
+  gps_pos_noise: 0.9    # m: max(eph 0.9, EKF2_GPS_P_NOISE 0.5), north and east
+  gps_hgt_noise: 1.78   # m: max(epv 1.78, 1.5 x EKF2_GPS_P_NOISE 0.5) (aid_sources/gnss/gnss_height_control.cpp;
+                        #   the SIH logs' estimator_aid_src_gnss_hgt observation_variance 3.17 m^2 = 1.78^2)
   gps_vel_noise: 0.4    # m/s: max(s_variance_m_s 0.4, EKF2_GPS_V_NOISE 0.3)
   baro_noise: 3.5       # m: EKF2_BARO_NOISE
   mag_noise: 0.05       # Gauss: EKF2_MAG_NOISE
-  # EKF2's output predictor pulls its reported position to the filter's with EKF2_TAU_POS 0.25 s
-  # (ekf2/EKF/output_predictor.cpp; its velocity likewise with EKF2_TAU_VEL 0.25 s, not modelled:
-  # the velocity reported is the filter's)
+  # EKF2 reports its output predictor's state: a strapdown of the IMU pulled to the filter's velocity and
+  # position by a PD+I (ekf2/EKF/output_predictor/output_predictor.cpp; px4_smc.estimation.chain.Ekf2Output)
   output_tau_pos: 0.25  # s: EKF2_TAU_POS
+  output_tau_vel: 0.25  # s: EKF2_TAU_VEL

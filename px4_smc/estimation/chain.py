@@ -28,9 +28,73 @@ from ..params import Config
 from .estimator import Estimator
 from .params import EstimatorParams
 
-__all__ = ["EstimationChain", "make_estimation_chain"]
+__all__ = ["EstimationChain", "make_estimation_chain", "Ekf2Output", "EKF2_PREDICT_S"]
 
 _ZERO3 = (0.0, 0.0, 0.0)
+#: s between EKF2's filter updates, where its output predictor applies its corrections (EKF2_PREDICT_US 10 ms).
+EKF2_PREDICT_S = 0.01
+
+
+class Ekf2Output:
+    """EKF2's output predictor on the filter's estimate (``ekf2/EKF/output_predictor/output_predictor.cpp``).
+
+    EKF2 reports an output state of its own: a strapdown of every IMU sample, pulled towards the filter
+    at each filter update (every ``dt_correct`` s) by a PD+I of the velocity and of the position errors,
+    ``dv = e_v g_v + (sum e_v) g_v^2 / 10`` with ``g_v = dt / tau_vel`` (EKF2_TAU_VEL) and likewise for the
+    position (EKF2_TAU_POS), so a correction of the filter reaches the reported state over about the time
+    constant instead of in one sample. With a consistent filter (the estimate the integral of the IMU)
+    every error is zero and the output is the filter's.
+
+    Parameters
+    ----------
+    tau_vel, tau_pos : float
+        Time constants (s); 0 takes the filter's velocity (position) at every update.
+    gravity : float
+        m/s^2, down.
+    dt_correct : float
+        s between corrections.
+    """
+
+    def __init__(self, tau_vel: float, tau_pos: float, gravity: float, dt_correct: float = EKF2_PREDICT_S):
+        self.tau_vel, self.tau_pos, self.g, self.dt_correct = float(tau_vel), float(tau_pos), float(gravity), dt_correct
+        self.t: float | None = None
+        self.p = np.zeros(3)
+        self.v = np.zeros(3)
+
+    def imu(self, imu: ImuSample, q, accel_bias, est: StateEstimate) -> None:
+        """Propagate with one IMU sample (attitude ``q`` (w, x, y, z) and the accelerometer bias, m/s^2, the
+        filter's), then correct towards ``est`` (the filter's estimate at the sample) when an update is due."""
+        t = imu.t
+        if self.t is None:
+            self.t = self.t_correct = t
+            self.p, self.v = np.array(est.position, dtype=float), np.array(est.velocity, dtype=float)
+            self.i_v, self.i_p = np.zeros(3), np.zeros(3)
+            return
+        dt = t - self.t
+        if dt <= 0.0:
+            return
+        self.t = t
+        w, x, y, z = q
+        f = (imu.accel[0] - accel_bias[0], imu.accel[1] - accel_bias[1], imu.accel[2] - accel_bias[2])
+        a = np.array([(1 - 2 * (y * y + z * z)) * f[0] + 2 * (x * y - w * z) * f[1] + 2 * (x * z + w * y) * f[2],
+                      2 * (x * y + w * z) * f[0] + (1 - 2 * (x * x + z * z)) * f[1] + 2 * (y * z - w * x) * f[2],
+                      2 * (x * z - w * y) * f[0] + 2 * (y * z + w * x) * f[1] + (1 - 2 * (x * x + y * y)) * f[2]
+                      + self.g])
+        v_new = self.v + a * dt
+        self.p = self.p + 0.5 * (self.v + v_new) * dt  # trapezoidal, as EKF2's
+        self.v = v_new
+        dtc = t - self.t_correct
+        if dtc < self.dt_correct - TIME_TOL:
+            return
+        self.t_correct = t
+        g_v = dtc / max(self.tau_vel, dtc)
+        g_p = dtc / max(self.tau_pos, dtc)
+        e_v = np.asarray(est.velocity, dtype=float) - self.v
+        e_p = np.asarray(est.position, dtype=float) - self.p
+        self.i_v += e_v
+        self.i_p += e_p
+        self.v = self.v + e_v * g_v + self.i_v * (g_v * g_v * 0.1)
+        self.p = self.p + e_p * g_p + self.i_p * (g_p * g_p * 0.1)
 _EQ1: list = []  # eq. (1) compiled, for the accelerometer (made on first use: about 1 s, then from numba's cache)
 
 
@@ -114,6 +178,9 @@ class EstimationChain:
         self._pos_out: np.ndarray | None = None  # the output position filter's state (output_tau_pos)
         self._pos_out_t = 0.0
         self._vel_out = np.zeros(3)
+        # EKF2's output predictor (output_tau_vel > 0), in place of the position filter
+        self._ekf2_out = (Ekf2Output(params.output_tau_vel, self._tau_pos, cfg.home.gravity)
+                          if params.output_tau_vel > 0.0 else None)
         self._initial = None if initial_state is None else np.array(initial_state, dtype=float)
         self._vehicle, self._g = cfg.plant, cfg.home.gravity  # the IMU measures the vehicle that flies
         self._vp = pack_vehicle(cfg.plant, cfg.home.gravity)
@@ -156,12 +223,18 @@ class EstimationChain:
             return d
 
         est, latest = self.estimator, self.latest
-        imu = False
+        imu = None
         for smp in suite.update(t, state, state_dot):
             latest[_KIND[type(smp)]] = smp
             est.update(smp)
-            imu = imu or type(smp) is ImuSample
-        if imu and self._tau_pos > 0.0 and est.initialised:
+            if type(smp) is ImuSample:
+                imu = smp
+        if imu is None:
+            return
+        if self._ekf2_out is not None:
+            if est.initialised:
+                self._ekf2_out.imu(imu, est.quaternion, est.biases[1], est.estimate())
+        elif self._tau_pos > 0.0 and est.initialised:
             self._filter_position()
 
     def _filter_position(self) -> None:
@@ -195,6 +268,10 @@ class EstimationChain:
         est = self.estimator
         if est.initialised:
             out = est.estimate(t)
+            o = self._ekf2_out
+            if o is not None and o.t is not None:
+                # EKF2's output state, brought to the reported time with its velocity
+                return replace(out, position=o.p + o.v * (out.t - o.t), velocity=o.v.copy())
             if self._pos_out is not None:
                 # the filtered position, brought to the reported time with the reported velocity
                 out = replace(out, position=self._pos_out + out.velocity * (out.t - self._pos_out_t))

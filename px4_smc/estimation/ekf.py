@@ -67,7 +67,8 @@ X_SIZE = 24
 # (m/s)^2, baro m^2, mag Gauss^2), the per-step process noise (squared std, times dt^2; walk^2,
 # times dt) and the initial variance of each error state
 K_G, K_M, K_GATE, K_BIAS, K_RGP, K_RGV, K_RBARO, K_RMAG, K_QSQ, K_QLIN, K_INIT = 0, 1, 4, 5, 6, 7, 8, 9, 10, 25, 40
-K_SIZE = 55
+K_RGPV = 55  # the GPS vertical position's variance (m^2)
+K_SIZE = 56
 
 for _fn in (dcm_apply, quat_from_rotvec, quat_mul, quat_normalise, quat_to_dcm, quat_conj, quat_to_euler):
     kernel(_fn)  # the frames' tuple helpers the kernels below reach (they stay the same functions)
@@ -341,13 +342,23 @@ def ekf_update1(x, P, k, i, c, innov, r):
 def ekf_fuse_gps(x, P, k, pos, vel, age):
     """Fuse a GPS fix: ``pos`` (m) and ``vel`` (m/s) NED, measured ``age`` (s, >= 0) before the
     filter's time (moved to it with the estimated velocity); see :meth:`ErrorStateEkf.fuse_gps`."""
-    H = np.zeros((3, 6))
+    if k[K_RGPV] == k[K_RGP]:  # one figure on every axis: the three rows at once
+        H = np.zeros((3, 6))
+        e = np.empty(3)
+        for i in range(3):
+            H[i, i] = 1.0
+            H[i, 3 + i] = -age
+            e[i] = pos[i] - (x[X_P + i] - x[X_V + i] * age)
+        ekf_update(x, P, k, E_P, H, e, k[K_RGP])
+    else:  # the down row with its own variance: one row at a time (independent noise: the same as at once)
+        H1 = np.zeros((1, 6))
+        e1 = np.empty(1)
+        for i in range(3):
+            H1[0, :] = 0.0
+            H1[0, i], H1[0, 3 + i] = 1.0, -age
+            e1[0] = pos[i] - (x[X_P + i] - x[X_V + i] * age)
+            ekf_update(x, P, k, E_P, H1, e1, k[K_RGPV] if i == 2 else k[K_RGP])
     e = np.empty(3)
-    for i in range(3):
-        H[i, i] = 1.0
-        H[i, 3 + i] = -age
-        e[i] = pos[i] - (x[X_P + i] - x[X_V + i] * age)
-    ekf_update(x, P, k, E_P, H, e, k[K_RGP])
     Hv = np.zeros((3, 3))
     for i in range(3):
         Hv[i, i] = 1.0
@@ -411,6 +422,7 @@ def ekf_arrays(params: EstimatorParams, gravity: float, field_ned) -> tuple[np.n
     bias = 1.0 if pr.estimate_biases else 0.0
     k[K_BIAS] = bias
     k[K_RGP], k[K_RGV] = pr.gps_pos_noise ** 2, pr.gps_vel_noise ** 2
+    k[K_RGPV] = (pr.gps_hgt_noise if pr.gps_hgt_noise > 0.0 else pr.gps_pos_noise) ** 2
     k[K_RBARO], k[K_RMAG] = pr.baro_noise ** 2, pr.mag_noise ** 2
     # per-step process noise: (std * dt)^2 on velocity/attitude, walk^2 * dt on biases
     k[K_QSQ + E_V:K_QSQ + E_V + 3] = pr.accel_noise ** 2

@@ -6,8 +6,9 @@ A PX4 SITL log holds the sensor samples EKF2 fused (``sensor_combined`` at the I
 (``vehicle_local_position_groundtruth``, ``vehicle_attitude_groundtruth``,
 ``vehicle_global_position_groundtruth``). :func:`replay_estimator` feeds the samples, in time order, to
 :class:`~px4_smc.estimation.estimator.Estimator` with a PX4 simulator's sensor figures
-(``configs/px4_sensors/``), so the two filters are compared on the very same data, without the
-closed loop: what the fake vehicle's estimate does differently from PX4's is then either the filter
+(``configs/px4_sensors/``), and through the output stage the fake vehicle reports (EKF2's output predictor,
+:class:`~px4_smc.estimation.chain.Ekf2Output`, when the figures ask for it), so the two filters are compared
+on the very same data, without the closed loop: what the fake vehicle's estimate does differently from PX4's is then either the filter
 (this comparison) or the sensors and the flight (not this one). ``scripts/px4_ekf_replay.py`` prints
 :func:`compare_estimates`.
 
@@ -23,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..estimation.chain import Ekf2Output
 from ..estimation.estimator import Estimator
 from ..estimation.params import EstimatorParams
 from ..frames import quat_to_dcm, quat_to_euler
@@ -133,6 +135,8 @@ def replay_estimator(path: str | Path, sensors, overrides: dict | None = None) -
                       init_north=0.0, init_east=0.0, init_down=0.0, gravity=_G)
     params = EstimatorParams.from_sensors(sensors, **(overrides or {}))
     est = Estimator(sensors, field, home, params)
+    # the output stage the fake vehicle reports through (EstimationChain): EKF2's output predictor
+    out_stage = Ekf2Output(params.output_tau_vel, params.output_tau_pos, _G) if params.output_tau_vel > 0.0 else None
 
     # every sample with its time and a rank that puts, at one instant, the aiding samples before the IMU
     # (the order SensorSuite.update returns them in)
@@ -158,7 +162,11 @@ def replay_estimator(path: str | Path, sensors, overrides: dict | None = None) -
         est.update(sample)
         if kind == 3 and est.initialised:
             e = est.estimate(t)
-            out.append((t, *e.position, *e.velocity, *e.euler))
+            if out_stage is not None:
+                out_stage.imu(sample, est.quaternion, est.biases[1], e)
+                out.append((t, *out_stage.p, *out_stage.v, *e.euler))
+            else:
+                out.append((t, *e.position, *e.velocity, *e.euler))
     if not out:
         raise ValueError("the estimator never started (no magnetometer sample before an IMU sample)")
     o = np.array(out)

@@ -1,9 +1,11 @@
 """The project's EKF on a real PX4 SIH log's own sensors (px4_smc.logs.ekf_replay, scripts/px4_ekf_replay.py).
 
 The log is ``../shared/px4-sitl-flights/sih_smc_default_px4.ulg.xz`` (PX4 main of Feb 2025, SIH quadx, the
-node's step flight). Measured on it, 17-97 s, N / E / D: velocity error RMS 0.164 / 0.161 / 0.153 m/s for
-the project's EKF against EKF2's 0.195 / 0.194 / 0.192; attitude RMS roll / pitch 0.71 / 0.45 deg against
-0.75 / 0.73. The bounds below hold the replay to "as good as EKF2 on the same data, within a third".
+node's step flight). Measured on it, 17-97 s, N / E / D, with configs/px4_sensors/sih.yaml (EKF2's fusion
+horizon, output predictor and GNSS height variance): velocity error RMS 0.189 / 0.186 / 0.166 m/s for the
+project's EKF against EKF2's 0.195 / 0.194 / 0.192 (before those three: 0.164 / 0.161 / 0.153); attitude RMS
+roll / pitch 0.72 / 0.46 deg against 0.75 / 0.73. The bounds below hold the replay to EKF2 on the same data:
+north and east within 10 %, down within a third.
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ def test_project_ekf_on_sih_sensors_is_as_good_as_ekf2(replay):
     assert hi - lo > 60.0  # the armed flight, less 5 s at each end
     for axis in range(3):
         ours, ekf2 = c["ours"]["vel_rms"][axis], c["ekf2"]["vel_rms"][axis]
-        assert 0.0 < ours < 0.3 and ours == pytest.approx(ekf2, rel=1 / 3), ("NED"[axis], ours, ekf2)
+        rel = 0.10 if axis < 2 else 1 / 3
+        assert 0.0 < ours < 0.3 and ours == pytest.approx(ekf2, rel=rel), ("NED"[axis], ours, ekf2)
         assert c["ours"]["pos_wander"][axis] < 0.5
     for axis in range(2):  # roll and pitch
         assert c["ours"]["att_rms_deg"][axis] < 1.5 and c["ekf2"]["att_rms_deg"][axis] < 1.5
