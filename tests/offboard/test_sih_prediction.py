@@ -10,9 +10,9 @@ a 5 % band, scored on the node's log. Between the two campaigns the SITL's own x
 
 Those campaigns flew SIH's one noise sequence five times (SIH seeds rand() with 1234 at every boot;
 docs/px4-sitl.md, section 6). Ten flights on independent stretches of it (``--stagger``, 2026-12-22 15:51-16:23)
-read x 1.48 / 2.69, y 2.53 / 2.12, z 0.21 / 3.43, yaw 1.79 / 1.85: there this seed's x Ts (2.20 s) is 18 %
-short, past issue 13's 15 %, so that campaign is not one this test holds the fake to (docs/px4-sitl.md,
-"SIH on independent noise").
+read x 1.48 / 2.69, y 2.53 / 2.12, z 0.21 / 3.43, yaw 1.79 / 1.85: there this seed's x Ts (2.19 s; Mp x 1.25,
+y 2.01, z 0.23, yaw 1.49 %) is 19 % short, past issue 13's 15 %, so that campaign is not one this test holds the
+fake to (docs/px4-sitl.md, "SIH on independent noise").
 """
 
 from __future__ import annotations
