@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -121,10 +122,21 @@ def test_stale_and_duplicate_telemetry_dropped():
 
 
 def _fly_subprocess(port, *extra):
+    """The node as a process; its output goes to files (``proc.out``: read with :func:`_said`), not pipes that
+    nobody reads while it flies (a full pipe would stop it in a write)."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "px4_smc.cli", "fly", "--connect", f"udpout://127.0.0.1:{port}",
+    out = tempfile.TemporaryFile()
+    proc = subprocess.Popen([sys.executable, "-m", "px4_smc.cli", "fly", "--connect", f"udpout://127.0.0.1:{port}",
                              "--vehicle", "paper", "--gains", "paper", "--duration", "60", *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+                            stdout=out, stderr=subprocess.STDOUT, env=env)
+    proc.out = out
+    return proc
+
+
+def _said(proc, tail: int = 2000) -> str:
+    """The last ``tail`` characters the node wrote (stdout and stderr)."""
+    proc.out.seek(0)
+    return proc.out.read().decode(errors="replace")[-tail:]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
@@ -136,7 +148,7 @@ def test_node_process_killed_or_interrupted(sig):
         try:
             deadline = time.monotonic() + 20
             while not (v.armed and v.mode == px4.MODE_OFFBOARD and v.n_setpoints > 300):
-                assert time.monotonic() < deadline and proc.poll() is None, proc.stderr.read() if proc.poll() else ""
+                assert time.monotonic() < deadline and proc.poll() is None, _said(proc)
                 await asyncio.sleep(0.02)
             await asyncio.sleep(0.5)
             proc.send_signal(sig)
@@ -153,13 +165,18 @@ def test_node_process_killed_or_interrupted(sig):
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
+                proc.wait()
+            proc_output.append(_said(proc))
             await v.stop()
+    proc_output: list[str] = []
     v = asyncio.run(main())
+    # what the node said, for a failure's message
+    said = proc_output[0] if proc_output else ""
     if sig == signal.SIGKILL:
-        assert v.failsafe_at is not None and v.mode == px4.MODE_HOLD
+        assert v.failsafe_at is not None and v.mode == px4.MODE_HOLD, (v.events, said)
     else:
-        assert v.failsafe_at is None
-        assert any("AUTO.LAND" in e for _, e in v.events) and not v.armed
+        assert v.failsafe_at is None, (v.events, said)
+        assert any("AUTO.LAND" in e for _, e in v.events) and not v.armed, (v.events, said)
 
 
 @pytest.mark.skipif(not os.environ.get("PX4_SITL_URL"), reason="set PX4_SITL_URL (e.g. udpin://127.0.0.1:14540)")
