@@ -20,6 +20,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..estimate import StateEstimate, estimate_from_state
+from ..frames import dcm_apply, quat_to_dcm
 from ..jit import available, compiled, kernel, source_key
 from ..model.dynamics import _env, _eq1_kernel, pack_vehicle, state_derivative
 from ..model.mixer import _forces_kernel
@@ -57,9 +58,10 @@ class Ekf2Output:
 
     def __init__(self, tau_vel: float, tau_pos: float, gravity: float, dt_correct: float = EKF2_PREDICT_S):
         self.tau_vel, self.tau_pos, self.g, self.dt_correct = float(tau_vel), float(tau_pos), float(gravity), dt_correct
-        self.t: float | None = None
-        self.p = np.zeros(3)
-        self.v = np.zeros(3)
+        self.t: float | None = None  # the output's time (s); None before the first sample
+        self.t_correct = 0.0
+        self.p, self.v = np.zeros(3), np.zeros(3)  # the output, NED (m, m/s)
+        self.i_v, self.i_p = np.zeros(3), np.zeros(3)  # the errors' sums (the PD+I's integral)
 
     def imu(self, imu: ImuSample, q, accel_bias, est: StateEstimate) -> None:
         """Propagate with one IMU sample (attitude ``q`` (w, x, y, z) and the accelerometer bias, m/s^2, the
@@ -68,18 +70,13 @@ class Ekf2Output:
         if self.t is None:
             self.t = self.t_correct = t
             self.p, self.v = np.array(est.position, dtype=float), np.array(est.velocity, dtype=float)
-            self.i_v, self.i_p = np.zeros(3), np.zeros(3)
             return
         dt = t - self.t
         if dt <= 0.0:
             return
         self.t = t
-        w, x, y, z = q
         f = (imu.accel[0] - accel_bias[0], imu.accel[1] - accel_bias[1], imu.accel[2] - accel_bias[2])
-        a = np.array([(1 - 2 * (y * y + z * z)) * f[0] + 2 * (x * y - w * z) * f[1] + 2 * (x * z + w * y) * f[2],
-                      2 * (x * y + w * z) * f[0] + (1 - 2 * (x * x + z * z)) * f[1] + 2 * (y * z - w * x) * f[2],
-                      2 * (x * z - w * y) * f[0] + 2 * (y * z + w * x) * f[1] + (1 - 2 * (x * x + y * y)) * f[2]
-                      + self.g])
+        a = np.array(dcm_apply(quat_to_dcm(tuple(q)), f)) + (0.0, 0.0, self.g)  # NED acceleration
         v_new = self.v + a * dt
         self.p = self.p + 0.5 * (self.v + v_new) * dt  # trapezoidal, as EKF2's
         self.v = v_new
@@ -95,6 +92,8 @@ class Ekf2Output:
         self.i_p += e_p
         self.v = self.v + e_v * g_v + self.i_v * (g_v * g_v * 0.1)
         self.p = self.p + e_p * g_p + self.i_p * (g_p * g_p * 0.1)
+
+
 _EQ1: list = []  # eq. (1) compiled, for the accelerometer (made on first use: about 1 s, then from numba's cache)
 
 
